@@ -1,0 +1,258 @@
+r"""The pinhole camera: intrinsics from MuJoCo, the optical frame, projection, and the
+exact image of a sphere.
+
+Conventions (shared by the whole project):
+
+- Pixels: :math:`u` right, :math:`v` down, origin at the top-left *corner* of the
+  top-left pixel, so pixel ``(row i, col j)`` has its centre at
+  :math:`(j + 0.5, i + 0.5)`.
+- Optical frame: :math:`+z` forward, :math:`+x` right, :math:`+y` down. MuJoCo
+  cameras look along their :math:`-z` with :math:`+y` up, so
+  :math:`R_{cv} = R_{mj} \operatorname{diag}(1, -1, -1)`; the scene keeps a site
+  ``eye_optical`` in the optical convention at the camera.
+- Projection: :math:`u = f X/Z + c_x`, :math:`v = f Y/Z + c_y`, with the focal length
+  :math:`f = (H/2)/\tan(\text{fovy}/2)` in pixels (square pixels).
+
+The image of a sphere of radius :math:`R` centred at :math:`P_0` (optical frame) is the
+ellipse cut from the image plane by the cone of rays tangent to it. A ray
+:math:`r` is on that cone iff :math:`(P_0 \cdot r)^2 = (\|P_0\|^2 - R^2)\|r\|^2`, i.e.
+:math:`r^T A r = 0` with :math:`A = \beta I - P_0 P_0^T`, :math:`\beta = \|P_0\|^2 - R^2`
+(negative inside the silhouette). :func:`sphere_image` computes that ellipse and
+:func:`sphere_from_ellipse` inverts it exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from .exceptions import GeometryError, SceneError
+
+#: Name of the eye-in-hand camera and of its optical-frame site in the scenes.
+EYE_CAMERA = "eye"
+EYE_OPTICAL_SITE = "eye_optical"
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics in pixels.
+
+    Attributes:
+        width: Image width in pixels.
+        height: Image height in pixels.
+        f: Focal length in pixels (square pixels).
+        cx: Principal point, u coordinate in pixels.
+        cy: Principal point, v coordinate in pixels.
+    """
+
+    width: int
+    height: int
+    f: float
+    cx: float
+    cy: float
+
+    @classmethod
+    def from_fovy(cls, width: int, height: int, fovy_deg: float) -> CameraIntrinsics:
+        r"""Intrinsics of a MuJoCo camera: :math:`f = (H/2)/\tan(\text{fovy}/2)`,
+        principal point at the image centre."""
+        if width <= 0 or height <= 0:
+            raise GeometryError(f"image size must be positive, got {width}x{height}")
+        if not 0.0 < fovy_deg < 180.0:
+            raise GeometryError(f"fovy must be in (0, 180) degrees, got {fovy_deg}")
+        f = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2.0)
+        return cls(width=width, height=height, f=float(f), cx=width / 2.0, cy=height / 2.0)
+
+    @classmethod
+    def from_model(
+        cls,
+        model: mujoco.MjModel,
+        camera: str = EYE_CAMERA,
+        width: int | None = None,
+        height: int | None = None,
+    ) -> CameraIntrinsics:
+        """Intrinsics of a named MuJoCo camera at its own resolution or a given one."""
+        cam_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if cam_id < 0:
+            raise SceneError(f"camera {camera!r} not found in the model")
+        res = model.cam_resolution[cam_id]
+        w = int(width if width is not None else res[0])
+        h = int(height if height is not None else res[1])
+        return cls.from_fovy(w, h, float(model.cam_fovy[cam_id]))
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The 3x3 camera matrix K."""
+        return np.array([[self.f, 0.0, self.cx], [0.0, self.f, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def principal_point(self) -> np.ndarray:
+        return np.array([self.cx, self.cy])
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """Pixels (u, v) of points given in the optical frame, shape (..., 3) -> (..., 2).
+
+        Raises:
+            GeometryError: If a point is not in front of the camera (Z <= 0).
+        """
+        points = np.asarray(points, dtype=float)
+        z = points[..., 2]
+        if np.any(z <= 0.0):
+            raise GeometryError("cannot project a point at or behind the camera plane")
+        uv = np.empty(points.shape[:-1] + (2,))
+        uv[..., 0] = self.f * points[..., 0] / z + self.cx
+        uv[..., 1] = self.f * points[..., 1] / z + self.cy
+        return uv
+
+    def contains(self, uv: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """Whether pixels lie inside the image, at least ``margin`` px from its border."""
+        uv = np.asarray(uv, dtype=float)
+        return (
+            (uv[..., 0] >= margin)
+            & (uv[..., 0] <= self.width - margin)
+            & (uv[..., 1] >= margin)
+            & (uv[..., 1] <= self.height - margin)
+        )
+
+
+def optical_pose(
+    model: mujoco.MjModel, data: mujoco.MjData, site: str = EYE_OPTICAL_SITE
+) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of the optical frame, from ``data`` after ``mj_kinematics``.
+
+    Returns:
+        ``(R, p)``: rotation world-from-camera (columns are the optical axes in the
+        world frame) and the camera centre in the world frame, in metres.
+    """
+    site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, site)
+    if site_id < 0:
+        raise SceneError(f"site {site!r} not found in the model")
+    return data.site_xmat[site_id].reshape(3, 3).copy(), data.site_xpos[site_id].copy()
+
+
+def world_to_camera(points_world: np.ndarray, rotation: np.ndarray, position: np.ndarray):
+    """Coordinates in the optical frame of points given in the world frame."""
+    return (np.asarray(points_world, dtype=float) - position) @ rotation
+
+
+@dataclass(frozen=True)
+class Ellipse:
+    r"""An image ellipse :math:`\{u : (u - c)^T S (u - c) \le 1\}`, in pixels.
+
+    Attributes:
+        center: Centre :math:`c = (u, v)` in pixels.
+        shape: The 2x2 symmetric positive-definite matrix :math:`S` in 1/px².
+    """
+
+    center: np.ndarray
+    shape: np.ndarray
+
+    @classmethod
+    def from_moments(cls, centroid: np.ndarray, covariance: np.ndarray) -> Ellipse:
+        r"""The filled ellipse with the given centroid and second central moments.
+
+        A uniform ellipse with matrix :math:`S` has covariance
+        :math:`\Sigma = S^{-1}/4`, so :math:`S = \Sigma^{-1}/4`.
+        """
+        cov = np.asarray(covariance, dtype=float)
+        if np.linalg.det(cov) <= 0.0:
+            raise GeometryError("degenerate ellipse: covariance is not positive definite")
+        return cls(np.asarray(centroid, dtype=float), np.linalg.inv(cov) / 4.0)
+
+    @property
+    def semi_axes(self) -> tuple[float, float]:
+        """Semi-axes (major, minor) in pixels."""
+        eig = np.linalg.eigvalsh(self.shape)  # Ascending: the major axis first.
+        return float(1.0 / np.sqrt(eig[0])), float(1.0 / np.sqrt(eig[1]))
+
+    @property
+    def radius(self) -> float:
+        r"""Equal-area radius :math:`\sqrt{ab}` in pixels."""
+        a, b = self.semi_axes
+        return float(np.sqrt(a * b))
+
+    @property
+    def area(self) -> float:
+        a, b = self.semi_axes
+        return float(np.pi * a * b)
+
+    def point_at(self, angle: float | np.ndarray) -> np.ndarray:
+        r"""Boundary point(s) on the ray from the centre at image angle ``angle`` (rad).
+
+        The angle is counter-clockwise as seen in the image: direction
+        :math:`(\cos\theta, -\sin\theta)` in (u, v), so :math:`\pi/2` is straight up.
+        Returns shape (2,) for a scalar angle, (n, 2) for n angles.
+        """
+        theta = np.atleast_1d(np.asarray(angle, dtype=float))
+        dirs = np.stack([np.cos(theta), -np.sin(theta)], axis=-1)
+        t = 1.0 / np.sqrt(np.einsum("ni,ij,nj->n", dirs, self.shape, dirs))
+        points = self.center + t[:, None] * dirs
+        return points[0] if np.ndim(angle) == 0 else points
+
+    def conic(self) -> np.ndarray:
+        r"""The 3x3 conic :math:`C` with :math:`m^T C m = 0` on the boundary,
+        negative inside, for homogeneous pixels :math:`m = (u, v, 1)`."""
+        s, c = self.shape, self.center
+        conic = np.empty((3, 3))
+        conic[:2, :2] = s
+        conic[:2, 2] = conic[2, :2] = -s @ c
+        conic[2, 2] = c @ s @ c - 1.0
+        return conic
+
+
+def sphere_image(center: np.ndarray, radius: float, intrinsics: CameraIntrinsics) -> Ellipse:
+    r"""The exact image (an ellipse) of a sphere seen by the pinhole camera.
+
+    The tangent cone :math:`r^T A r = 0`, :math:`A = \beta I - P_0 P_0^T`, becomes the
+    pixel conic :math:`C = K^{-T} A K^{-1}`; its centre is :math:`-C_{2\times2}^{-1} b`
+    and its shape matrix :math:`-C_{2\times2}/k`, with :math:`k` the conic's value at
+    the centre. The centre is *not* the projection of :math:`P_0` (off-axis spheres
+    image as ellipses elongated away from the principal point).
+
+    Args:
+        center: Sphere centre :math:`P_0` in the optical frame, in metres.
+        radius: Sphere radius :math:`R` in metres.
+        intrinsics: The camera.
+
+    Raises:
+        GeometryError: If the sphere is not wholly in front of the camera plane
+            (:math:`Z_0 \le R`), where its image is not a bounded ellipse.
+    """
+    p0 = np.asarray(center, dtype=float)
+    if radius <= 0.0:
+        raise GeometryError(f"sphere radius must be positive, got {radius}")
+    if p0[2] <= radius:
+        raise GeometryError("sphere is not wholly in front of the camera")
+    beta = p0 @ p0 - radius**2
+    cone = beta * np.eye(3) - np.outer(p0, p0)
+    k_inv = np.linalg.inv(intrinsics.matrix)
+    conic = k_inv.T @ cone @ k_inv
+    a2, b = conic[:2, :2], conic[:2, 2]
+    centre = -np.linalg.solve(a2, b)
+    value_at_centre = conic[2, 2] + b @ centre
+    shape = -a2 / value_at_centre
+    return Ellipse(centre, 0.5 * (shape + shape.T))
+
+
+def sphere_from_ellipse(
+    ellipse: Ellipse, radius: float, intrinsics: CameraIntrinsics
+) -> np.ndarray:
+    r"""The sphere centre :math:`P_0` (optical frame, metres) whose image is ``ellipse``.
+
+    The inverse of :func:`sphere_image`. Back-projected to normalised rays, the conic
+    is :math:`A = K^T C K \propto \beta I - P_0 P_0^T`: one negative eigenvalue
+    :math:`-\kappa R^2` along :math:`P_0` and a double positive one :math:`\kappa\beta`.
+    Hence :math:`\|P_0\| = R \sqrt{1 + \lambda_+/|\lambda_-|}` (the two positive
+    eigenvalues averaged against noise), and :math:`P_0` points along the eigenvector
+    of :math:`\lambda_-`, oriented to :math:`Z > 0`. Equivalently the cone's half-angle
+    :math:`\alpha` obeys :math:`\sin\alpha = R/\|P_0\|`.
+    """
+    k = intrinsics.matrix
+    cone = k.T @ ellipse.conic() @ k
+    eigval, eigvec = np.linalg.eigh(0.5 * (cone + cone.T))  # Ascending.
+    lam_neg, lam_pos = eigval[0], 0.5 * (eigval[1] + eigval[2])
+    if not (lam_neg < 0.0 < eigval[1]):
+        raise GeometryError("the ellipse is not the image of a sphere in front of the camera")
+    direction = eigvec[:, 0] * np.sign(eigvec[2, 0])
+    return direction * radius * np.sqrt(1.0 + lam_pos / -lam_neg)

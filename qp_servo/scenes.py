@@ -1,0 +1,82 @@
+"""Where the MJCF scene files live, and loading them with clear errors.
+
+The scene files sit in the top-level ``scenes/`` folder of the source tree; a wheel
+carries them as ``qp_servo/scenes`` (see ``pyproject.toml``). Both layouts are
+searched, so regular and editable installs find them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+
+from .exceptions import SceneError
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def scenes_dir() -> Path:
+    """The folder that holds ``puma560.xml``, ``sphere_tracking.xml`` and ``scenarios/``.
+
+    Raises:
+        SceneError: If neither the installed nor the source-tree folder exists.
+    """
+    for candidate in (_PACKAGE_DIR / "scenes", _PACKAGE_DIR.parent / "scenes"):
+        if (candidate / "sphere_tracking.xml").is_file():
+            return candidate
+    raise SceneError("scene folder not found: the qp_servo installation is incomplete")
+
+
+def scene_path(name: str = "sphere_tracking") -> Path:
+    """Path of a scene by name (``sphere_tracking``, ``puma560``) or by file path."""
+    path = Path(name)
+    if path.suffix == ".xml" and (path.is_file() or path.parent != Path(".")):
+        return path
+    return scenes_dir() / f"{name}.xml"
+
+
+def available_scenes() -> list[str]:
+    """Names of the scene files shipped with qp_servo."""
+    return sorted(p.stem for p in scenes_dir().glob("*.xml"))
+
+
+def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
+    """Load a scene as a MuJoCo model.
+
+    Args:
+        name: A shipped scene name or a path to an MJCF file.
+
+    Raises:
+        SceneError: If the file is missing or MuJoCo cannot parse it, or it lacks the
+            elements qp_servo relies on (joints j1..j6, site eye_optical, camera eye).
+    """
+    path = scene_path(name)
+    if not path.is_file():
+        raise SceneError(f"scene file not found: {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # MuJoCo reports parse errors as ValueError.
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
+        raise SceneError(f"cannot load scene {path}: {first}") from None
+    _check_required(model, path)
+    return model
+
+
+REQUIRED_JOINTS = tuple(f"j{i}" for i in range(1, 7))
+
+
+def _check_required(model: mujoco.MjModel, path: Path) -> None:
+    def has(kind: mujoco.mjtObj, name: str) -> bool:
+        return mujoco.mj_name2id(model, kind, name) >= 0
+
+    missing = [j for j in REQUIRED_JOINTS if not has(mujoco.mjtObj.mjOBJ_JOINT, j)]
+    for kind, name in (
+        (mujoco.mjtObj.mjOBJ_SITE, "flange"),
+        (mujoco.mjtObj.mjOBJ_SITE, "eye_optical"),
+        (mujoco.mjtObj.mjOBJ_CAMERA, "eye"),
+    ):
+        if not has(kind, name):
+            missing.append(name)
+    if missing:
+        raise SceneError(f"scene {path} lacks required elements: {', '.join(missing)}")

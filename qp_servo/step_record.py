@@ -1,0 +1,91 @@
+"""What the closed loop reports at every control step.
+
+The loop (:mod:`qp_servo.sim`) builds one :class:`StepRecord` per control step and
+hands it to its observers: the metrics accumulator and, when a sink is set, the
+Rerun recorder. :class:`RunInfo` holds what does not change during a run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import CameraIntrinsics
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Constants of a run, known before its first step.
+
+    Attributes:
+        controller: Preset name (e.g. ``paper-a``, ``qp``).
+        descriptor: Feature descriptor name.
+        law: Control law name (``pinv``, ``resolved_rates``, ``qp``).
+        intrinsics: The eye camera.
+        rate_hz: Control rate in Hz.
+        q_min, q_max: Joint limits in rad, shape (6,).
+        qdot_max: Joint velocity bounds in rad/s, shape (6,).
+        joint_names: ``j1`` .. ``j6``.
+        feature_names: One name per feature coordinate of the descriptor.
+    """
+
+    controller: str
+    descriptor: str
+    law: str
+    intrinsics: CameraIntrinsics
+    rate_hz: float
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qdot_max: np.ndarray
+    joint_names: tuple[str, ...]
+    feature_names: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step. Pixel quantities are in pixels, angles in rad, SI otherwise.
+
+    Attributes:
+        step: Control step index from 0.
+        time_s: Simulated time at the image, in s.
+        image: The rendered RGB eye image (H, W, 3) uint8, or None if not kept.
+        detected: Whether the sphere was detected (and the frame used).
+        image_points: Measured image points of the descriptor (n, 2) px, or None.
+        desired_image_points: Desired image points (n, 2) px.
+        error: Feature error e = s - s* (descriptor units), or None when lost.
+        mae_px: Mean absolute pixel error of the descriptor (NaN when lost).
+        center_error_px: Image distance from sphere centroid to its desired position.
+        depth_error_m: |Z - Z*| of the sphere centre, ground truth (metrics only).
+        q: Measured joint positions (6,) rad.
+        qdot: Measured joint velocities (6,) rad/s.
+        qdot_cmd: Commanded joint velocities (6,) rad/s.
+        law_time_us: The law's own computation time this step, in microseconds.
+        solver_status: ``ok``, ``lost`` (no features), ``fallback`` (QP failed) ...
+        target_position: Sphere centre in the world frame (ground truth), (3,) m.
+        camera_rotation: World-from-optical rotation (3, 3).
+        camera_position: Optical centre in the world (3,) m.
+        body_positions: World positions of the arm's bodies (nbody, 3) m.
+        body_quaternions: World orientations (w, x, y, z) of the bodies (nbody, 4).
+    """
+
+    step: int
+    time_s: float
+    image: np.ndarray | None
+    detected: bool
+    image_points: np.ndarray | None
+    desired_image_points: np.ndarray
+    error: np.ndarray | None
+    mae_px: float
+    center_error_px: float
+    depth_error_m: float
+    q: np.ndarray
+    qdot: np.ndarray
+    qdot_cmd: np.ndarray
+    law_time_us: float
+    solver_status: str
+    target_position: np.ndarray
+    camera_rotation: np.ndarray
+    camera_position: np.ndarray
+    body_positions: np.ndarray
+    body_quaternions: np.ndarray
