@@ -1,0 +1,121 @@
+"""Named controller presets: a law, a descriptor and documented gains.
+
+Gains (lambda in 1/s, or k_rr for resolved rates) are the defaults of each preset;
+``--gain`` overrides them. How they were chosen:
+
+- ``paper-a``, ``paper-b`` (eq. 5): lambda = 2 /s. The paper does not state its gain.
+  With lambda = 2 a static 60 px error falls to 1/e in 0.5 s; the 50 Hz loop with one
+  frame of delay and the 10 ms servos is far from its stability limit (lambda T << 1).
+- ``paper-c`` (eq. 6, design reading): k_rr = 0.004 (m/s or rad/s) per px of MAE,
+  capped at 0.5: near the desired pose this matches the twist magnitude eq. 5 would
+  command with lambda ~ 2 (a lateral image error of 1 px at Z = 0.8 m, f = 416 px,
+  needs 1.9 mm of camera motion; lambda * 1.9e-3 ~ 0.004).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+
+from ..arm import ArmLimits
+from ..camera import CameraIntrinsics
+from ..exceptions import InvalidController
+from ..features import make_descriptor
+from .base import Controller
+from .pinv import PseudoInverseLaw
+from .qp import QPLaw
+from .resolved_rates import ResolvedRatesLaw
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A controller preset: law name, descriptor name, default gain, extra options."""
+
+    name: str
+    law: str
+    descriptor: str
+    gain: float
+    description: str
+    options: tuple[tuple[str, object], ...] = ()
+
+
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        Preset("paper-a", "pinv", "centroid", 2.0, "paper 3.1: eq. 5, centroid"),
+        Preset("paper-b", "pinv", "line", 2.0, "paper 3.2: eq. 5, centroid + extreme-y points"),
+        Preset(
+            "paper-c",
+            "resolved_rates",
+            "triangle",
+            0.004,
+            "paper 3.3: eq. 6 resolved rates, triangle",
+        ),
+        Preset(
+            "qp",
+            "qp",
+            "sphere",
+            4.0,
+            "QP (mink + qpsolvers): exact sphere features, limits, feed-forward",
+        ),
+        Preset(
+            "qp-triangle",
+            "qp",
+            "triangle",
+            2.0,
+            "QP with the paper's triangle descriptor, no feed-forward",
+            (("feedforward", False),),
+        ),
+        Preset("pinv", "pinv", "sphere", 2.0, "eq. 5 with any descriptor (default sphere)"),
+        Preset(
+            "resolved_rates",
+            "resolved_rates",
+            "triangle",
+            0.004,
+            "eq. 6 with any descriptor (default triangle)",
+        ),
+    )
+}
+
+LAWS: dict[str, type[Controller]] = {
+    "pinv": PseudoInverseLaw,
+    "resolved_rates": ResolvedRatesLaw,
+    "qp": QPLaw,
+}
+
+#: The presets `compare` runs when none are named (the paper's three iterations).
+DEFAULT_COMPARISON = ("paper-a", "paper-b", "paper-c")
+
+
+def controller_names() -> list[str]:
+    return list(PRESETS)
+
+
+def make_factory(
+    name: str,
+    descriptor: str | None = None,
+    gain: float | None = None,
+    **options,
+) -> Callable[[mujoco.MjModel, CameraIntrinsics, ArmLimits, float], Controller]:
+    """A controller factory for a preset, with optional descriptor and gain overrides.
+
+    Raises:
+        InvalidController: For an unknown preset or invalid gain.
+        InvalidDescriptor: For an unknown descriptor.
+    """
+    if name not in PRESETS:
+        raise InvalidController(f"unknown controller {name!r} (choose from: {', '.join(PRESETS)})")
+    preset = PRESETS[name]
+    desc = make_descriptor(descriptor or preset.descriptor)
+    law_gain = preset.gain if gain is None else gain
+    if not law_gain > 0.0:
+        raise InvalidController(f"gain must be a positive number, got {law_gain}")
+    law_options = dict(preset.options) | options
+    law_cls = LAWS[preset.law]
+
+    def factory(model, intrinsics, limits, period) -> Controller:
+        return law_cls(model, desc, intrinsics, limits, gain=law_gain, period=period, **law_options)
+
+    return factory

@@ -1,0 +1,202 @@
+r"""The QP visual-servo law: the paper's control as a constrained least-squares problem.
+
+Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
+
+.. math::
+
+    \min_{\dot q}\ & \| W (L J_c \dot q + \lambda e + \dot e_{target}) \|^2
+        + \mu \|\dot q\|^2 + \rho \|\dot q - \dot q_{prev}\|^2 \\
+    \text{s.t.}\ & q_{min} + m \le q + T \dot q \le q_{max} - m
+        \quad (\text{ConfigurationLimit, with mink's gain}) \\
+    & |\dot q| \le \dot q_{max} \quad (\text{VelocityLimit}) \\
+    & |\dot q - \dot q_{prev}| \le a_{max} T \quad (\text{AccelerationLimit, optional}) \\
+    & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
+
+with the tasks :class:`FeatureTask`, ``mink.DampingTask`` (:math:`\mu`) and
+:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` and solved by
+any qpsolvers backend (``solver``), or by one persistent, warm-started OSQP problem
+(``solver="osqp-persistent"``, :mod:`.osqp_persistent`).
+
+Failure handling. A solve that fails is retried without the visibility and the
+acceleration limits (status ``relaxed``); if that fails too, the law decelerates:
+:math:`\dot q = \operatorname{sign}(\dot q_{prev}) \max(|\dot q_{prev}| - a_{max}T, 0)`,
+clipped to the velocity bounds and to what the joint limits allow (status
+``fallback``, counted as ``solver_failures``). It never raises and never returns NaN.
+When the target is lost, the same deceleration brings the arm to rest (status
+``lost``). A configuration already past a limit margin is clipped into the margin
+for the QP (so the configuration limit stays feasible) and recovers from there.
+"""
+
+from __future__ import annotations
+
+import mink
+import numpy as np
+import qpsolvers
+
+from ..arm import JOINT_NAMES
+from ..exceptions import InvalidController
+from .acceleration_limit import AccelerationLimit
+from .base import Command, Controller, Observation
+from .feature_task import FeatureTask
+from .feedforward import TargetMotionFilter
+from .osqp_persistent import PersistentOSQP
+from .smoothness_task import SmoothnessTask
+from .visibility_limit import VisibilityLimit
+
+PERSISTENT_OSQP = "osqp-persistent"
+
+
+def available_solvers() -> list[str]:
+    """QP backends this law can use: installed qpsolvers backends + persistent OSQP."""
+    names = list(qpsolvers.available_solvers)
+    if "osqp" in names:
+        names.append(PERSISTENT_OSQP)
+    return names
+
+
+class QPLaw(Controller):
+    """Visual servoing as a QP over joint velocities (mink tasks and limits).
+
+    Args:
+        gain: :math:`\\lambda` in 1/s.
+        solver: A qpsolvers backend name or ``osqp-persistent``.
+        damping: :math:`\\sqrt{\\mu}` in px per rad of step displacement.
+        smoothness: :math:`\\sqrt{\\rho}`, same units.
+        acceleration_limit: a_max per joint in rad/s^2 (None: no limit).
+        visibility_margin_px: Image margin kept around the silhouette (None: off).
+        feedforward: Whether to feed the target's estimated feature motion forward.
+        limit_margin: Joint-limit margin m in rad.
+        assumed_pixel_noise_px, target_jerk_px: Feed-forward filter tuning.
+        (other arguments as :class:`~qp_servo.controllers.base.Controller`)
+    """
+
+    law = "qp"
+
+    def __init__(
+        self,
+        *args,
+        solver: str = "daqp",
+        damping: float = 1.0,
+        smoothness: float = 20.0,
+        acceleration_limit: float | np.ndarray | None = 20.0,
+        visibility_margin_px: float | None = 20.0,
+        feedforward: bool = True,
+        limit_margin: float = 0.05,
+        assumed_pixel_noise_px: float = 0.5,
+        target_jerk_px: float = 200.0,
+        **kwargs,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        if solver not in available_solvers():
+            raise InvalidController(
+                f"unknown or uninstalled solver {solver!r} "
+                f"(choose from: {', '.join(available_solvers())})"
+            )
+        if damping < 0.0 or smoothness < 0.0:
+            raise InvalidController("damping and smoothness weights must be >= 0")
+        self.solver = solver
+        self.configuration = mink.Configuration(self.model)
+        self.limit_margin = float(limit_margin)
+        self.use_feedforward = bool(feedforward)
+        self._damping_weight = float(damping)
+        self._smoothness_weight = float(smoothness)
+        self._accel = (
+            None
+            if acceleration_limit is None
+            else np.broadcast_to(np.asarray(acceleration_limit, float), (self.model.nv,)).copy()
+        )
+        self._visibility_margin = visibility_margin_px
+        self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
+        self.scale = self.descriptor.pixel_scale(self.intrinsics)
+        joint_velocities = dict(zip(JOINT_NAMES, self.limits.qdot_max, strict=True))
+        self.velocity_limit = mink.VelocityLimit(self.model, joint_velocities)
+        self.configuration_limit = mink.ConfigurationLimit(
+            self.model, min_distance_from_limits=self.limit_margin
+        )
+        self._build()
+
+    def _build(self) -> None:
+        """Build the tasks and limits for the control period T."""
+        nv = self.model.nv
+        self.feature_task = FeatureTask(self.scale, self.gain, self.period)
+        self.damping_task = mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight))
+        self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
+        self.tasks = [self.feature_task, self.damping_task, self.smoothness_task]
+        self.acceleration_limit = None if self._accel is None else AccelerationLimit(self._accel)
+        self.visibility_limit = (
+            None
+            if self._visibility_margin is None
+            else VisibilityLimit(self.intrinsics, self._visibility_margin)
+        )
+        self.filter = TargetMotionFilter(
+            self.descriptor.size, self.period, self.scale, *self._filter_tuning
+        )
+        base = [self.configuration_limit, self.velocity_limit]
+        optional = [x for x in (self.acceleration_limit, self.visibility_limit) if x is not None]
+        self.limit_sets = [base + optional] + ([base] if optional else [])
+        self._osqp = [PersistentOSQP() for _ in self.limit_sets]
+        self.reset()
+
+    def reset(self) -> None:
+        self.previous = np.zeros(self.model.nv)
+        self.filter.reset()
+
+    def _decelerate(self, q: np.ndarray) -> np.ndarray:
+        """Slow down towards rest within the velocity, acceleration and joint limits."""
+        step = self._accel * self.period if self._accel is not None else np.abs(self.previous)
+        qdot = np.sign(self.previous) * np.maximum(np.abs(self.previous) - step, 0.0)
+        qdot = np.clip(qdot, -self.limits.qdot_max, self.limits.qdot_max)
+        lo = (self.limits.q_min - q) / self.period
+        hi = (self.limits.q_max - q) / self.period
+        return np.clip(qdot, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+
+    def _solve(self, limits, index: int) -> np.ndarray | None:
+        problem = mink.build_ik(self.configuration, self.tasks, self.period, 1e-12, limits)
+        if self.solver == PERSISTENT_OSQP:
+            x = self._osqp[index].solve(problem)
+        else:
+            try:
+                solution = qpsolvers.solve_problem(problem, solver=self.solver)
+            except Exception:  # A backend error is a failed solve, never a crash.
+                return None
+            x = solution.x if solution.found else None
+        if x is None or not np.all(np.isfinite(x)):
+            return None
+        return x / self.period
+
+    def compute(self, observation: Observation) -> Command:
+        q = np.asarray(observation.q, dtype=float)
+        state = self.feature_state(observation.detection)
+        if state is None:
+            self.filter.reset()
+            qdot = self._decelerate(q)
+            self.previous = qdot
+            return Command(qdot, "lost")
+        lo = self.limits.q_min + self.limit_margin
+        hi = self.limits.q_max - self.limit_margin
+        self.configuration.update(np.clip(q, lo, hi))
+        camera_jacobian = self.configuration.get_frame_jacobian(self.feature_task.site, "site")
+        feature_rate = state.interaction @ camera_jacobian
+        feedforward = self.filter.update(state.error, feature_rate, q)
+        self.feature_task.set_features(state, feedforward if self.use_feedforward else None)
+        self.smoothness_task.previous = self.previous
+        if self.acceleration_limit is not None:
+            self.acceleration_limit.previous = self.previous
+        if self.visibility_limit is not None:
+            self.visibility_limit.set_blob(
+                observation.detection.center, observation.detection.radius, state.depth
+            )
+        status = "ok"
+        qdot = None
+        for index, limits in enumerate(self.limit_sets):
+            qdot = self._solve(limits, index)
+            if qdot is not None:
+                break
+            status = "relaxed"
+        if qdot is None:
+            qdot, status = self._decelerate(q), "fallback"
+        # Remove solver-tolerance overshoot of the velocity bounds (the raw
+        # solutions' violations are measured by benchmarks/solve_time.py).
+        qdot = np.clip(qdot, -self.limits.qdot_max, self.limits.qdot_max)
+        self.previous = qdot
+        return Command(qdot, status)

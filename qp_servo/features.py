@@ -1,0 +1,275 @@
+r"""Feature descriptors of the sphere and their interaction matrices.
+
+A descriptor turns a :class:`~qp_servo.vision.SphereDetection` into a feature vector
+:math:`s`, gives the desired vector :math:`s^*` for the desired relative pose (the
+sphere centred in the image at depth :math:`Z^*`, 0.8 m by default), and the
+interaction matrix :math:`L` with :math:`\dot s = L \, \xi`, where
+:math:`\xi = (v, \omega)` is the camera twist in the optical frame (m/s, rad/s).
+
+Point descriptors (the paper's): the feature vector stacks pixel coordinates
+:math:`(u_1, v_1, u_2, v_2, \ldots)` and each point gets the point interaction matrix
+(paper eq. 1, with erratum 1 corrected), in centred pixels
+:math:`\bar u = u - c_x`, :math:`\bar v = v - c_y`:
+
+.. math::
+
+    L_p = \begin{bmatrix}
+      -f/Z & 0 & \bar u/Z & \bar u \bar v/f & -(f^2 + \bar u^2)/f & \bar v \\
+      0 & -f/Z & \bar v/Z & (f^2 + \bar v^2)/f & -\bar u \bar v/f & -\bar u
+    \end{bmatrix}
+
+- ``centroid`` (2 features): the blob centroid (paper 3.1).
+- ``line`` (6): centroid + the silhouette points straight above and below it
+  (angles 90 and 270 deg), the paper's "extreme y" points (3.2).
+- ``triangle`` (6): three silhouette points at 90, 210 and 330 deg, an equilateral
+  triangle around the circumference (3.3).
+
+The depth :math:`Z` in :math:`L_p` is the sphere centre's, estimated from the
+apparent size (known radius :math:`R`, :func:`~qp_servo.camera.sphere_from_ellipse`).
+Silhouette points are not fixed 3-D points (design erratum 5), so for them
+:math:`L_p` is the paper's approximation, not the exact derivative.
+
+- ``sphere`` (3): the exact, rank-3 spherical-projection features of Fomena &
+  Chaumette (2007), :math:`s = P_0/R` with :math:`P_0` the sphere centre in the
+  optical frame, recovered exactly from the image ellipse, and
+
+  .. math::
+
+      L_s = \begin{bmatrix} -\tfrac{1}{R} I_3 & [s]_\times \end{bmatrix},
+
+  since a static point obeys :math:`\dot P_0 = -v - \omega \times P_0`.
+  Its pixel error (for MAE) is that of the ellipse centre and equal-area radius.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import CameraIntrinsics, Ellipse, sphere_from_ellipse, sphere_image
+from .exceptions import InvalidDescriptor
+
+#: Radius of the target sphere in metres (scenes/sphere_tracking.xml).
+SPHERE_RADIUS_M = 0.05
+#: Default desired depth of the sphere centre in the optical frame, in metres.
+DESIRED_DEPTH_M = 0.8
+
+
+def point_interaction_matrix(
+    uv: np.ndarray, depth: float | np.ndarray, intrinsics: CameraIntrinsics
+) -> np.ndarray:
+    r"""Stacked point interaction matrices :math:`L_p` (2n x 6) in pixels.
+
+    Args:
+        uv: Pixel coordinates, shape (n, 2) or (2,).
+        depth: Depth :math:`Z` of each point in metres, scalar or shape (n,).
+        intrinsics: The camera (f, cx, cy).
+
+    Returns:
+        :math:`L` such that :math:`\dot{(u,v)} = L (v, \omega)` in px/s for a camera
+        twist in m/s and rad/s, optical frame.
+    """
+    uv = np.atleast_2d(np.asarray(uv, dtype=float))
+    f = intrinsics.f
+    u = uv[:, 0] - intrinsics.cx
+    v = uv[:, 1] - intrinsics.cy
+    z = np.broadcast_to(np.asarray(depth, dtype=float), u.shape)
+    n = len(u)
+    lmat = np.zeros((2 * n, 6))
+    lmat[0::2, 0] = -f / z
+    lmat[0::2, 2] = u / z
+    lmat[0::2, 3] = u * v / f
+    lmat[0::2, 4] = -(f * f + u * u) / f
+    lmat[0::2, 5] = v
+    lmat[1::2, 1] = -f / z
+    lmat[1::2, 2] = v / z
+    lmat[1::2, 3] = (f * f + v * v) / f
+    lmat[1::2, 4] = -u * v / f
+    lmat[1::2, 5] = -u
+    return lmat
+
+
+def skew(x: np.ndarray) -> np.ndarray:
+    r"""The matrix :math:`[x]_\times` with :math:`[x]_\times y = x \times y`."""
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class Descriptor(abc.ABC):
+    """A set of image features of the sphere.
+
+    Attributes:
+        sphere_radius: The sphere's known radius R in metres.
+        desired_depth: Desired depth Z* of the sphere centre in metres.
+    """
+
+    sphere_radius: float = SPHERE_RADIUS_M
+    desired_depth: float = DESIRED_DEPTH_M
+
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        if self.sphere_radius <= 0.0:
+            raise InvalidDescriptor(f"sphere radius must be positive, got {self.sphere_radius}")
+        if self.desired_depth <= self.sphere_radius:
+            raise InvalidDescriptor(
+                f"desired depth must exceed the sphere radius, got {self.desired_depth}"
+            )
+
+    @property
+    @abc.abstractmethod
+    def feature_names(self) -> tuple[str, ...]:
+        """One name per feature coordinate."""
+
+    @property
+    def size(self) -> int:
+        return len(self.feature_names)
+
+    def depth(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> float:
+        """Depth Z of the sphere centre in metres, from the image ellipse and R."""
+        return float(sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics)[2])
+
+    def desired_ellipse(self, intrinsics: CameraIntrinsics) -> Ellipse:
+        """Image of the sphere at the desired pose: centred on the optical axis at Z*."""
+        return sphere_image(
+            np.array([0.0, 0.0, self.desired_depth]), self.sphere_radius, intrinsics
+        )
+
+    @abc.abstractmethod
+    def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Feature vector s of a sphere whose image is ``ellipse``."""
+
+    def features(self, detection, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Feature vector s of a :class:`~qp_servo.vision.SphereDetection`."""
+        return self.features_from_ellipse(detection.ellipse, intrinsics)
+
+    def desired(self, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Desired feature vector s*."""
+        return self.features_from_ellipse(self.desired_ellipse(intrinsics), intrinsics)
+
+    @abc.abstractmethod
+    def interaction_matrix(
+        self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics
+    ) -> np.ndarray:
+        """Interaction matrix L (k x 6) at features s with sphere-centre depth Z (m)."""
+
+    @abc.abstractmethod
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Image points (n, 2) in px that show s over the image (for overlays)."""
+
+    @abc.abstractmethod
+    def pixel_error(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Per-coordinate error in pixels against the desired image (MAE = mean |.|)."""
+
+    @abc.abstractmethod
+    def pixel_scale(self, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """Pixels per feature unit near the desired pose, per coordinate (weights)."""
+
+
+@dataclass(frozen=True)
+class PointDescriptor(Descriptor):
+    """Features: the ellipse centre (optional) and silhouette points at fixed angles.
+
+    Attributes:
+        with_centroid: Whether the first point is the blob centroid.
+        angles_deg: Image angles of the silhouette points (counter-clockwise, 90 = up).
+    """
+
+    with_centroid: bool = True
+    angles_deg: tuple[float, ...] = ()
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        names = ["c"] if self.with_centroid else []
+        names += [f"p{int(a)}" for a in self.angles_deg]
+        return tuple(f"{n}.{axis}" for n in names for axis in ("u", "v"))
+
+    def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        points = []
+        if self.with_centroid:
+            points.append(ellipse.center[None, :])
+        if self.angles_deg:
+            points.append(ellipse.point_at(np.deg2rad(np.asarray(self.angles_deg))))
+        return np.concatenate(points).ravel()
+
+    def interaction_matrix(
+        self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics
+    ) -> np.ndarray:
+        return point_interaction_matrix(s.reshape(-1, 2), depth, intrinsics)
+
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return np.asarray(s, dtype=float).reshape(-1, 2)
+
+    def pixel_error(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return self.features_from_ellipse(ellipse, intrinsics) - self.desired(intrinsics)
+
+    def pixel_scale(self, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return np.ones(self.size)
+
+
+@dataclass(frozen=True)
+class SphereDescriptor(Descriptor):
+    r"""Exact rank-3 features :math:`s = P_0 / R` (Fomena & Chaumette 2007)."""
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return ("s.x", "s.y", "s.z")
+
+    def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics) / self.sphere_radius
+
+    def interaction_matrix(
+        self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics
+    ) -> np.ndarray:
+        del depth, intrinsics  # L_s depends on s and R only.
+        lmat = np.empty((3, 6))
+        lmat[:, :3] = -np.eye(3) / self.sphere_radius
+        lmat[:, 3:] = skew(np.asarray(s, dtype=float))
+        return lmat
+
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        """The ellipse centre and its four boundary points at 0, 90, 180, 270 deg."""
+        ellipse = sphere_image(np.asarray(s) * self.sphere_radius, self.sphere_radius, intrinsics)
+        ring = ellipse.point_at(np.deg2rad([0.0, 90.0, 180.0, 270.0]))
+        return np.vstack([ellipse.center, ring])
+
+    def pixel_error(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
+        desired = self.desired_ellipse(intrinsics)
+        return np.concatenate([ellipse.center - desired.center, [ellipse.radius - desired.radius]])
+
+    def pixel_scale(self, intrinsics: CameraIntrinsics) -> np.ndarray:
+        r"""Near :math:`s^*`: :math:`\partial u/\partial s_x = fR/Z^*` and, through the
+        apparent radius :math:`r \approx fR/Z`, :math:`|\partial r/\partial s_z| =
+        fR^2/Z^{*2}`."""
+        lateral = intrinsics.f * self.sphere_radius / self.desired_depth
+        depth = lateral * self.sphere_radius / self.desired_depth
+        return np.array([lateral, lateral, depth])
+
+
+def make_descriptor(
+    name: str,
+    sphere_radius: float = SPHERE_RADIUS_M,
+    desired_depth: float = DESIRED_DEPTH_M,
+) -> Descriptor:
+    """A descriptor by name: ``centroid``, ``line``, ``triangle`` or ``sphere``.
+
+    Raises:
+        InvalidDescriptor: For an unknown name or invalid R, Z*.
+    """
+    common = {"sphere_radius": sphere_radius, "desired_depth": desired_depth, "name": name}
+    if name == "centroid":
+        return PointDescriptor(**common, with_centroid=True, angles_deg=())
+    if name == "line":
+        return PointDescriptor(**common, with_centroid=True, angles_deg=(90.0, 270.0))
+    if name == "triangle":
+        return PointDescriptor(**common, with_centroid=False, angles_deg=(90.0, 210.0, 330.0))
+    if name == "sphere":
+        return SphereDescriptor(**common)
+    raise InvalidDescriptor(
+        f"unknown descriptor {name!r} (choose from: {', '.join(DESCRIPTOR_NAMES)})"
+    )
+
+
+DESCRIPTOR_NAMES = ("centroid", "line", "triangle", "sphere")

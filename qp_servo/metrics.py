@@ -1,0 +1,129 @@
+r"""Run metrics, with the same definitions everywhere (design.md section 4).
+
+Per control step :math:`k`:
+
+- ``mae_px``: mean absolute error in pixels over the feature coordinates of the
+  controller's own descriptor (the paper's metric), measured on the rendered image
+  (without the added pixel noise); for ``sphere``, over the ellipse centre (u, v) and
+  its equal-area radius.
+- ``center_error_px``: image distance from the sphere's exact image centre (ground
+  truth) to its desired position, the principal point.
+- ``depth_error_m``: :math:`|Z - Z^*|` of the sphere centre in the optical frame
+  (ground truth).
+
+Over a run: means of those (``*_steady``: over the second half of the run; steps
+where the quantity is undefined are left out), and
+
+- ``jitter_rad_s2``: RMS over the run of :math:`\|\dot q_{cmd,k} - \dot q_{cmd,k-1}\|/T`
+  (the commanded joint acceleration);
+- ``chatter_hz``: sign reversals of each joint's commanded acceleration per second,
+  averaged over joints (changes below 1e-9 rad/s are not counted as a sign);
+- ``settling_time_s``: the first time from which the centre error stays at or below
+  ``SETTLING_THRESHOLD_PX`` for the rest of the run (null if never);
+- ``joint_limit_violations``: steps where the measured q is outside its limits;
+  ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound;
+  ``target_lost_steps``: steps where the law had no usable features;
+- ``step_time_us_median`` / ``_p99``: the law's own computation time per step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .arm import ArmLimits
+from .step_record import StepRecord
+
+SETTLING_THRESHOLD_PX = 2.0
+_SIGN_EPS = 1e-9
+
+
+def _mean(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.mean(values)) if values.size else None
+
+
+class MetricsAccumulator:
+    """Collects per-step quantities during a run and summarises them."""
+
+    def __init__(self, limits: ArmLimits, rate_hz: float) -> None:
+        self.limits = limits
+        self.period = 1.0 / rate_hz
+        self.time: list[float] = []
+        self.mae: list[float] = []
+        self.center: list[float] = []
+        self.depth: list[float] = []
+        self.qdot_cmd: list[np.ndarray] = []
+        self.law_us: list[float] = []
+        self.joint_violation: list[bool] = []
+        self.velocity_violation: list[bool] = []
+        self.lost: list[bool] = []
+        self.solver_failures = 0
+
+    def __call__(self, record: StepRecord) -> None:
+        self.time.append(record.time_s)
+        self.mae.append(record.mae_px)
+        self.center.append(record.center_error_px)
+        self.depth.append(record.depth_error_m)
+        self.qdot_cmd.append(np.array(record.qdot_cmd, dtype=float))
+        self.law_us.append(record.law_time_us)
+        self.joint_violation.append(self.limits.position_violation(record.q))
+        self.velocity_violation.append(self.limits.velocity_violation(record.qdot_cmd))
+        self.lost.append(record.solver_status == "lost")
+        if record.solver_status == "fallback":
+            self.solver_failures += 1
+
+    def series(self) -> dict[str, list[float]]:
+        """Per-step time series (for plots): time_s, mae_px, center_error_px, depth_error_m."""
+        return {
+            "time_s": list(self.time),
+            "mae_px": list(self.mae),
+            "center_error_px": list(self.center),
+            "depth_error_m": list(self.depth),
+        }
+
+    def summary(self) -> dict:
+        """The run's metrics as a JSON-serialisable dict."""
+        n = len(self.time)
+        if n == 0:
+            raise ValueError("no steps recorded")
+        half = n // 2
+        mae, center, depth = (np.array(x, dtype=float) for x in (self.mae, self.center, self.depth))
+        qdot = np.array(self.qdot_cmd)
+        accel = np.diff(qdot, axis=0) / self.period if n > 1 else np.zeros((0, qdot.shape[1]))
+        jitter = float(np.sqrt(np.mean(np.sum(accel**2, axis=1)))) if len(accel) else 0.0
+        duration = n * self.period
+        reversals = []
+        for joint in accel.T:
+            signs = np.sign(joint[np.abs(joint) > _SIGN_EPS])
+            reversals.append(int(np.count_nonzero(signs[1:] != signs[:-1])))
+        chatter = float(np.mean(reversals)) / duration if reversals else 0.0
+        law_us = np.array(self.law_us, dtype=float)
+        return {
+            "steps": n,
+            "mae_px": _mean(mae),
+            "mae_px_steady": _mean(mae[half:]),
+            "center_error_px": _mean(center),
+            "center_error_px_steady": _mean(center[half:]),
+            "depth_error_m": _mean(depth),
+            "depth_error_m_steady": _mean(depth[half:]),
+            "jitter_rad_s2": jitter,
+            "chatter_hz": chatter,
+            "settling_time_s": self._settling_time(center),
+            "joint_limit_violations": int(np.sum(self.joint_violation)),
+            "velocity_limit_violations": int(np.sum(self.velocity_violation)),
+            "target_lost_steps": int(np.sum(self.lost)),
+            "solver_failures": int(self.solver_failures),
+            "step_time_us_median": float(np.median(law_us)),
+            "step_time_us_p99": float(np.percentile(law_us, 99)),
+        }
+
+    def _settling_time(self, center: np.ndarray) -> float | None:
+        outside = ~(center <= SETTLING_THRESHOLD_PX)  # NaN (lost) counts as outside.
+        if outside[-1]:
+            return None
+        last_outside = np.flatnonzero(outside)
+        first_inside = 0 if last_outside.size == 0 else int(last_outside[-1]) + 1
+        value = self.time[first_inside]
+        return None if math.isnan(value) else float(value)

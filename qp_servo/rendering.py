@@ -1,0 +1,162 @@
+"""Offscreen rendering of the eye-in-hand camera.
+
+Rendering is headless by default: importing :mod:`qp_servo` sets ``MUJOCO_GL=egl``
+(unless the user chose a backend already) *before* MuJoCo is imported, because MuJoCo
+picks its OpenGL backend once, at its first import. ``MUJOCO_GL=osmesa`` (software,
+slow) works where no EGL driver is available; ``glfw`` needs a display. If MuJoCo was
+imported before :mod:`qp_servo`, the variable came too late and MuJoCo uses whatever
+it chose then (usually GLFW, which fails without a display).
+
+The tracking scene (``scenes/sphere_tracking.xml``) disables shadows
+(``shadowsize="0"``) and multisampling (``offsamples="0"``) for speed. Without
+multisampling every pixel is either wholly the sphere or wholly the background, so a
+pixel belongs to the sphere's silhouette exactly when its centre does (OpenGL
+rasterisation samples pixel centres), which matches the pixel-centre convention of
+:mod:`qp_servo.camera`.
+"""
+
+from __future__ import annotations
+
+import os
+
+import mujoco
+import numpy as np
+
+from .camera import EYE_CAMERA, CameraIntrinsics
+from .exceptions import RenderingError, SceneError
+
+
+def _backend_in_use() -> str:
+    """Name of the OpenGL backend MuJoCo loaded (egl, osmesa, glfw), or "none"."""
+    try:
+        from mujoco import gl_context
+    except ImportError:  # pragma: no cover - depends on the MuJoCo build.
+        return "none"
+    cls = getattr(gl_context, "GLContext", None)
+    if cls is None:
+        return "none"
+    return str(getattr(cls, "__module__", "unknown")).rsplit(".", 1)[-1]
+
+
+class EyeRenderer:
+    """Renders RGB images from a named camera of a model (by default the eye camera).
+
+    Wraps :class:`mujoco.Renderer`. The image size defaults to the camera's own
+    ``resolution`` in the MJCF (640x480 for ``eye``); the model's offscreen buffer
+    (``model.vis.global_.offwidth``/``offheight``) is enlarged in place if the
+    requested size needs it.
+
+    Use as a context manager, or call :meth:`close` to free the OpenGL context::
+
+        with EyeRenderer(model) as eye:
+            rgb = eye.render(data)
+
+    Args:
+        model: The MuJoCo model.
+        width: Image width in pixels (default: the camera's resolution).
+        height: Image height in pixels (default: the camera's resolution).
+        camera: Name of the camera to render.
+
+    Raises:
+        SceneError: If the camera is not in the model.
+        GeometryError: If the image size is not positive.
+        RenderingError: If MuJoCo cannot create an offscreen OpenGL context.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        width: int | None = None,
+        height: int | None = None,
+        camera: str = EYE_CAMERA,
+    ) -> None:
+        self._renderer: mujoco.Renderer | None = None
+        self.model = model
+        self.camera = camera
+        self._camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if self._camera_id < 0:
+            raise SceneError(f"camera {camera!r} not found in the model")
+        #: Pinhole intrinsics of the rendered images (pixels).
+        self.intrinsics = CameraIntrinsics.from_model(model, camera, width, height)
+        self.width = self.intrinsics.width
+        self.height = self.intrinsics.height
+
+        vis = model.vis.global_
+        vis.offwidth = max(int(vis.offwidth), self.width)
+        vis.offheight = max(int(vis.offheight), self.height)
+        try:
+            self._renderer = mujoco.Renderer(model, height=self.height, width=self.width)
+        except Exception as exc:  # Any failure here means no usable GL context.
+            cause = str(exc).strip().splitlines()
+            detail = f"{type(exc).__name__}: {cause[0]}" if cause else type(exc).__name__
+            gl = os.environ.get("MUJOCO_GL")
+            gl_text = repr(gl) if gl is not None else "unset"
+            raise RenderingError(
+                f"cannot create an offscreen OpenGL context (MUJOCO_GL={gl_text}, "
+                f"backend in use: {_backend_in_use()}; {detail}); set MUJOCO_GL=egl "
+                "or MUJOCO_GL=osmesa before importing mujoco"
+            ) from None
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """Shape ``(height, width, 3)`` of the rendered images."""
+        return (self.height, self.width, 3)
+
+    @property
+    def closed(self) -> bool:
+        return self._renderer is None
+
+    def render(self, data: mujoco.MjData, *, out: np.ndarray | None = None) -> np.ndarray:
+        """Render the camera's view of ``data`` as an RGB image.
+
+        ``data`` must hold the positions of a forward pass (after ``mj_forward``,
+        ``mj_step`` or at least ``mj_kinematics``). Camera and light poses are
+        refreshed from the body poses with ``mj_camlight`` first, so that a ``data``
+        after ``mj_kinematics`` alone renders from the right viewpoint (that call
+        only rewrites ``data.cam_*`` and ``data.light_*``, to the values a forward
+        pass gives).
+
+        Args:
+            data: The simulation state to draw.
+            out: Optional ``(height, width, 3)`` uint8 C-contiguous array to render
+                into, to avoid an allocation per frame.
+
+        Returns:
+            A ``(height, width, 3)`` uint8 RGB array, row 0 at the top of the image.
+            Without ``out`` it is a new array owned by the caller (never reused by a
+            later call); with ``out`` it is ``out`` itself, overwritten.
+        """
+        if self._renderer is None:
+            raise RuntimeError("EyeRenderer.render called after close()")
+        if out is not None and (
+            out.shape != self.shape or out.dtype != np.uint8 or not out.flags.c_contiguous
+        ):
+            raise ValueError(
+                f"out must be a C-contiguous uint8 array of shape {self.shape}, "
+                f"got {out.dtype} {out.shape}"
+            )
+        mujoco.mj_camlight(self.model, data)
+        self._renderer.update_scene(data, camera=self._camera_id)
+        return self._renderer.render(out=out)
+
+    def close(self) -> None:
+        """Free the OpenGL context. Safe to call more than once."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __enter__(self) -> EyeRenderer:
+        return self
+
+    def __exit__(self, exc_type, exc_value, traceback) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # pragma: no cover - interpreter shutdown.
+            pass
+
+    def __repr__(self) -> str:
+        state = "closed" if self.closed else "open"
+        return f"EyeRenderer(camera={self.camera!r}, {self.width}x{self.height}, {state})"

@@ -1,0 +1,266 @@
+"""Scenarios: everything about a run except the controller, read from TOML files.
+
+A scenario file has one top-level key per :class:`Scenario` field; absent keys take
+the field's default and ``name`` defaults to the file's stem::
+
+    description = "The sphere circles in the plane facing the camera."
+    q0 = [0.0, 0.7853981633974483, -3.141592653589793, 0.0, 0.7853981633974483, 0.0]
+    trajectory = "circle:radius=0.15,period=8,plane=yz"
+    duration_s = 20.0
+    rate_hz = 50.0
+
+The shipped scenarios live in ``scenes_dir()/"scenarios"/NAME.toml``
+(:func:`available_scenarios`); :func:`load_scenario` takes such a name or a path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import InvalidScenario, InvalidTrajectory
+from .scenes import scenes_dir
+from .targets import Trajectory, parse_trajectory
+
+#: The nominal joint configuration ``qn`` (rad), the ``qn`` keyframe of ``puma560.xml``.
+QN: tuple[float, float, float, float, float, float] = (
+    0.0,
+    math.pi / 4,
+    -math.pi,
+    0.0,
+    math.pi / 4,
+    0.0,
+)
+
+_FLOAT_FIELDS = ("duration_s", "rate_hz", "pixel_noise_px", "drop_frames", "fovy_deg")
+_INT_FIELDS = ("latency_steps", "seed", "width", "height")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """The conditions of a run. Validated on construction (:class:`InvalidScenario`).
+
+    Attributes:
+        name: Non-empty identifier (the file stem for a loaded scenario).
+        description: One or two sentences for humans.
+        q0: Initial joint angles ``j1..j6`` in rad (6 numbers); default :data:`QN`.
+        trajectory: Spec string of the sphere's trajectory (see :mod:`qp_servo.targets`);
+            checked with :func:`~qp_servo.targets.parse_trajectory`.
+        duration_s: Length of the run in s, > 0.
+        rate_hz: Control (and camera) rate in Hz, > 0.
+        pixel_noise_px: Standard deviation of the noise added to measured image
+            features, in pixels, >= 0.
+        latency_steps: Delay of the measurement in control steps, integer >= 0.
+        drop_frames: Probability in [0, 1) that a camera frame is lost.
+        seed: Non-negative integer seeding the noise, the frame drops and a ``random``
+            trajectory whose spec has no ``seed``.
+        kinematic: If true, the joints follow the commanded velocities exactly
+            (integrated), instead of the simulated velocity servos.
+        width, height: Eye camera image size in pixels, > 0 (the scene's offscreen
+            buffer bounds what can be rendered).
+        fovy_deg: Vertical field of view in degrees, in (0, 180).
+    """
+
+    name: str
+    description: str = ""
+    q0: tuple[float, ...] = QN
+    trajectory: str = "static"
+    duration_s: float = 20.0
+    rate_hz: float = 50.0
+    pixel_noise_px: float = 0.0
+    latency_steps: int = 0
+    drop_frames: float = 0.0
+    seed: int = 0
+    kinematic: bool = False
+    width: int = 640
+    height: int = 480
+    fovy_deg: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name.strip():
+            raise InvalidScenario(f"scenario name must be a non-empty string (got {self.name!r})")
+        try:
+            self._validate()
+        except InvalidScenario as exc:
+            raise InvalidScenario(f"scenario {self.name!r}: {exc}") from None
+
+    def _validate(self) -> None:
+        set_ = object.__setattr__
+        if not isinstance(self.description, str):
+            raise InvalidScenario(f"description must be a string (got {self.description!r})")
+        if not isinstance(self.trajectory, str):
+            raise InvalidScenario(f"trajectory must be a spec string (got {self.trajectory!r})")
+        set_(self, "q0", _as_q0(self.q0))
+        for key in _FLOAT_FIELDS:
+            set_(self, key, _as_float(key, getattr(self, key)))
+        for key in _INT_FIELDS:
+            set_(self, key, _as_int(key, getattr(self, key)))
+        if not isinstance(self.kinematic, bool | np.bool_):
+            raise InvalidScenario(f"kinematic must be true or false (got {self.kinematic!r})")
+        set_(self, "kinematic", bool(self.kinematic))
+
+        for key in ("duration_s", "rate_hz", "width", "height"):
+            if getattr(self, key) <= 0:
+                raise InvalidScenario(f"{key} must be > 0 (got {getattr(self, key)!r})")
+        for key in ("pixel_noise_px", "latency_steps", "seed"):
+            if getattr(self, key) < 0:
+                raise InvalidScenario(f"{key} must be >= 0 (got {getattr(self, key)!r})")
+        if not 0.0 <= self.drop_frames < 1.0:
+            raise InvalidScenario(f"drop_frames must be in [0, 1) (got {self.drop_frames!r})")
+        if not 0.0 < self.fovy_deg < 180.0:
+            raise InvalidScenario(f"fovy_deg must be in (0, 180) (got {self.fovy_deg!r})")
+        try:
+            parse_trajectory(self.trajectory, seed=self.seed)
+        except InvalidTrajectory as exc:
+            raise InvalidScenario(f"bad trajectory: {exc}") from None
+
+    # ------------------------------------------------------------------ derived
+
+    @property
+    def dt(self) -> float:
+        """Control period in s, ``1 / rate_hz``."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps, ``round(duration_s * rate_hz)`` (at least 1)."""
+        return max(1, round(self.duration_s * self.rate_hz))
+
+    def build_trajectory(self) -> Trajectory:
+        """The sphere's trajectory, a ``random`` one seeded with :attr:`seed` by default."""
+        return parse_trajectory(self.trajectory, seed=self.seed)
+
+    # ------------------------------------------------------------------ conversion
+
+    def with_overrides(self, **overrides: Any) -> Scenario:
+        """A copy with some fields replaced; ``None`` values keep the current field.
+
+        Raises:
+            InvalidScenario: Unknown field name or an invalid new value.
+        """
+        unknown = [k for k in overrides if k not in _FIELD_NAMES]
+        if unknown:
+            raise InvalidScenario(
+                f"unknown scenario field {unknown[0]!r} (valid: {', '.join(_FIELD_NAMES)})"
+            )
+        changes = {k: v for k, v in overrides.items() if v is not None}
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields as JSON-serialisable values (``q0`` as a list);
+        ``Scenario.from_dict(s.to_dict()) == s``."""
+        out = dataclasses.asdict(self)
+        out["q0"] = list(self.q0)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], default_name: str | None = None) -> Scenario:
+        """Build a scenario from a mapping of field names (e.g. a parsed TOML file).
+
+        Args:
+            data: Field name -> value; absent fields take their defaults.
+            default_name: The name if ``data`` has none.
+
+        Raises:
+            InvalidScenario: Unknown keys, no name, or invalid values.
+        """
+        if not isinstance(data, Mapping):
+            raise InvalidScenario(f"a scenario must be a table of fields (got {data!r})")
+        unknown = [k for k in data if k not in _FIELD_NAMES]
+        if unknown:
+            raise InvalidScenario(
+                f"unknown scenario key {unknown[0]!r} (valid: {', '.join(_FIELD_NAMES)})"
+            )
+        values = dict(data)
+        if "name" not in values:
+            if default_name is None:
+                raise InvalidScenario("scenario has no name")
+            values["name"] = default_name
+        return cls(**values)
+
+
+_FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Scenario))
+
+
+def scenarios_dir() -> Path:
+    """The folder of the shipped scenario files, ``scenes_dir()/"scenarios"``."""
+    return scenes_dir() / "scenarios"
+
+
+def available_scenarios() -> list[str]:
+    """Names of the shipped scenarios (file stems in :func:`scenarios_dir`), sorted."""
+    folder = scenarios_dir()
+    return sorted(p.stem for p in folder.glob("*.toml")) if folder.is_dir() else []
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name, or a scenario file by path.
+
+    ``name_or_path`` is a path if it is a :class:`~pathlib.Path`, contains ``/`` (or the
+    platform's separator) or ends with ``.toml``; otherwise it names
+    ``scenarios_dir()/NAME.toml``.
+
+    Raises:
+        InvalidScenario: Unknown name (the message lists the available ones), missing,
+            unreadable or malformed file, or invalid contents; one line, naming the file.
+    """
+    text = str(name_or_path)
+    if isinstance(name_or_path, Path) or "/" in text or "\\" in text or text.endswith(".toml"):
+        path = Path(text)
+    else:
+        path = scenarios_dir() / f"{text}.toml"
+        if not path.is_file():
+            names = ", ".join(available_scenarios()) or "none"
+            raise InvalidScenario(f"unknown scenario {text!r} (available: {names})")
+    if not path.is_file():
+        raise InvalidScenario(f"scenario file not found: {path}")
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except OSError as exc:
+        raise InvalidScenario(f"cannot read scenario file {path}: {exc.strerror or exc}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
+        raise InvalidScenario(f"cannot parse scenario file {path}: {first}") from None
+    try:
+        return Scenario.from_dict(data, default_name=path.stem)
+    except InvalidScenario as exc:
+        raise InvalidScenario(f"{path}: {exc}") from None
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
+def _as_float(key: str, value: object) -> float:
+    if not _is_number(value) or not math.isfinite(value):  # type: ignore[arg-type]
+        raise InvalidScenario(f"{key} must be a finite number (got {value!r})")
+    return float(value)  # type: ignore[arg-type]
+
+
+def _as_int(key: str, value: object) -> int:
+    if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
+        raise InvalidScenario(f"{key} must be an integer (got {value!r})")
+    return int(value)
+
+
+def _as_q0(value: object) -> tuple[float, ...]:
+    if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__len__"):
+        raise InvalidScenario(f"q0 must be an array of 6 numbers in rad (got {value!r})")
+    items = list(value)  # type: ignore[call-overload]
+    if len(items) != 6:
+        raise InvalidScenario(f"q0 must have 6 joint angles (got {len(items)})")
+    if not all(_is_number(x) and math.isfinite(x) for x in items):
+        raise InvalidScenario(f"q0 must hold 6 finite numbers in rad (got {items!r})")
+    return tuple(float(x) for x in items)
