@@ -4,20 +4,29 @@ Rendering is headless by default: importing :mod:`qp_servo` sets ``MUJOCO_GL=egl
 (unless the user chose a backend already) *before* MuJoCo is imported, because MuJoCo
 picks its OpenGL backend once, at its first import. ``MUJOCO_GL=osmesa`` (software,
 slow) works where no EGL driver is available; ``glfw`` needs a display. If MuJoCo was
-imported before :mod:`qp_servo`, the variable came too late and MuJoCo uses whatever
-it chose then (usually GLFW, which fails without a display).
+imported before :mod:`qp_servo` (as sorted imports do: ``import mujoco`` comes before
+``import qp_servo``), the variable came too late and MuJoCo chose its default, GLFW,
+which fails without a display. :class:`EyeRenderer` repairs that choice: when MuJoCo
+loaded GLFW but ``MUJOCO_GL`` now names ``egl`` or ``osmesa``, it switches MuJoCo's
+renderer to the named backend, with a :class:`RuntimeWarning`, before creating its
+context. (It cannot retry after a failure instead: once ``mjr_makeContext`` has
+failed, MuJoCo aborts the process on the next attempt.)
 
 The tracking scene (``scenes/sphere_tracking.xml``) disables shadows
 (``shadowsize="0"``) and multisampling (``offsamples="0"``) for speed. Without
 multisampling every pixel is either wholly the sphere or wholly the background, so a
 pixel belongs to the sphere's silhouette exactly when its centre does (OpenGL
 rasterisation samples pixel centres), which matches the pixel-centre convention of
-:mod:`qp_servo.camera`.
+:mod:`qp_servo.camera`. MuJoCo draws a sphere as a mesh (``numslices=28``,
+``numstacks=16`` by default), so its rendered silhouette is a polygon inscribed in the
+exact one: about 0.8 % smaller in area (0.4 % in radius).
 """
 
 from __future__ import annotations
 
+import importlib
 import os
+import warnings
 
 import mujoco
 import numpy as np
@@ -26,16 +35,67 @@ from .camera import EYE_CAMERA, CameraIntrinsics
 from .exceptions import RenderingError, SceneError
 
 
+def _gl_context_module():
+    """MuJoCo's module holding the ``GLContext`` class its Renderer uses, or None."""
+    try:
+        from mujoco.rendering.classic import gl_context
+    except ImportError:  # pragma: no cover - older or other MuJoCo layouts.
+        try:
+            from mujoco import gl_context
+        except ImportError:
+            return None
+    return gl_context
+
+
 def _backend_in_use() -> str:
     """Name of the OpenGL backend MuJoCo loaded (egl, osmesa, glfw), or "none"."""
-    try:
-        from mujoco import gl_context
-    except ImportError:  # pragma: no cover - depends on the MuJoCo build.
-        return "none"
-    cls = getattr(gl_context, "GLContext", None)
+    cls = getattr(_gl_context_module(), "GLContext", None)
     if cls is None:
         return "none"
     return str(getattr(cls, "__module__", "unknown")).rsplit(".", 1)[-1]
+
+
+def _switch_backend(name: str) -> bool:
+    """Make MuJoCo's Renderer create ``name`` (egl or osmesa) contexts from now on."""
+    module = _gl_context_module()
+    if module is None or name not in ("egl", "osmesa"):
+        return False
+    try:
+        backend = importlib.import_module(f"mujoco.{name}")
+    except Exception:  # Missing driver or PyOpenGL already bound to another platform.
+        return False
+    module.GLContext = backend.GLContext
+    return True
+
+
+def _create_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+    """A ``mujoco.Renderer``, first repairing a backend chosen before MUJOCO_GL was set.
+
+    The repair must come first: after a failed ``mjr_makeContext`` MuJoCo cannot
+    create a context any more in the same process (a second try aborts it).
+    """
+    requested = os.environ.get("MUJOCO_GL")
+    loaded = _backend_in_use()
+    if requested in ("egl", "osmesa") and loaded == "glfw":  # GLFW: MuJoCo's default.
+        if _switch_backend(requested):
+            warnings.warn(
+                f"mujoco was imported before MUJOCO_GL={requested} was set and chose "
+                f"{loaded}; switched its renderer to {requested} (import qp_servo before "
+                "mujoco, or set MUJOCO_GL in the environment, to avoid this)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+    try:
+        return mujoco.Renderer(model, height=height, width=width)
+    except Exception as exc:
+        cause = str(exc).strip().splitlines()
+        detail = f"{type(exc).__name__}: {cause[0]}" if cause else type(exc).__name__
+    gl_text = repr(requested) if requested is not None else "unset"
+    raise RenderingError(
+        f"cannot create an offscreen OpenGL context (MUJOCO_GL={gl_text}, backend in "
+        f"use: {_backend_in_use()}; {detail}); set MUJOCO_GL=egl or MUJOCO_GL=osmesa "
+        "before importing mujoco"
+    )
 
 
 class EyeRenderer:
@@ -84,18 +144,7 @@ class EyeRenderer:
         vis = model.vis.global_
         vis.offwidth = max(int(vis.offwidth), self.width)
         vis.offheight = max(int(vis.offheight), self.height)
-        try:
-            self._renderer = mujoco.Renderer(model, height=self.height, width=self.width)
-        except Exception as exc:  # Any failure here means no usable GL context.
-            cause = str(exc).strip().splitlines()
-            detail = f"{type(exc).__name__}: {cause[0]}" if cause else type(exc).__name__
-            gl = os.environ.get("MUJOCO_GL")
-            gl_text = repr(gl) if gl is not None else "unset"
-            raise RenderingError(
-                f"cannot create an offscreen OpenGL context (MUJOCO_GL={gl_text}, "
-                f"backend in use: {_backend_in_use()}; {detail}); set MUJOCO_GL=egl "
-                "or MUJOCO_GL=osmesa before importing mujoco"
-            ) from None
+        self._renderer = _create_renderer(model, self.width, self.height)
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -5,11 +5,12 @@ Pipeline of :func:`detect_sphere`:
 1. **Segmentation** in HSV (OpenCV scale: hue 0..179 is degrees/2, saturation and
    value 0..255). Red wraps around hue 0, so a pixel is red when its hue is in
    ``[0, RED_HUE_LOW_MAX]`` or ``[RED_HUE_HIGH_MIN, 179]``, its saturation is at
-   least :data:`MIN_SATURATION` and its value at least :data:`MIN_VALUE`. Shading
-   scales all three RGB channels of the sphere alike, which changes the value but
-   neither the hue nor the saturation, so the dark limb of the sphere stays red;
-   the grey floor and the robot are unsaturated and the black background has no
-   value. See the constants for the numbers measured on rendered frames.
+   least :data:`MIN_SATURATION` and its value at least :data:`MIN_VALUE`. Diffuse
+   shading scales all three RGB channels of the sphere alike, which changes the
+   value but neither the hue nor the saturation, so the dark limb of the sphere
+   stays red (only white specular highlights desaturate it, a little); the grey
+   floor and the robot are unsaturated and the black background has no value. See
+   the constants for the numbers measured on rendered frames.
 2. **Largest blob**: 8-connected components of the mask
    (``cv2.connectedComponentsWithStats``), computed on the bounding box of the red
    pixels only; the biggest one is kept if it has at least ``min_area_px`` pixels,
@@ -25,8 +26,14 @@ Pipeline of :func:`detect_sphere`:
    - the radius is the equal-area radius :math:`\sqrt{N/\pi}`.
 
    Without multisampling a pixel is the sphere's exactly when its centre is inside
-   the exact silhouette, so these are unbiased estimates of the centre, moments and
-   area of :func:`qp_servo.camera.sphere_image`.
+   the rendered silhouette, so these are unbiased estimates of the centre, moments
+   and area of that silhouette (pixel sums as midpoint-rule integrals). MuJoCo's
+   sphere mesh makes it ~0.8 % smaller in area than the exact
+   :func:`qp_servo.camera.sphere_image`. Measured on ~190 rendered whole views
+   (radius 11-54 px): centre within 0.13 px, radius -0.24..+0.01 px, area
+   -1.9..+0.2 % of the exact image; the centre recovered by
+   :func:`qp_servo.camera.sphere_from_ellipse` within 1.2 % of the distance (depth
+   biased ~+0.4 % by the mesh). About 1 ms per 640x480 frame.
 4. **Truncation**: if the blob touches the image border, its moments describe only
    the visible part. The ellipse is then fitted (``cv2.fitEllipse``, least squares
    on the conic) to the blob's boundary points that are not on the image border, so
@@ -34,7 +41,11 @@ Pipeline of :func:`detect_sphere`:
    boundary points are the midpoints of the pixel edges ("cracks") between a blob
    pixel and a non-blob pixel; each is an unbiased sample of the true boundary
    along its own axis (the true edge crosses that line somewhere between the two
-   pixel centres, ±0.5 px).
+   pixel centres, ±0.5 px). The fit is good while half or more of the silhouette is
+   visible (centre within ~1-2 px) and degrades quickly below a quarter; see
+   :attr:`SphereDetection.visible_fraction`. If the fit fails (fewer than 6 points,
+   a degenerate conic, or an ellipse smaller than the visible blob) the moment
+   ellipse of the visible part is kept.
 """
 
 from __future__ import annotations
@@ -55,8 +66,9 @@ RED_HUE_LOW_MAX = 10
 RED_HUE_HIGH_MIN = 170
 #: Minimum saturation (0..255). Measured on 200 rendered frames (depths 0.4-2 m all
 #: over the image): sphere pixels >= 212 (the white specular highlights of the two
-#: lights lower it, shading does not), floor pixels <= 44. 100 sits in the gap.
-MIN_SATURATION = 100
+#: lights lower it, shading does not), floor pixels <= 44. 128 (0.5) is the middle of
+#: that gap; it also rejects pink (e.g. RGB 200 120 120, saturation 102).
+MIN_SATURATION = 128
 #: Minimum value (0..255). Measured: the darkest (limb) pixels of the sphere >= 76,
 #: i.e. the headlight's ambient alone (0.35 x 0.85 x 255); the black background is 0
 #: and the floor <= 52 (but unsaturated). 30 keeps a factor 2.5 of margin for darker
