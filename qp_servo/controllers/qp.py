@@ -67,6 +67,8 @@ class QPLaw(Controller):
         feedforward: Whether to feed the target's estimated feature motion forward.
         limit_margin: Joint-limit margin m in rad.
         assumed_pixel_noise_px, target_jerk_px: Feed-forward filter tuning.
+        weight_factors: Per-coordinate factors on the feature weights: W is the
+            descriptor's pixel scale times these (default all 1).
         (other arguments as :class:`~qp_servo.controllers.base.Controller`)
     """
 
@@ -84,6 +86,7 @@ class QPLaw(Controller):
         limit_margin: float = 0.05,
         assumed_pixel_noise_px: float = 0.5,
         target_jerk_px: float = 200.0,
+        weight_factors: tuple[float, ...] | None = None,
         **kwargs,
     ) -> None:
         super().__init__(*args, **kwargs)
@@ -108,6 +111,14 @@ class QPLaw(Controller):
         self._visibility_margin = visibility_margin_px
         self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
         self.scale = self.descriptor.pixel_scale(self.intrinsics)
+        factors = np.ones(self.descriptor.size) if weight_factors is None else weight_factors
+        factors = np.asarray(factors, dtype=float)
+        if factors.shape != (self.descriptor.size,) or np.any(factors <= 0.0):
+            raise InvalidController(
+                f"weight_factors must be {self.descriptor.size} positive numbers, "
+                f"got {weight_factors}"
+            )
+        self.weights = self.scale * factors
         joint_velocities = dict(zip(JOINT_NAMES, self.limits.qdot_max, strict=True))
         self.velocity_limit = mink.VelocityLimit(self.model, joint_velocities)
         self.configuration_limit = mink.ConfigurationLimit(
@@ -118,7 +129,7 @@ class QPLaw(Controller):
     def _build(self) -> None:
         """Build the tasks and limits for the control period T."""
         nv = self.model.nv
-        self.feature_task = FeatureTask(self.scale, self.gain, self.period)
+        self.feature_task = FeatureTask(self.weights, self.gain, self.period)
         self.damping_task = mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight))
         self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
         self.tasks = [self.feature_task, self.damping_task, self.smoothness_task]

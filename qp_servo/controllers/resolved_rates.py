@@ -10,9 +10,10 @@ from the feature error. The reading adopted (``reading="design"``):
     \xi = \frac{\xi_5}{\|\xi_5\|} \min\!\big(k_{rr}\, \mathrm{MAE}(e),\ \xi_{max}\big),
     \qquad \dot q = J_c^+ \xi
 
-with :math:`\mathrm{MAE}(e)` the mean absolute feature error (px for the paper's
-point descriptors), :math:`k_{rr}` in (m/s or rad/s) per px and :math:`\xi_{max}` a
-cap on the twist norm. The norm is that of the whole twist (m/s and rad/s mixed, as
+with :math:`\mathrm{MAE}(e)` the mean absolute feature error in pixels (for a
+descriptor whose features are not pixels, e.g. ``sphere``, the error is first
+scaled to pixels by the descriptor's pixel scale), :math:`k_{rr}` in (m/s or rad/s)
+per px and :math:`\xi_{max}` a cap on the twist norm. The norm is that of the whole twist (m/s and rad/s mixed, as
 the paper's formula has it). ``reading="literal"`` takes eq. 6 as printed, i.e. eq. 5
 with gain :math:`k_{rr}`: kept only so the two readings can be compared.
 """
@@ -47,6 +48,7 @@ class ResolvedRatesLaw(Controller):
             raise InvalidController(f"max_twist must be positive, got {max_twist}")
         self.max_twist = float(max_twist)
         self.reading = reading
+        self.pixel_scale = self.descriptor.pixel_scale(self.intrinsics)
 
     def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
         direction = np.linalg.pinv(interaction) @ (-error)
@@ -55,7 +57,8 @@ class ResolvedRatesLaw(Controller):
         norm = float(np.linalg.norm(direction))
         if norm == 0.0:
             return np.zeros(6)
-        magnitude = min(self.gain * float(np.mean(np.abs(error))), self.max_twist)
+        mae_px = float(np.mean(np.abs(self.pixel_scale * error)))
+        magnitude = min(self.gain * mae_px, self.max_twist)
         return direction * (magnitude / norm)
 
     def compute(self, observation: Observation) -> Command:

@@ -1,0 +1,440 @@
+"""The ``qp-servo`` command line: ``list``, ``demo``, ``run`` and ``compare``.
+
+Every user error (unknown name, malformed spec or file, bad number, unwritable path)
+ends with exit code 2 and one line ``qp-servo: error: ...``, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from .exceptions import QpServoError
+
+EXIT_USAGE = 2
+
+
+class UsageError(QpServoError):
+    """A command-line argument is invalid."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2) instead of usage + error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise UsageError(message)
+
+
+def _number(kind: str, minimum: float | None = None, strict: bool = True, maximum=None):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text!r}")
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            op = ">" if strict else ">="
+            raise argparse.ArgumentTypeError(f"{kind} must be {op} {minimum:g}, got {text}")
+        if maximum is not None and value >= maximum:
+            raise argparse.ArgumentTypeError(f"{kind} must be < {maximum:g}, got {text}")
+        return value
+
+    parse.__name__ = kind
+    return parse
+
+
+def _integer(kind: str, minimum: int = 0):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{kind} must be a whole number, got {text!r}"
+            ) from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{kind} must be >= {minimum}, got {text}")
+        return value
+
+    parse.__name__ = kind
+    return parse
+
+
+def _q0(text: str) -> tuple[float, ...]:
+    parts = [p for p in text.replace(" ", "").split(",") if p]
+    if len(parts) != 6:
+        raise argparse.ArgumentTypeError(
+            f"--q0 needs 6 comma-separated joint angles in rad, got {len(parts)}"
+        )
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--q0 values must be numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError("--q0 values must be finite")
+    return values
+
+
+def _writable_file(path: str) -> Path:
+    """Check an output file can be written, before any long work starts."""
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"output path is a directory: {p}")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"output directory does not exist: {parent}")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageError(f"cannot write to {p}")
+    return p
+
+
+def _writable_dir(path: str) -> Path:
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"--out is not a directory: {p}")
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create output directory {p}: {exc.strerror}") from None
+    if not os.access(p, os.W_OK):
+        raise UsageError(f"cannot write to output directory {p}")
+    return p
+
+
+def _add_scenario_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("scenario (flags override the scenario file's fields)")
+    g.add_argument("--scenario", default="circle", help="scenario name or TOML path (circle)")
+    g.add_argument("--trajectory", help="target trajectory NAME[:key=value,...]")
+    g.add_argument("--duration", type=_number("--duration", 0.0), help="simulated seconds")
+    g.add_argument("--rate", type=_number("--rate", 0.0), help="camera/control rate in Hz")
+    g.add_argument("--seed", type=_integer("--seed"), help="random seed (noise, drops)")
+    g.add_argument("--q0", type=_q0, help="start joint angles a,b,c,d,e,f in rad")
+    g.add_argument(
+        "--kinematic",
+        action="store_true",
+        default=None,
+        help="integrate commanded velocities exactly instead of dynamics",
+    )
+    g.add_argument(
+        "--pixel-noise",
+        type=_number("--pixel-noise", 0.0, strict=False),
+        metavar="PX",
+        help="Gaussian noise (std, px) on the detections",
+    )
+    g.add_argument(
+        "--latency-steps",
+        type=_integer("--latency-steps"),
+        metavar="K",
+        help="detections reach the law K control steps late",
+    )
+    g.add_argument(
+        "--drop-frames",
+        type=_number("--drop-frames", 0.0, False, 1.0),
+        metavar="P",
+        help="probability that a frame is lost",
+    )
+    g.add_argument("--width", type=_integer("--width", 16), help="image width px")
+    g.add_argument("--height", type=_integer("--height", 16), help="image height px")
+    g.add_argument("--fovy", type=_number("--fovy", 0.0, maximum=180.0), help="deg")
+
+
+def _add_controller_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("controller overrides")
+    g.add_argument("--descriptor", help="centroid, line, triangle or sphere")
+    g.add_argument(
+        "--gain",
+        type=_number("--gain", 0.0),
+        help="the law's gain (lambda in 1/s; k_rr for resolved rates)",
+    )
+    g.add_argument("--solver", help="QP backend (qp presets): see `qp-servo list`")
+    g.add_argument(
+        "--no-feedforward", action="store_true", help="QP: switch the target feed-forward off"
+    )
+
+
+def _add_recording_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("recording (Rerun); without a sink nothing is recorded")
+    g.add_argument("--rrd", help="save the recording to this .rrd file")
+    g.add_argument("--spawn", action="store_true", help="start a Rerun viewer")
+    g.add_argument("--connect", metavar="URL", help="stream to a running viewer")
+    g.add_argument(
+        "--image-every",
+        type=_integer("--image-every", 1),
+        default=1,
+        metavar="N",
+        help="log the camera image every N steps (1)",
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="qp-servo",
+        description="Image-based visual servoing of a simulated Puma 560 with an "
+        "eye-in-hand camera: the paper's laws and a QP controller.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    sub.add_parser(
+        "list",
+        help="scenes, scenarios, controllers, descriptors, trajectories, QP solvers",
+        description="List what is available.",
+    )
+
+    demo = sub.add_parser(
+        "demo",
+        help="render the eye camera once, detect the sphere, print its features",
+        description="Render, detect, print features.",
+    )
+    demo.add_argument("--descriptor", default=None, help="only this descriptor")
+    demo.add_argument("--save", help="also save the image as PNG here")
+
+    run = sub.add_parser(
+        "run",
+        help="run one controller on a scenario",
+        description="Run one controller on a scenario and print its metrics.",
+    )
+    run.add_argument("--controller", required=True, help="preset name, see `qp-servo list`")
+    _add_controller_flags(run)
+    _add_scenario_flags(run)
+    _add_recording_flags(run)
+    run.add_argument("--metrics-json", help="write the run's metrics to this JSON file")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    cmp_ = sub.add_parser(
+        "compare",
+        help="run several controllers on the same scenario side by side",
+        description="Run controllers on one scenario (in parallel processes), print a "
+        "table, write DIR/metrics.json, DIR/comparison.png and DIR/comparison.rrd.",
+    )
+    cmp_.add_argument(
+        "--controllers",
+        help="comma-separated presets (default: paper-a,paper-b,paper-c,qp,qp-triangle)",
+    )
+    cmp_.add_argument("--out", required=True, help="output directory")
+    cmp_.add_argument("--no-rrd", action="store_true", help="do not write comparison.rrd")
+    cmp_.add_argument("--jobs", type=_integer("--jobs", 1), help="parallel processes")
+    cmp_.add_argument(
+        "--image-every",
+        type=_integer("--image-every", 1),
+        default=1,
+        metavar="N",
+        help="log the camera image every N steps (1)",
+    )
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_controller_flags(cmp_)
+    _add_scenario_flags(cmp_)
+    return parser
+
+
+def _scenario(args):
+    from .scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    return scenario.with_overrides(
+        trajectory=args.trajectory,
+        duration_s=args.duration,
+        rate_hz=args.rate,
+        seed=args.seed,
+        q0=args.q0,
+        kinematic=args.kinematic,
+        pixel_noise_px=args.pixel_noise,
+        latency_steps=args.latency_steps,
+        drop_frames=args.drop_frames,
+        width=args.width,
+        height=args.height,
+        fovy_deg=args.fovy,
+    )
+
+
+def _specs(names: list[str], args):
+    from .compare import ControllerSpec
+    from .controllers.presets import PRESETS, make_factory
+    from .controllers.qp import available_solvers
+    from .features import make_descriptor
+
+    if args.descriptor is not None:
+        make_descriptor(args.descriptor)  # Validate before any work.
+    if args.solver is not None and args.solver not in available_solvers():
+        raise UsageError(
+            f"unknown or uninstalled solver {args.solver!r} "
+            f"(choose from: {', '.join(available_solvers())})"
+        )
+    specs = []
+    for name in names:
+        options = {}
+        if name in PRESETS and PRESETS[name].law == "qp":
+            if args.solver is not None:
+                options["solver"] = args.solver
+            if args.no_feedforward:
+                options["feedforward"] = False
+        spec = ControllerSpec(name, args.descriptor, args.gain, tuple(options.items()))
+        make_factory(spec.name, spec.descriptor, spec.gain, **options)  # Validate.
+        specs.append(spec)
+    return specs
+
+
+def _cmd_list(args) -> int:
+    from .controllers.presets import PRESETS
+    from .controllers.qp import available_solvers
+    from .features import DESCRIPTOR_NAMES
+    from .scenario import available_scenarios
+    from .scenes import available_scenes
+    from .targets import TRAJECTORY_NAMES
+
+    print("scenes:       " + ", ".join(available_scenes()))
+    print("scenarios:    " + ", ".join(available_scenarios()))
+    print("descriptors:  " + ", ".join(DESCRIPTOR_NAMES))
+    print("trajectories: " + ", ".join(TRAJECTORY_NAMES))
+    print("QP solvers:   " + ", ".join(available_solvers()))
+    print("controllers:")
+    for p in PRESETS.values():
+        print(f"  {p.name:15s} {p.law:15s} {p.descriptor:9s} gain {p.gain:g}  {p.description}")
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    import mujoco
+    import numpy as np
+
+    from .arm import QN
+    from .features import DESCRIPTOR_NAMES, make_descriptor
+    from .rendering import EyeRenderer
+    from .scenes import load_model
+    from .vision import detect_sphere
+
+    names = DESCRIPTOR_NAMES if args.descriptor is None else (args.descriptor,)
+    descriptors = [make_descriptor(n) for n in names]
+    save = _writable_file(args.save) if args.save else None
+    model = load_model()
+    data = mujoco.MjData(model)
+    data.qpos[:6] = QN
+    data.mocap_pos[0] += np.array([0.0, -0.08, 0.05])  # Image right and up of centre.
+    mujoco.mj_forward(model, data)
+    with EyeRenderer(model) as renderer:
+        image = renderer.render(data)
+        k = renderer.intrinsics
+    print(f"eye camera {k.width}x{k.height}, f = {k.f:.2f} px, principal point ({k.cx}, {k.cy})")
+    det = detect_sphere(image)
+    if det is None:
+        print("no sphere in view")
+        return 1
+    print(
+        f"sphere: centre ({det.center[0]:.2f}, {det.center[1]:.2f}) px, radius "
+        f"{det.radius:.2f} px, truncated {det.truncated}"
+    )
+    for d in descriptors:
+        s, s_star = d.features(det, k), d.desired(k)
+        print(f"{d.name:9s} s  = {np.array2string(s, precision=3)}")
+        print(f"{'':9s} s* = {np.array2string(s_star, precision=3)}")
+    if save is not None:
+        import cv2
+
+        cv2.imwrite(str(save), image[:, :, ::-1])
+        print(f"image saved to {save}")
+    return 0
+
+
+def _open_sink(args, app_id: str):
+    if not (args.rrd or args.spawn or args.connect):
+        return None
+    from .recording import open_stream
+
+    if args.rrd:
+        _writable_file(args.rrd)
+    return open_stream(app_id, rrd=args.rrd, spawn=args.spawn, connect=args.connect)
+
+
+def _cmd_run(args) -> int:
+    from .compare import print_table, run_controller
+    from .progress import Progress
+
+    scenario = _scenario(args)
+    (spec,) = _specs([args.controller], args)
+    metrics_path = _writable_file(args.metrics_json) if args.metrics_json else None
+    stream = _open_sink(args, "qp_servo")
+    observers_factory = None
+    if stream is not None:
+        from .recording import Recorder, blueprint, close_stream
+
+        def observers_factory(loop):
+            return [
+                Recorder(
+                    stream,
+                    loop.info(spec.name),
+                    loop.model,
+                    loop.arm_bodies,
+                    image_every=args.image_every,
+                )
+            ]
+
+        stream.send_blueprint(blueprint([""]))
+    bar = Progress(1, "steps", enabled=not args.quiet)
+    result = run_controller(
+        spec, scenario, observers_factory, progress=bar, keep_images=stream is not None
+    )
+    bar.close()
+    if stream is not None:
+        close_stream(stream)
+    print_table([result.metrics])
+    if metrics_path is not None:
+        metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
+        print(f"metrics written to {metrics_path}")
+    return 0
+
+
+DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
+
+
+def _cmd_compare(args) -> int:
+    from .compare import compare, print_table
+
+    scenario = _scenario(args)
+    names = (
+        DEFAULT_CONTROLLERS
+        if not args.controllers
+        else [n.strip() for n in args.controllers.split(",") if n.strip()]
+    )
+    if not names:
+        raise UsageError("--controllers names no controller")
+    if len(set(names)) != len(names):
+        raise UsageError("--controllers names a controller twice")
+    specs = _specs(list(names), args)
+    out = _writable_dir(args.out)
+    runs = compare(
+        specs,
+        scenario,
+        out,
+        record=not args.no_rrd,
+        jobs=args.jobs,
+        image_every=args.image_every,
+        show_progress=not args.quiet,
+    )
+    print_table([r.metrics for r in runs])
+    written = ["metrics.json", "comparison.png"] + ([] if args.no_rrd else ["comparison.rrd"])
+    print("wrote " + ", ".join(str(out / w) for w in written))
+    return 0
+
+
+COMMANDS = {"list": _cmd_list, "demo": _cmd_demo, "run": _cmd_run, "compare": _cmd_compare}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``qp-servo``; returns the exit code."""
+    try:
+        args = build_parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except QpServoError as exc:
+        print(f"qp-servo: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("qp-servo: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,242 @@
+"""Running controllers on a scenario, one or several side by side.
+
+:func:`run_controller` runs one preset and returns its metrics (the keys other tools
+read, see :data:`METRIC_KEYS`) and per-step series. :func:`compare` runs several
+presets on the same scenario, in parallel processes where cores allow (each process
+renders with its own OpenGL context), and writes ``metrics.json``,
+``comparison.png`` and, unless disabled, one ``comparison.rrd`` with every
+controller side by side.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+from .controllers.presets import make_factory
+from .progress import Progress
+from .scenario import Scenario
+from .sim import ClosedLoop, RunResult
+
+#: Metric keys of a run's JSON, in order (others read them by these names).
+METRIC_KEYS = (
+    "controller",
+    "descriptor",
+    "law",
+    "trajectory",
+    "seed",
+    "duration_s",
+    "rate_hz",
+    "steps",
+    "mae_px",
+    "mae_px_steady",
+    "center_error_px",
+    "center_error_px_steady",
+    "depth_error_m",
+    "depth_error_m_steady",
+    "jitter_rad_s2",
+    "chatter_hz",
+    "settling_time_s",
+    "joint_limit_violations",
+    "velocity_limit_violations",
+    "target_lost_steps",
+    "solver_failures",
+    "step_time_us_median",
+    "step_time_us_p99",
+    "wall_time_s",
+)
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A preset and its overrides: descriptor, gain and law options."""
+
+    name: str
+    descriptor: str | None = None
+    gain: float | None = None
+    options: tuple[tuple[str, object], ...] = ()
+
+    def factory(self):
+        return make_factory(self.name, self.descriptor, self.gain, **dict(self.options))
+
+
+def run_controller(
+    spec: ControllerSpec,
+    scenario: Scenario,
+    observers_factory: Callable[[ClosedLoop], Sequence] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    keep_images: bool = False,
+) -> RunResult:
+    """Run one controller on a scenario and return metrics (with run metadata) and series.
+
+    Args:
+        spec: The controller.
+        scenario: The scenario.
+        observers_factory: Builds step observers once the loop exists (e.g. a recorder).
+        progress: Called with (step, total).
+        keep_images: Pass images to the observers.
+    """
+    loop = ClosedLoop(scenario, spec.factory())
+    try:
+        observers = list(observers_factory(loop)) if observers_factory else []
+        result = loop.run(observers=observers, keep_images=keep_images, progress=progress)
+        for observer in observers:
+            close = getattr(observer, "close", None)
+            if close is not None:
+                close()
+    finally:
+        loop.close()
+    meta = {
+        "controller": spec.name,
+        "descriptor": loop.controller.descriptor.name,
+        "law": loop.controller.law,
+        "trajectory": scenario.trajectory,
+        "seed": scenario.seed,
+        "duration_s": scenario.duration_s,
+        "rate_hz": scenario.rate_hz,
+        "scenario": scenario.name,
+        "kinematic": scenario.kinematic,
+        "pixel_noise_px": scenario.pixel_noise_px,
+        "latency_steps": scenario.latency_steps,
+        "drop_frames": scenario.drop_frames,
+        "gain": loop.controller.gain,
+    }
+    if hasattr(loop.controller, "solver"):
+        meta["solver"] = loop.controller.solver
+    metrics = meta | result.metrics
+    ordered = {k: metrics[k] for k in METRIC_KEYS} | {
+        k: v for k, v in metrics.items() if k not in METRIC_KEYS
+    }
+    return RunResult(ordered, result.series)
+
+
+def _worker(spec: ControllerSpec, scenario: Scenario, rrd_part: str | None, image_every: int):
+    observers_factory = None
+    if rrd_part is not None:
+        from .recording import Recorder, open_stream
+
+        def observers_factory(loop: ClosedLoop):
+            stream = open_stream("qp_servo", rrd=rrd_part)
+            return [
+                Recorder(
+                    stream,
+                    loop.info(spec.name),
+                    loop.model,
+                    loop.arm_bodies,
+                    prefix=spec.name,
+                    image_every=image_every,
+                )
+            ]
+
+    result = run_controller(spec, scenario, observers_factory, keep_images=rrd_part is not None)
+    return result.metrics, result.series
+
+
+def compare(
+    specs: Sequence[ControllerSpec],
+    scenario: Scenario,
+    out_dir: Path,
+    record: bool = True,
+    jobs: int | None = None,
+    image_every: int = 1,
+    show_progress: bool = True,
+) -> list[RunResult]:
+    """Run controllers on one scenario; write metrics.json, comparison.png, .rrd.
+
+    Returns the runs in the order of ``specs``.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    jobs = max(1, min(len(specs), jobs or os.cpu_count() or 1))
+    parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
+    results: dict[int, RunResult] = {}
+    bar = Progress(len(specs), "controllers", enabled=show_progress)
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+        futures = {
+            pool.submit(_worker, spec, scenario, part, image_every): i
+            for i, (spec, part) in enumerate(zip(specs, parts, strict=True))
+        }
+        for future in as_completed(futures):
+            index = futures[future]
+            metrics, series = future.result()
+            results[index] = RunResult(metrics, series)
+            bar.advance(f"{specs[index].name} done")
+    bar.close()
+    runs = [results[i] for i in range(len(specs))]
+    payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
+    (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
+    plot_comparison(runs, out_dir / "comparison.png", scenario)
+    if record:
+        from .recording import blueprint, merge_recordings
+
+        names = [s.name for s in specs]
+        merge_recordings(
+            [p for p in parts if p], str(out_dir / "comparison.rrd"), "qp_servo", blueprint(names)
+        )
+        for part in parts:
+            if part:
+                Path(part).unlink(missing_ok=True)
+    return runs
+
+
+def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -> None:
+    """MAE over time per controller (the paper's Figure 4), centre and depth error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(3, 1, figsize=(9, 9), sharex=True)
+    panels = (
+        ("mae_px", "MAE of own descriptor (px)"),
+        ("center_error_px", "centre error (px)"),
+        ("depth_error_m", "depth error |Z - Z*| (m)"),
+    )
+    for ax, (key, label) in zip(axes, panels, strict=True):
+        for run in runs:
+            ax.plot(run.series["time_s"], run.series[key], label=run.metrics["controller"], lw=1.2)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_yscale("symlog", linthresh=1.0)
+    axes[1].set_yscale("symlog", linthresh=1.0)
+    axes[0].legend(loc="upper right", ncol=len(runs))
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(f"scenario {scenario.name}: {scenario.trajectory}")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def format_table(runs: Sequence[dict]) -> str:
+    """A markdown table of the main metrics of several runs."""
+    header = (
+        "| controller | MAE px (steady) | centre px (steady) | depth cm (steady) | "
+        "jitter rad/s² | chatter Hz | settle s | joint viol. | vel. viol. | lost | "
+        "QP fail | step µs (median) |"
+    )
+    lines = [header, "|" + "---|" * 12]
+
+    def num(x, fmt):
+        return "—" if x is None else format(x, fmt)
+
+    for m in runs:
+        depth = m["depth_error_m_steady"]
+        lines.append(
+            f"| {m['controller']} | {num(m['mae_px_steady'], '.2f')} | "
+            f"{num(m['center_error_px_steady'], '.2f')} | "
+            f"{num(None if depth is None else depth * 100, '.2f')} | "
+            f"{m['jitter_rad_s2']:.3f} | {m['chatter_hz']:.1f} | "
+            f"{num(m['settling_time_s'], '.2f')} | {m['joint_limit_violations']} | "
+            f"{m['velocity_limit_violations']} | {m['target_lost_steps']} | "
+            f"{m['solver_failures']} | {m['step_time_us_median']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+def print_table(runs: Sequence[dict], file=None) -> None:
+    print(format_table(runs), file=file or sys.stdout)

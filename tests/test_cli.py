@@ -1,0 +1,118 @@
+"""The command line: help on every command, and one-line errors (exit 2) for bad input."""
+
+import json
+
+import pytest
+
+from qp_servo.cli import main
+
+COMMANDS = ["list", "demo", "run", "compare"]
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_on_every_command(command, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main([command, "--help"])
+    assert exit_info.value.code == 0
+    assert "usage: qp-servo" in capsys.readouterr().out
+
+
+BAD = [
+    # (arguments, a fragment of the one-line message)
+    (["run", "--controller", "nope"], "unknown controller 'nope'"),
+    (["run", "--controller", "qp", "--descriptor", "square"], "unknown descriptor"),
+    (["run", "--controller", "qp", "--trajectory", "sqaure"], "unknown trajectory"),
+    (["run", "--controller", "qp", "--trajectory", "circle:radius=-1"], "radius"),
+    (["run", "--controller", "qp", "--trajectory", "circle:radius"], "circle"),
+    (["run", "--controller", "qp", "--scenario", "nothere"], "unknown scenario"),
+    (["run", "--controller", "qp", "--duration", "0"], "--duration must be > 0"),
+    (["run", "--controller", "qp", "--duration", "ten"], "--duration must be a number"),
+    (["run", "--controller", "qp", "--rate", "-5"], "--rate must be > 0"),
+    (["run", "--controller", "qp", "--gain", "0"], "--gain must be > 0"),
+    (["run", "--controller", "qp", "--gain", "nan"], "--gain must be finite"),
+    (["run", "--controller", "qp", "--pixel-noise", "-1"], "--pixel-noise must be >= 0"),
+    (["run", "--controller", "qp", "--drop-frames", "1.5"], "--drop-frames must be < 1"),
+    (["run", "--controller", "qp", "--latency-steps", "x"], "whole number"),
+    (["run", "--controller", "qp", "--q0", "0,1,2"], "6 comma-separated"),
+    (["run", "--controller", "qp", "--q0", "0,1,2,a,4,5"], "must be numbers"),
+    (["run", "--controller", "qp", "--solver", "foo"], "unknown or uninstalled solver"),
+    (["run", "--controller", "qp", "--metrics-json", "/nonexistent/m.json"], "does not exist"),
+    (["compare", "--out", "/proc/forbidden"], "cannot create output directory"),
+    (["compare", "--out", "x", "--controllers", "qp,qp"], "twice"),
+    (["run"], "--controller"),
+    (["frobnicate"], "invalid choice"),
+]
+
+
+@pytest.mark.parametrize(("argv", "fragment"), BAD)
+def test_bad_input_is_one_line_and_exit_2(argv, fragment, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ")
+    assert err.count("\n") == 1, err
+    assert fragment in err
+    assert "Traceback" not in err
+
+
+def test_bad_scenario_file_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("duration_s = = 3\n")
+    assert main(["run", "--controller", "qp", "--scenario", str(bad)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_run_writes_metrics_json(tmp_path, capsys):
+    out = tmp_path / "m.json"
+    code = main(
+        [
+            "run",
+            "--controller",
+            "paper-a",
+            "--scenario",
+            "static",
+            "--duration",
+            "0.4",
+            "--kinematic",
+            "--quiet",
+            "--metrics-json",
+            str(out),
+        ]
+    )
+    assert code == 0
+    metrics = json.loads(out.read_text())
+    for key in (
+        "controller",
+        "descriptor",
+        "law",
+        "trajectory",
+        "seed",
+        "duration_s",
+        "rate_hz",
+        "steps",
+        "mae_px",
+        "mae_px_steady",
+        "center_error_px",
+        "center_error_px_steady",
+        "depth_error_m",
+        "depth_error_m_steady",
+        "jitter_rad_s2",
+        "chatter_hz",
+        "settling_time_s",
+        "joint_limit_violations",
+        "velocity_limit_violations",
+        "target_lost_steps",
+        "step_time_us_median",
+        "step_time_us_p99",
+        "wall_time_s",
+    ):
+        assert key in metrics
+    assert metrics["steps"] == 20 and metrics["controller"] == "paper-a"
+    assert "| paper-a |" in capsys.readouterr().out
+
+
+def test_list_names_solvers_and_presets(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for word in ("daqp", "paper-c", "qp-triangle", "sphere", "circle", "figure8"):
+        assert word in out

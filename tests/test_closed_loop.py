@@ -1,0 +1,119 @@
+"""Closed-loop properties of the laws on rendered images (MuJoCo + OpenCV)."""
+
+import numpy as np
+import pytest
+
+from qp_servo.compare import ControllerSpec, compare, run_controller
+from qp_servo.scenario import load_scenario
+
+STATIC = load_scenario("static").with_overrides(kinematic=True, duration_s=6.0)
+
+
+@pytest.mark.parametrize(
+    ("controller", "descriptor"),
+    [
+        ("paper-a", None),
+        ("paper-b", None),
+        ("resolved_rates", "centroid"),
+        ("resolved_rates", "sphere"),
+        ("pinv", "sphere"),
+        ("qp", None),
+        ("qp-triangle", None),
+    ],
+)
+def test_each_law_converges_on_a_static_target(controller, descriptor):
+    """Kinematic, noise-free: from an initial error of 50+ px to MAE < 0.5 px."""
+    result = run_controller(ControllerSpec(controller, descriptor), STATIC)
+    mae = np.array(result.series["mae_px"])
+    center = np.array(result.series["center_error_px"])
+    assert center[0] > 50.0
+    assert result.metrics["mae_px_steady"] < 0.5
+    assert mae[-1] < 0.5
+    assert result.metrics["target_lost_steps"] == 0
+
+
+def test_paper_c_converges_but_its_tail_is_slow():
+    """Resolved rates + triangle (paper-c) does converge on a static target, but its
+    normalised direction is dominated by the triangle matrix's weak singular vector
+    near the goal, so the tail is slow: after 6 s it is still above 0.5 px (see
+    README), unlike the same law with a well-conditioned descriptor (test above)."""
+    result = run_controller(ControllerSpec("paper-c"), STATIC)
+    mae = np.array(result.series["mae_px"])
+    assert mae[0] > 40.0
+    assert mae[-1] < 0.1 * mae[0]  # It converges...
+    assert mae[-1] > 0.5  # ...but slowly: the finding the README reports.
+    assert np.all(np.diff(mae[::25]) < 0.5)  # No divergence along the way.
+
+
+def test_paper_laws_are_not_clipped_and_violations_are_counted():
+    """A high gain on a far target makes eq. 5 command more than the arm's bounds:
+    the command is passed as is and the steps are counted."""
+    scenario = STATIC.with_overrides(duration_s=1.0)
+    result = run_controller(ControllerSpec("paper-b", gain=40.0), scenario)
+    assert result.metrics["velocity_limit_violations"] > 0
+    qp = run_controller(ControllerSpec("qp", gain=40.0), scenario)
+    assert qp.metrics["velocity_limit_violations"] == 0
+
+
+@pytest.mark.parametrize("kinematic", [True, False])
+def test_runs_are_deterministic_for_a_seed(kinematic):
+    scenario = load_scenario("circle").with_overrides(
+        duration_s=1.5, kinematic=kinematic, pixel_noise_px=0.5, drop_frames=0.1, seed=7
+    )
+    timing = {"step_time_us_median", "step_time_us_p99", "wall_time_s"}
+    runs = [run_controller(ControllerSpec("qp"), scenario).metrics for _ in range(2)]
+    for key in runs[0]:
+        if key not in timing:
+            assert runs[0][key] == runs[1][key], key
+    other = run_controller(ControllerSpec("qp"), scenario.with_overrides(seed=8)).metrics
+    assert other["center_error_px"] != runs[0]["center_error_px"]
+
+
+@pytest.fixture(scope="module")
+def figure4(tmp_path_factory):
+    """The paper's three iterations on the reference scenario (shortened to 12 s)."""
+    out = tmp_path_factory.mktemp("figure4")
+    scenario = load_scenario("circle").with_overrides(duration_s=12.0)
+    specs = [ControllerSpec(n) for n in ("paper-a", "paper-b", "paper-c")]
+    runs = compare(specs, scenario, out, record=False, show_progress=False)
+    return out, {r.metrics["controller"]: r for r in runs}
+
+
+def test_figure4_a_centroid_only_lets_the_depth_drift(figure4):
+    """Claim (a): with the centroid only, the distance to the sphere drifts."""
+    _, runs = figure4
+    a, b = runs["paper-a"], runs["paper-b"]
+    depth = np.array(a.series["depth_error_m"])
+    half = len(depth) // 2
+    assert depth[half:].mean() > 1.5 * depth[:half].mean()  # It grows over the run.
+    assert a.metrics["depth_error_m_steady"] > 5 * b.metrics["depth_error_m_steady"]
+
+
+def test_figure4_b_line_holds_depth_but_lags(figure4):
+    """Claim (b): more consistent (depth held), still a large image error."""
+    _, runs = figure4
+    b = runs["paper-b"]
+    assert b.metrics["depth_error_m_steady"] < 0.01
+    assert b.metrics["center_error_px_steady"] > 10.0
+
+
+def test_figure4_c_resolved_rates_is_the_most_jittery(figure4):
+    """Claim (c), jitter part: paper-c's commanded acceleration is the largest. (Its
+    'fastest convergence' does not hold here: see the README.)"""
+    _, runs = figure4
+    c = runs["paper-c"].metrics["jitter_rad_s2"]
+    assert c > 5 * runs["paper-a"].metrics["jitter_rad_s2"]
+    assert c > 5 * runs["paper-b"].metrics["jitter_rad_s2"]
+
+
+def test_compare_writes_metrics_and_plot(figure4):
+    import json
+
+    out, runs = figure4
+    payload = json.loads((out / "metrics.json").read_text())
+    assert payload["scenario"]["name"] == "circle"
+    assert [r["controller"] for r in payload["runs"]] == ["paper-a", "paper-b", "paper-c"]
+    for run in payload["runs"]:
+        assert run["steps"] == 600
+        assert run["mae_px"] == runs[run["controller"]].metrics["mae_px"]
+    assert (out / "comparison.png").stat().st_size > 10_000
