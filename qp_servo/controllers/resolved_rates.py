@@ -14,8 +14,9 @@ with :math:`\mathrm{MAE}(e)` the mean absolute feature error in pixels (for a
 descriptor whose features are not pixels, e.g. ``sphere``, the error is first
 scaled to pixels by the descriptor's pixel scale), :math:`k_{rr}` in (m/s or rad/s)
 per px and :math:`\xi_{max}` a cap on the twist norm. The norm is that of the whole
-twist (m/s and rad/s mixed, as the paper's formula has it). ``reading="literal"`` takes eq. 6 as printed, i.e. eq. 5
-with gain :math:`k_{rr}`: kept only so the two readings can be compared.
+twist (m/s and rad/s mixed, as the paper's formula has it). ``reading="literal"``
+takes eq. 6 as printed, i.e. eq. 5 with gain :math:`k_{rr}`: kept only so the two
+readings can be compared.
 """
 
 from __future__ import annotations
