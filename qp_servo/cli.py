@@ -359,7 +359,7 @@ def _cmd_run(args) -> int:
     stream = _open_sink(args, "qp_servo")
     observers_factory = None
     if stream is not None:
-        from .recording import Recorder, blueprint, close_stream
+        from .recording import Recorder, close_stream
 
         def observers_factory(loop):
             return [
@@ -372,7 +372,6 @@ def _cmd_run(args) -> int:
                 )
             ]
 
-        stream.send_blueprint(blueprint([""]))
     bar = Progress(1, "steps", enabled=not args.quiet)
     result = run_controller(
         spec, scenario, observers_factory, progress=bar, keep_images=stream is not None

@@ -48,11 +48,25 @@ class FeatureTask(mink.Task):
         self.site = site
         self.state: FeatureState | None = None
         self.feedforward = np.zeros(len(self.cost))
+        self.task_jacobian: np.ndarray | None = None
 
-    def set_features(self, state: FeatureState, feedforward: np.ndarray | None = None) -> None:
-        """This step's features; ``feedforward`` is :math:`\\dot e_{target}` (units/s)."""
+    def set_features(
+        self,
+        state: FeatureState,
+        feedforward: np.ndarray | None = None,
+        task_jacobian: np.ndarray | None = None,
+    ) -> None:
+        """This step's features.
+
+        Args:
+            state: Features, error and interaction matrix.
+            feedforward: :math:`\\dot e_{target}` in feature units/s (None: zero).
+            task_jacobian: :math:`L J_c(q)` if the caller has it already (otherwise it
+                is computed from the configuration).
+        """
         self.state = state
         self.feedforward = np.zeros(len(state.error)) if feedforward is None else feedforward
+        self.task_jacobian = task_jacobian
 
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         r"""The per-step error :math:`T(\lambda e + \dot e_{target})` (feature units)."""
@@ -62,6 +76,8 @@ class FeatureTask(mink.Task):
     def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:
         r""":math:`L J_c(q)`, (k x nv)."""
         assert self.state is not None, "set_features() first"
+        if self.task_jacobian is not None:
+            return self.task_jacobian
         return self.state.interaction @ configuration.get_frame_jacobian(self.site, "site")
 
     def compute_qp_residual(self, configuration: mink.Configuration):

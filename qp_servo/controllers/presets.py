@@ -11,14 +11,15 @@ Gains (lambda in 1/s, or k_rr for resolved rates) are the defaults of each prese
   command with lambda ~ 2 (a lateral image error of 1 px at Z = 0.8 m, f = 416 px,
   needs 1.9 mm of camera motion; lambda * 1.9e-3 ~ 0.004).
 - ``qp``: lambda = 4 /s with the target feed-forward (the feed-forward removes the
-  lag, so the gain only sets how fast errors decay); smoothness weight 300 and the
-  depth coordinate weighted 4x its pixel scale. Chosen from a sweep on the reference
-  circle with and without 0.5 px noise (README, "Choosing the QP's weights"): more
-  smoothness cuts noise-driven jitter, but with plain pixel weights it lets the
-  depth (weakly weighted: 1.6 px per unit of s_z against 26 for s_x) lag by over
-  1 cm; weighting depth 4x restores it.
+  lag, so the gain only sets how fast errors decay); the law's default smoothness
+  (200) and damping (60), and the depth coordinate weighted 4x its pixel scale.
+  Chosen from sweeps on the reference circle with and without 0.5 px noise and on a
+  0.5 m jump (README, "Choosing the QP's weights"): smoothness cuts noise-driven
+  jitter; the damping must stay within a few times the smoothness or null-space
+  velocity outlives every transient and the arm drifts; with plain pixel weights the
+  depth (1.6 px per unit of s_z against 26 for s_x) lags by about 1 cm, 4x fixes it.
 - ``qp-triangle``: the paper's triangle descriptor with the same gain as paper-a/b
-  (2 /s) and the same smoothness as ``qp``, no feed-forward: it isolates what the
+  (2 /s) and the law's default weights, no feed-forward: it isolates what the
   optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
 """
 
@@ -69,7 +70,7 @@ PRESETS: dict[str, Preset] = {
             "sphere",
             4.0,
             "QP (mink + qpsolvers): exact sphere features, limits, feed-forward",
-            (("smoothness", 300.0), ("weight_factors", (1.0, 1.0, 4.0))),
+            (("weight_factors", (1.0, 1.0, 4.0)),),
         ),
         Preset(
             "qp-triangle",
@@ -77,7 +78,7 @@ PRESETS: dict[str, Preset] = {
             "triangle",
             2.0,
             "QP with the paper's triangle descriptor, no feed-forward",
-            (("feedforward", False), ("smoothness", 300.0)),
+            (("feedforward", False),),
         ),
         Preset("pinv", "pinv", "sphere", 2.0, "eq. 5 with any descriptor (default sphere)"),
         Preset(

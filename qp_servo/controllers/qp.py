@@ -61,7 +61,7 @@ class QPLaw(Controller):
         gain: :math:`\\lambda` in 1/s.
         solver: A qpsolvers backend name or ``osqp-persistent``.
         damping: :math:`\\sqrt{\\mu}` in px per rad of step displacement.
-        smoothness: :math:`\\sqrt{\\rho}`, same units.
+        smoothness: :math:`\\sqrt{\\rho}` on the joint-velocity change, same units.
         acceleration_limit: a_max per joint in rad/s^2 (None: no limit).
         visibility_margin_px: Image margin kept around the silhouette (None: off).
         feedforward: Whether to feed the target's estimated feature motion forward.
@@ -78,8 +78,8 @@ class QPLaw(Controller):
         self,
         *args,
         solver: str = "daqp",
-        damping: float = 1.0,
-        smoothness: float = 20.0,
+        damping: float = 60.0,
+        smoothness: float = 200.0,
         acceleration_limit: float | np.ndarray | None = 20.0,
         visibility_margin_px: float | None = 20.0,
         feedforward: bool = True,
@@ -95,7 +95,7 @@ class QPLaw(Controller):
                 f"unknown or uninstalled solver {solver!r} "
                 f"(choose from: {', '.join(available_solvers())})"
             )
-        if damping < 0.0 or smoothness < 0.0:
+        if min(damping, smoothness) < 0.0:
             raise InvalidController("damping and smoothness weights must be >= 0")
         self.solver = solver
         self.configuration = mink.Configuration(self.model)
@@ -187,9 +187,11 @@ class QPLaw(Controller):
         hi = self.limits.q_max - self.limit_margin
         self.configuration.update(np.clip(q, lo, hi))
         camera_jacobian = self.configuration.get_frame_jacobian(self.feature_task.site, "site")
-        feature_rate = state.interaction @ camera_jacobian
-        feedforward = self.filter.update(state.error, feature_rate, q)
-        self.feature_task.set_features(state, feedforward if self.use_feedforward else None)
+        task_jacobian = state.interaction @ camera_jacobian  # L J_c, once per step.
+        feedforward = self.filter.update(state.error, task_jacobian, q)
+        self.feature_task.set_features(
+            state, feedforward if self.use_feedforward else None, task_jacobian
+        )
         self.smoothness_task.previous = self.previous
         if self.acceleration_limit is not None:
             self.acceleration_limit.previous = self.previous

@@ -1,8 +1,15 @@
-r"""A cost on the change of joint velocity between control steps.
+r"""A cost on the change of joint velocity between control steps (the paper's jitter).
 
 Residual :math:`\sqrt{\rho}\,(\Delta q - T \dot q_{prev})`, i.e.
 :math:`\rho T^2 \|\dot q - \dot q_{prev}\|^2`: it penalises commanded joint
-acceleration, the paper's jitter, without forbidding it.
+acceleration without forbidding it, and filters pixel noise and feed-forward noise
+out of the command.
+
+It also keeps velocity alive in the feature task's null space: with the damping task
+(weight :math:`\sqrt{\mu}`) alone acting there, a null-space velocity decays per step
+by :math:`\rho/(\rho + \mu)`, i.e. with a time constant
+:math:`\tau \approx T\rho/\mu`. The QP law's defaults keep :math:`\tau` near 0.2 s;
+with :math:`\rho \gg \mu` the arm drifts through its null space after any transient.
 """
 
 from __future__ import annotations
@@ -16,7 +23,7 @@ class SmoothnessTask(mink.Task):
 
     Args:
         nv: Number of joints.
-        weight: :math:`\\sqrt{\\rho}` (same units as the feature task's pixels per rad).
+        weight: :math:`\\sqrt{\\rho}` in px per rad of step displacement.
         period: Control period T in s.
     """
 
