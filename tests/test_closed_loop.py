@@ -117,3 +117,49 @@ def test_compare_writes_metrics_and_plot(figure4):
         assert run["steps"] == 600
         assert run["mae_px"] == runs[run["controller"]].metrics["mae_px"]
     assert (out / "comparison.png").stat().st_size > 10_000
+
+
+def _no_violations(metrics):
+    return metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
+
+
+@pytest.fixture(scope="module")
+def limit_scenarios(tmp_path_factory):
+    runs = {}
+    for scenario, names in (("joint_limit", ("pinv", "qp")), ("visibility", ("paper-c", "qp"))):
+        out = tmp_path_factory.mktemp(scenario)
+        results = compare(
+            [ControllerSpec(n) for n in names],
+            load_scenario(scenario),
+            out,
+            record=False,
+            show_progress=False,
+        )
+        runs[scenario] = {r.metrics["controller"]: r.metrics for r in results}
+    return runs
+
+
+def test_joint_limit_scenario_pinv_crosses_and_qp_does_not(limit_scenarios):
+    runs = limit_scenarios["joint_limit"]
+    assert runs["pinv"]["joint_limit_violations"] > 0
+    assert _no_violations(runs["qp"])
+    assert runs["qp"]["target_lost_steps"] == 0  # The sphere stays in view.
+    assert runs["qp"]["center_error_px_steady"] < 2.0
+
+
+def test_visibility_scenario_paper_c_loses_the_sphere_and_qp_keeps_it(limit_scenarios):
+    runs = limit_scenarios["visibility"]
+    assert runs["paper-c"]["target_lost_steps"] > 0
+    assert runs["qp"]["target_lost_steps"] == 0
+    assert _no_violations(runs["qp"])
+
+
+def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
+    for controller in ("qp", "qp-triangle"):
+        for scenario in ("static", "circle"):
+            base = STATIC if scenario == "static" else load_scenario("circle")
+            metrics = run_controller(
+                ControllerSpec(controller), base.with_overrides(duration_s=4.0, pixel_noise_px=1.0)
+            ).metrics
+            assert _no_violations(metrics), (controller, scenario)
+            assert metrics["solver_failures"] == 0

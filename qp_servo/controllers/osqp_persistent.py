@@ -60,7 +60,7 @@ class PersistentOSQP:
             self._shape = (n, m)
         else:
             self._solver.update(Px=px, q=np.asarray(problem.q, float), Ax=ax, l=lower, u=h)
-        result = self._solver.solve()
+        result = self._solver.solve(raise_error=False)  # A failure is a status, not a raise.
         if result.info.status_val not in (1, 2):  # solved, solved inaccurate.
             return None
         return np.asarray(result.x, dtype=float)

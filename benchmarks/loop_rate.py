@@ -1,0 +1,414 @@
+"""Per-stage time of the closed loop at 640x480, steps per second, real-time factor.
+
+One episode per mode (``dynamic``: velocity servos and 2 ms physics substeps;
+``kinematic``: exact integration of the command) of a controller preset (default
+``qp``) on the reference scenario ``circle``. :class:`qp_servo.sim.ClosedLoop` runs
+unchanged; its stages are timed by wrapping, for the run only:
+
+- ``physics``: ``ClosedLoop._advance`` (the ``mj_step`` substeps, or the integration);
+- ``render``: ``EyeRenderer.render`` (``mj_camlight``, scene update, GL render, read-back);
+- ``detect``: ``detect_sphere`` as called by the loop (OpenCV segmentation, moments);
+- ``features``: the law's ``feature_state`` (depth, features, interaction matrix);
+- ``law``: the rest of the law's ``compute()`` (Jacobian, filter, QP assembly and solve);
+- ``recording``: a :class:`qp_servo.recording.Recorder` observer writing a temporary
+  ``.rrd`` (n/a if that module is not importable; Rerun encodes and writes on its own
+  thread, so the time measured is what the loop waits for; the final flush is
+  ``recording_flush_s``);
+- ``other``: the rest of the step (ground truth, step record, metrics, forward
+  kinematics before rendering).
+
+The first step (GL and solver warm-up) is left out of the statistics. Steps per
+second and the real-time factor (simulated s per wall s) are over the remaining steps.
+
+Usage::
+
+    python benchmarks/loop_rate.py                  # 20 s episodes, both modes
+    python benchmarks/loop_rate.py --quick          # 2 s episodes (< 1 minute)
+    python benchmarks/loop_rate.py --mode kinematic --no-recording --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+import qp_servo.sim as sim
+from qp_servo.controllers.presets import make_factory
+from qp_servo.scenario import load_scenario
+
+STAGES = ("physics", "render", "detect", "features", "law", "recording", "other")
+MODES = ("dynamic", "kinematic")
+PACKAGES = ("numpy", "mujoco", "mink", "qpsolvers", "daqp", "opencv-python-headless", "rerun-sdk")
+
+
+def gl_renderer() -> str | None:
+    """The OpenGL renderer MuJoCo renders with (e.g. llvmpipe: software), if known."""
+    try:
+        from mujoco import gl_context
+        from OpenGL import GL
+
+        ctx = gl_context.GLContext(16, 16)
+        try:
+            ctx.make_current()
+            renderer = GL.glGetString(GL.GL_RENDERER)
+            version = GL.glGetString(GL.GL_VERSION)
+        finally:
+            ctx.free()
+        return f"{renderer.decode()} / {version.decode()}"
+    except Exception:
+        return None
+
+
+def machine_info() -> dict:
+    """CPU, OS, Python, package versions, OpenGL backend and load average."""
+    cpu = platform.processor() or "unknown"
+    with contextlib.suppress(OSError):
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    versions = {}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = None
+    return {
+        "cpu": cpu,
+        "logical_cpus": os.cpu_count(),
+        "platform": platform.platform(),
+        "python": sys.version.split()[0],
+        "mujoco_gl": os.environ.get("MUJOCO_GL"),
+        "gl_renderer": gl_renderer(),
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
+        "versions": versions,
+        "code": code_state(),
+    }
+
+
+def code_state() -> dict:
+    """The git commit measured and the files of ``qp_servo/`` modified since."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+    def git(*args: str) -> str | None:
+        try:
+            out = subprocess.run(
+                ["git", *args], cwd=root, capture_output=True, text=True, timeout=10
+            )
+        except (OSError, subprocess.SubprocessError):
+            return None
+        return out.stdout if out.returncode == 0 else None
+
+    status = git("status", "--porcelain", "--", "qp_servo", "scenes")
+    commit = git("rev-parse", "HEAD")
+    return {
+        "commit": None if commit is None else commit.strip(),
+        "modified": None if status is None else [line[3:] for line in status.splitlines()],
+    }
+
+
+class StageClock:
+    """Per-step accumulators of the stage times (s); a step ends with the physics."""
+
+    def __init__(self) -> None:
+        self.current = dict.fromkeys(STAGES, 0.0)
+        self.steps: list[dict[str, float]] = []
+        self.totals: list[float] = []
+        self.step_start = time.perf_counter()
+
+    def add(self, stage: str, seconds: float) -> None:
+        self.current[stage] += seconds
+
+    def end_step(self) -> None:
+        now = time.perf_counter()
+        total = now - self.step_start
+        timed = sum(v for k, v in self.current.items() if k != "other")
+        self.current["other"] = max(total - timed, 0.0)
+        self.steps.append(self.current)
+        self.totals.append(total)
+        self.current = dict.fromkeys(STAGES, 0.0)
+        self.step_start = now
+
+
+def _timed(clock: StageClock, stage: str, fn):
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            clock.add(stage, time.perf_counter() - t0)
+
+    return wrapper
+
+
+def open_recorder(loop, controller: str, rrd: Path):
+    """(stream, recorder, None) or (None, None, reason) if recording is unavailable."""
+    try:
+        from qp_servo import recording
+    except Exception as exc:  # Not written yet, or broken: report n/a.
+        return None, None, f"qp_servo.recording not importable: {type(exc).__name__}: {exc}"
+    if not hasattr(recording, "open_stream") or not hasattr(recording, "Recorder"):
+        return None, None, "qp_servo.recording has no open_stream/Recorder"
+    try:
+        stream = recording.open_stream("qp_servo_loop_rate", rrd=rrd)
+        recorder = recording.Recorder(
+            stream, loop.info(controller), loop.model, loop.arm_bodies, prefix=""
+        )
+    except Exception as exc:
+        return None, None, f"cannot open a recorder: {type(exc).__name__}: {exc}"
+    if not callable(recorder):
+        return None, None, "Recorder is not callable as a loop observer"
+    return stream, recorder, None
+
+
+def close_recorder(stream) -> str | None:
+    """Flush and close the stream; an error message or None."""
+    try:
+        from qp_servo import recording
+
+        closer = getattr(recording, "close_stream", None)
+        if closer is not None:
+            closer(stream)
+        else:
+            stream.flush()
+            stream.disconnect()
+    except Exception as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
+def _stats(values_s: np.ndarray, total_s: float) -> dict:
+    us = values_s * 1e6
+    return {
+        "median_us": float(np.median(us)),
+        "mean_us": float(np.mean(us)),
+        "p99_us": float(np.percentile(us, 99)),
+        "share": float(np.sum(values_s) / total_s) if total_s > 0 else 0.0,
+    }
+
+
+def run_mode(
+    mode: str, controller: str, duration_s: float | None, width: int, height: int, record: bool
+) -> dict:
+    """One timed episode."""
+    scenario = load_scenario("circle").with_overrides(
+        duration_s=duration_s, kinematic=(mode == "kinematic"), width=width, height=height
+    )
+    loop = sim.ClosedLoop(scenario, make_factory(controller))
+    clock = StageClock()
+    law = loop.controller
+
+    loop.renderer.render = _timed(clock, "render", loop.renderer.render)
+    law_feature_state = law.feature_state
+    law_compute = law.compute
+    advance = loop._advance
+
+    def feature_state(detection):
+        t0 = time.perf_counter()
+        try:
+            return law_feature_state(detection)
+        finally:
+            clock.add("features", time.perf_counter() - t0)
+
+    def compute(observation):
+        t0 = time.perf_counter()
+        features_before = clock.current["features"]
+        try:
+            return law_compute(observation)
+        finally:
+            inner = clock.current["features"] - features_before
+            clock.add("law", time.perf_counter() - t0 - inner)
+
+    def advance_and_end(qdot_cmd, t):
+        t0 = time.perf_counter()
+        try:
+            return advance(qdot_cmd, t)
+        finally:
+            clock.add("physics", time.perf_counter() - t0)
+            clock.end_step()
+
+    law.feature_state = feature_state
+    law.compute = compute
+    loop._advance = advance_and_end
+
+    observers = []
+    recording = {"enabled": False, "detail": "disabled (--no-recording)"}
+    stream = None
+    with contextlib.ExitStack() as stack:
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="loop_rate_")))
+        rrd = tmp / "loop_rate.rrd"
+        if record:
+            stream, recorder, reason = open_recorder(loop, controller, rrd)
+            if recorder is None:
+                recording = {"enabled": False, "detail": reason}
+            else:
+                recording = {"enabled": True, "detail": "qp_servo.recording.Recorder to a .rrd"}
+                observers.append(_timed(clock, "recording", recorder))
+        original_detect = sim.detect_sphere
+        sim.detect_sphere = _timed(clock, "detect", original_detect)
+        try:
+            clock.step_start = time.perf_counter()
+            result = loop.run(observers=observers, keep_images=bool(observers))
+        finally:
+            sim.detect_sphere = original_detect
+            loop.close()
+        if stream is not None:
+            t0 = time.perf_counter()
+            error = close_recorder(stream)
+            recording["flush_s"] = time.perf_counter() - t0
+            recording["rrd_bytes"] = rrd.stat().st_size if rrd.exists() else None
+            if error is not None:
+                recording["detail"] += f"; close failed: {error}"
+
+    steps = clock.steps[1:] or clock.steps  # Step 0 holds the warm-up.
+    totals = np.array(clock.totals[1:] or clock.totals)
+    wall = float(np.sum(totals))
+    stages = {}
+    for stage in STAGES:
+        values = np.array([s[stage] for s in steps])
+        if stage == "recording" and not recording["enabled"]:
+            stages[stage] = None
+        else:
+            stages[stage] = _stats(values, wall)
+    sim_s = len(steps) * loop.period
+    recording_s = float(sum(s["recording"] for s in steps))
+    no_rec_wall = wall - recording_s
+    return {
+        "steps": len(steps),
+        "substeps": loop.substeps if mode == "dynamic" else 0,
+        "period_s": loop.period,
+        "sim_s": sim_s,
+        "wall_s": wall,
+        "step_us_median": float(np.median(totals) * 1e6),
+        "steps_per_s": len(steps) / wall,
+        "real_time_factor": sim_s / wall,
+        "steps_per_s_no_recording": len(steps) / no_rec_wall,
+        "real_time_factor_no_recording": sim_s / no_rec_wall,
+        "stages": stages,
+        "recording": recording,
+        "solver_failures": result.metrics.get("solver_failures"),
+        "target_lost_steps": result.metrics.get("target_lost_steps"),
+    }
+
+
+def _fmt(x, digits: int = 1) -> str:
+    if x is None or not isinstance(x, int | float) or not math.isfinite(x):
+        return "n/a"
+    return f"{x:.{digits}f}"
+
+
+def _code(machine: dict) -> str:
+    code = machine.get("code") or {}
+    commit = (code.get("commit") or "unknown")[:10]
+    modified = code.get("modified")
+    return commit if not modified else f"{commit} + modified {', '.join(modified)}"
+
+
+def markdown(report: dict) -> str:
+    m = report["machine"]
+    modes = report["modes"]
+    w, h = report["resolution"]
+    load = m.get("load_average")
+    lines = [
+        f"Closed-loop stage times: preset `{report['controller']}`, scenario "
+        f"`{report['scenario']}`, {w}x{h}, MUJOCO_GL={m['mujoco_gl']} "
+        f"({m.get('gl_renderer') or 'renderer unknown'}).",
+        f"Machine: {m['cpu']} ({m['logical_cpus']} CPUs), Python {m['python']}, "
+        f"load average {' '.join(f'{x:.2f}' for x in load) if load else 'n/a'}; "
+        f"code {_code(m)}.",
+        "",
+        "| stage | "
+        + " | ".join(f"{mode} median (µs) | {mode} mean (µs) | share" for mode in modes)
+        + " |",
+        "|---|" + "---:|---:|---:|" * len(modes),
+    ]
+    for stage in STAGES:
+        cells = []
+        for mode in modes:
+            s = modes[mode]["stages"][stage]
+            if s is None:
+                cells += ["n/a", "n/a", "n/a"]
+            else:
+                cells += [_fmt(s["median_us"]), _fmt(s["mean_us"]), f"{100 * s['share']:.1f} %"]
+        lines.append(f"| {stage} | " + " | ".join(cells) + " |")
+    lines.append(
+        "| **step** | "
+        + " | ".join(
+            f"{_fmt(modes[mode]['step_us_median'])} | "
+            f"{_fmt(1e6 * modes[mode]['wall_s'] / modes[mode]['steps'])} | 100 %"
+            for mode in modes
+        )
+        + " |"
+    )
+    lines += ["", "| mode | steps | steps/s | real-time factor | without recording | recording |"]
+    lines.append("|---|---:|---:|---:|---:|---|")
+    for mode, r in modes.items():
+        rec = r["recording"]
+        text = rec["detail"]
+        if rec["enabled"]:
+            size = rec.get("rrd_bytes")
+            text += f", flush {_fmt(rec.get('flush_s'), 2)} s"
+            if size:
+                text += f", {size / r['steps'] / 1024:.1f} KiB/step"
+        lines.append(
+            f"| {mode} | {r['steps']} | {_fmt(r['steps_per_s'])} | "
+            f"{_fmt(r['real_time_factor'], 2)} | {_fmt(r['steps_per_s_no_recording'])} steps/s, "
+            f"RTF {_fmt(r['real_time_factor_no_recording'], 2)} | {text} |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--quick", action="store_true", help="2 s episodes (< 1 minute)")
+    parser.add_argument("--duration", type=float, default=None, help="episode length in s")
+    parser.add_argument("--mode", choices=(*MODES, "both"), default="both")
+    parser.add_argument("--controller", default="qp", help="controller preset (default qp)")
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--no-recording", action="store_true", help="do not time a Recorder")
+    parser.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    args = parser.parse_args(argv)
+    duration = args.duration if args.duration is not None else (2.0 if args.quick else None)
+    if duration is not None and not duration > 0.0:
+        parser.error("--duration must be > 0")
+    modes = MODES if args.mode == "both" else (args.mode,)
+    machine = machine_info()
+    report = {
+        "scenario": "circle",
+        "controller": args.controller,
+        "resolution": [args.width, args.height],
+        "modes": {
+            mode: run_mode(
+                mode, args.controller, duration, args.width, args.height, not args.no_recording
+            )
+            for mode in modes
+        },
+        "machine": machine,
+    }
+    print(markdown(report))
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(report, fh, indent=2)
+            fh.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

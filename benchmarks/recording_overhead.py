@@ -1,0 +1,196 @@
+"""Overhead of recording a run to Rerun.
+
+Runs the kinematic ``circle`` scenario with the ``qp`` preset twice per repeat: without
+a recorder, and with a :class:`qp_servo.recording.Recorder` writing an ``.rrd`` file
+(JPEG image every step at 640x480, everything else every step). Reports, per variant,
+the median wall time of a control step (render, detection, law, recording), the
+recorder's own median time per step, the law's median step time and the total wall
+time of the run (for the recorded run including closing the file), and the overhead
+ratio recorded / plain.
+
+Usage::
+
+    python benchmarks/recording_overhead.py            # 20 s runs, 3 repeats
+    python benchmarks/recording_overhead.py --quick    # 4 s runs, 1 repeat
+    python benchmarks/recording_overhead.py --json overhead.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from qp_servo.controllers.presets import make_factory
+from qp_servo.recording import Recorder, close_stream, open_stream
+from qp_servo.scenario import load_scenario
+from qp_servo.sim import ClosedLoop
+
+PRESET = "qp"
+
+
+class _Timed:
+    """Wraps an observer and keeps its own time per call, in seconds."""
+
+    def __init__(self, observer) -> None:
+        self.observer = observer
+        self.times: list[float] = []
+
+    def __call__(self, record) -> None:
+        t0 = time.perf_counter()
+        self.observer(record)
+        self.times.append(time.perf_counter() - t0)
+
+
+def run_once(scenario, rrd: Path | None, image_every: int = 1) -> dict:
+    """One run; with ``rrd``, recorded to that file. Returns timings."""
+    loop = ClosedLoop(scenario, make_factory(PRESET))
+    stamps: list[float] = []
+    observers = []
+    stream = None
+    recorder = None
+    try:
+        if rrd is not None:
+            stream = open_stream("qp_servo_benchmark", rrd=str(rrd))
+            recorder = _Timed(
+                Recorder(
+                    stream, loop.info(PRESET), loop.model, loop.arm_bodies, image_every=image_every
+                )
+            )
+            observers.append(recorder)
+        start = time.perf_counter()
+        stamps.append(start)
+        result = loop.run(
+            observers=observers,
+            keep_images=rrd is not None,
+            progress=lambda k, n: stamps.append(time.perf_counter()),
+        )
+        close_start = time.perf_counter()
+        close_stream(stream)
+        end = time.perf_counter()
+    finally:
+        loop.close()
+    steps = np.diff(stamps)
+    out = {
+        "steps": result.metrics["steps"],
+        "step_ms_median": float(np.median(steps) * 1e3),
+        "step_ms_p90": float(np.percentile(steps, 90) * 1e3),
+        "law_us_median": result.metrics["step_time_us_median"],
+        "wall_s": end - start,
+        "close_s": end - close_start,
+        "recorder_ms_median": None,
+        "rrd_mb": None,
+    }
+    if recorder is not None:
+        out["recorder_ms_median"] = float(np.median(recorder.times) * 1e3)
+        out["rrd_mb"] = rrd.stat().st_size / 1e6
+    return out
+
+
+def _median(runs: list[dict], key: str) -> float | None:
+    values = [r[key] for r in runs if r[key] is not None]
+    return float(statistics.median(values)) if values else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description="Overhead of a Rerun recording (JPEG every step) on the kinematic circle "
+        f"scenario with preset {PRESET!r}."
+    )
+    parser.add_argument("--quick", action="store_true", help="4 s runs, 1 repeat")
+    parser.add_argument("--duration", type=float, default=None, help="run length in s (20)")
+    parser.add_argument("--repeats", type=int, default=None, help="repeats per variant (3)")
+    parser.add_argument("--width", type=int, default=640)
+    parser.add_argument("--height", type=int, default=480)
+    parser.add_argument("--image-every", type=int, default=1, help="log an image every N steps")
+    parser.add_argument("--json", metavar="PATH", help="also write the results as JSON")
+    args = parser.parse_args(argv)
+
+    duration = args.duration if args.duration is not None else (4.0 if args.quick else 20.0)
+    repeats = args.repeats if args.repeats is not None else (1 if args.quick else 3)
+    if duration <= 0 or repeats < 1:
+        parser.error("--duration must be > 0 and --repeats >= 1")
+    scenario = load_scenario("circle").with_overrides(
+        duration_s=duration, kinematic=True, width=args.width, height=args.height
+    )
+    # Warm-up (renderer, solver, imports) so that the first measured run is not penalised.
+    run_once(scenario.with_overrides(duration_s=0.2), None)
+
+    plain, recorded = [], []
+    with tempfile.TemporaryDirectory(prefix="qp_servo_bench_") as tmp:
+        for i in range(repeats):
+            plain.append(run_once(scenario, None))
+            recorded.append(run_once(scenario, Path(tmp) / f"run{i}.rrd", args.image_every))
+
+    summary = {}
+    for name, runs in (("plain", plain), ("recorded", recorded)):
+        summary[name] = {
+            key: _median(runs, key)
+            for key in (
+                "step_ms_median",
+                "step_ms_p90",
+                "law_us_median",
+                "recorder_ms_median",
+                "wall_s",
+                "close_s",
+                "rrd_mb",
+            )
+        }
+    ratio_step = summary["recorded"]["step_ms_median"] / summary["plain"]["step_ms_median"]
+    ratio_wall = summary["recorded"]["wall_s"] / summary["plain"]["wall_s"]
+    steps = plain[0]["steps"]
+
+    def fmt(value, spec: str) -> str:
+        return "-" if value is None else format(value, spec)
+
+    print(
+        f"Recording overhead: circle (kinematic), preset {PRESET}, {duration:g} s = {steps} steps, "
+        f"{args.width}x{args.height}, image every {args.image_every} step(s), "
+        f"median of {repeats} repeat(s)\n"
+    )
+    print(
+        "| variant | step median (ms) | step p90 (ms) | recorder / step (ms) | law median (us) "
+        "| total wall (s) | close (s) | .rrd (MB) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    for name in ("plain", "recorded"):
+        s = summary[name]
+        print(
+            f"| {name} | {fmt(s['step_ms_median'], '.2f')} | {fmt(s['step_ms_p90'], '.2f')} "
+            f"| {fmt(s['recorder_ms_median'], '.2f')} | {fmt(s['law_us_median'], '.0f')} "
+            f"| {fmt(s['wall_s'], '.2f')} | {fmt(s['close_s'], '.3f')} "
+            f"| {fmt(s['rrd_mb'], '.1f')} |"
+        )
+    print(
+        f"\nOverhead ratio (recorded / plain): step median x{ratio_step:.2f}, "
+        f"total wall x{ratio_wall:.2f}"
+    )
+
+    if args.json:
+        payload = {
+            "scenario": "circle",
+            "preset": PRESET,
+            "kinematic": True,
+            "duration_s": duration,
+            "steps": steps,
+            "width": args.width,
+            "height": args.height,
+            "image_every": args.image_every,
+            "repeats": repeats,
+            "summary": summary,
+            "ratio_step_median": ratio_step,
+            "ratio_wall": ratio_wall,
+            "runs": {"plain": plain, "recorded": recorded},
+        }
+        Path(args.json).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

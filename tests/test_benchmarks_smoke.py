@@ -1,0 +1,124 @@
+"""Smoke tests of the benchmark scripts: they run (quick, tiny) and write sane JSON.
+
+Only the shape of the output is checked (keys, finite numbers), never the timings.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+#: Optional scripts other engineers may add; smoke-tested only if present.
+OPTIONAL = ("vision_rate.py", "recording_overhead.py")
+#: Flags that shrink a quick run further, passed when a script's source defines them.
+SHRINK = (("--duration", "0.5"), ("--frames", "10"), ("--repeats", "1"))
+TIMEOUT_S = 300
+
+
+def _run(script: str, tmp_path: Path, *extra: str) -> dict:
+    out = tmp_path / f"{Path(script).stem}.json"
+    cmd = [sys.executable, str(BENCHMARKS / script), "--quick", "--json", str(out), *extra]
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=TIMEOUT_S, cwd=BENCHMARKS.parent
+    )
+    assert proc.returncode == 0, f"{script} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-4000:]}"
+    assert proc.stdout.strip(), f"{script} printed nothing"
+    return json.loads(out.read_text(encoding="utf-8"))
+
+
+def _numbers(value, path="$"):
+    """(path, number) for every number in a JSON value."""
+    if isinstance(value, bool):
+        return
+    if isinstance(value, int | float):
+        yield path, value
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            yield from _numbers(v, f"{path}.{k}")
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield from _numbers(v, f"{path}[{i}]")
+
+
+def _assert_finite(data) -> None:
+    bad = [p for p, x in _numbers(data) if not math.isfinite(x)]
+    assert not bad, f"non-finite numbers at {bad}"
+
+
+def _assert_number(value, name: str, minimum: float = 0.0) -> None:
+    assert isinstance(value, int | float) and not isinstance(value, bool), name
+    assert math.isfinite(value) and value >= minimum, f"{name} = {value}"
+
+
+def test_solve_time_json(tmp_path):
+    data = _run("solve_time.py", tmp_path, "--duration", "0.3", "--no-stress")
+    _assert_finite(data)
+    assert {"solvers", "laws", "qp_over_pinv_step_ratio", "machine"} <= set(data)
+    assert "quadprog" in data["solvers"] and "osqp-persistent" in data["solvers"]
+    for name, entry in data["solvers"].items():
+        for key in (
+            "solve_us_median",
+            "solve_us_p99",
+            "step_us_median",
+            "max_abs_dqdot_error",
+            "max_bound_violation",
+        ):
+            _assert_number(entry.get(key), f"solvers.{name}.{key}")
+        assert entry["solve_us_median"] > 0.0
+        assert entry["step_us_median"] >= entry["solve_us_median"]
+    assert data["solvers"]["quadprog"]["max_abs_dqdot_error"] == 0.0  # The reference.
+    assert set(data["laws"]) == {"pinv", "resolved_rates", "qp"}
+    for name, entry in data["laws"].items():
+        _assert_number(entry.get("step_us_median"), f"laws.{name}.step_us_median")
+        assert entry["step_us_median"] > 0.0
+    _assert_number(data["qp_over_pinv_step_ratio"], "qp_over_pinv_step_ratio")
+    assert data["qp_over_pinv_step_ratio"] > 0.0
+    assert data["episode"]["replay_matches_capture"] is True
+    machine = data["machine"]
+    assert machine["cpu"] and machine["python"] and isinstance(machine["versions"], dict)
+
+
+def test_loop_rate_json(tmp_path):
+    data = _run("loop_rate.py", tmp_path, "--duration", "0.2")
+    _assert_finite(data)
+    assert data["resolution"] == [640, 480]
+    assert set(data["modes"]) == {"dynamic", "kinematic"}
+    for mode, entry in data["modes"].items():
+        for key in ("steps_per_s", "real_time_factor", "wall_s", "sim_s", "step_us_median"):
+            _assert_number(entry.get(key), f"{mode}.{key}")
+            assert entry[key] > 0.0
+        stages = entry["stages"]
+        assert set(stages) == {
+            "physics",
+            "render",
+            "detect",
+            "features",
+            "law",
+            "recording",
+            "other",
+        }
+        for stage, stats in stages.items():
+            if stats is None:  # Recording unavailable: reported as n/a.
+                assert stage == "recording" and not entry["recording"]["enabled"]
+                continue
+            for key in ("median_us", "mean_us", "p99_us", "share"):
+                _assert_number(stats.get(key), f"{mode}.{stage}.{key}")
+        assert stages["render"]["median_us"] > 0.0
+    assert data["machine"]["cpu"]
+
+
+@pytest.mark.parametrize("script", OPTIONAL)
+def test_optional_benchmark_json(tmp_path, script):
+    if not (BENCHMARKS / script).is_file():
+        pytest.skip(f"benchmarks/{script} does not exist")
+    source = (BENCHMARKS / script).read_text(encoding="utf-8")
+    extra = [x for flag, value in SHRINK if f'"{flag}"' in source for x in (flag, value)]
+    data = _run(script, tmp_path, *extra)
+    assert isinstance(data, dict) and data, f"{script} wrote no JSON object"
+    _assert_finite(data)

@@ -1,0 +1,186 @@
+"""The QP law: its task Jacobian, its limits as properties, failure handling."""
+
+from types import SimpleNamespace
+
+import mujoco
+import numpy as np
+import pytest
+
+from qp_servo.arm import QN, ArmLimits
+from qp_servo.camera import CameraIntrinsics, optical_pose, sphere_image, world_to_camera
+from qp_servo.controllers.base import Observation
+from qp_servo.controllers.presets import make_factory
+from qp_servo.controllers.qp import QPLaw, available_solvers
+from qp_servo.features import make_descriptor
+from qp_servo.scenes import load_model
+
+K = CameraIntrinsics.from_fovy(640, 480, 60.0)
+R = 0.05
+T = 0.02
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model("puma560")
+
+
+def sphere_in_camera(model, data, q, target_world):
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    rot, pos = optical_pose(model, data)
+    return world_to_camera(target_world, rot, pos)
+
+
+def detection_of(p_cam):
+    """A detection as the vision module gives it, from the exact image of the sphere."""
+    ellipse = sphere_image(p_cam, R, K)
+    return SimpleNamespace(
+        ellipse=ellipse, center=ellipse.center, radius=ellipse.radius, truncated=False
+    )
+
+
+def target_ahead(model, q, offset_cam):
+    """A world point at ``offset_cam`` in the optical frame of configuration q."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = q
+    mujoco.mj_kinematics(model, data)
+    rot, pos = optical_pose(model, data)
+    return pos + rot @ np.asarray(offset_cam)
+
+
+def test_task_jacobian_matches_finite_differences_of_the_features(model):
+    """d s / d q = L(s) J_c(q) for the exact sphere features, with s from the image."""
+    law = make_factory("qp")(model, K, ArmLimits.from_model(model), T)
+    rng = np.random.default_rng(0)
+    data = mujoco.MjData(model)
+    desc = law.descriptor
+    for _ in range(5):
+        q = QN + rng.uniform(-0.3, 0.3, 6)
+        target = target_ahead(model, q, [*rng.uniform(-0.15, 0.15, 2), rng.uniform(0.5, 1.2)])
+
+        def s_of(qq, target=target):
+            return desc.features_from_ellipse(
+                sphere_image(sphere_in_camera(model, data, qq, target), R, K), K
+            )
+
+        state = law.feature_state(detection_of(sphere_in_camera(model, data, q, target)))
+        law.configuration.update(q)
+        law.feature_task.set_features(state)
+        analytic = law.feature_task.compute_jacobian(law.configuration)
+        eps = 1e-6
+        numeric = np.column_stack(
+            [
+                (s_of(q + eps * np.eye(6)[j]) - s_of(q - eps * np.eye(6)[j])) / (2 * eps)
+                for j in range(6)
+            ]
+        )
+        np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6 * np.abs(numeric).max())
+
+
+def test_paper_point_matrices_are_only_approximations_for_the_sphere():
+    """Design erratum 5, measured: the centroid's point matrix misses the true derivative
+    of the ellipse centre by a little; it is the paper's approximation, not exact."""
+    desc = make_descriptor("centroid")
+    p0 = np.array([0.2, -0.1, 0.6])
+    s = desc.features_from_ellipse(sphere_image(p0, R, K), K)
+    approx = desc.interaction_matrix(s, p0[2], K)
+    from mink import SE3
+
+    def s_after(xi, h):
+        pose = SE3.exp(xi * h).inverse()
+        p = pose.rotation().as_matrix() @ p0 + pose.translation()
+        return desc.features_from_ellipse(sphere_image(p, R, K), K)
+
+    exact = np.column_stack(
+        [(s_after(np.eye(6)[i], 1e-6) - s_after(np.eye(6)[i], -1e-6)) / 2e-6 for i in range(6)]
+    )
+    relative = np.abs(approx - exact).max() / np.abs(exact).max()
+    assert 1e-4 < relative < 0.05
+
+
+@pytest.mark.parametrize("solver", ["daqp", "quadprog", "osqp-persistent"])
+@pytest.mark.parametrize("seed", range(4))
+def test_qp_never_violates_a_bound_nor_returns_nan(model, solver, seed):
+    """Random start configurations and targets in view, random feature noise."""
+    if solver not in available_solvers():
+        pytest.skip(f"{solver} not installed")
+    limits = ArmLimits.from_model(model)
+    rng = np.random.default_rng(seed)
+    law = make_factory("qp", solver=solver)(model, K, limits, T)
+    data = mujoco.MjData(model)
+    q = np.clip(QN + rng.uniform(-0.6, 0.6, 6), limits.q_min + 0.06, limits.q_max - 0.06)
+    target = target_ahead(model, q, [*rng.uniform(-0.2, 0.2, 2), rng.uniform(0.5, 1.5)])
+    velocity = rng.normal(0.0, 0.3, 3)
+    previous = np.zeros(6)
+    for k in range(60):
+        p_cam = sphere_in_camera(model, data, q, target + velocity * k * T)
+        det = detection_of(p_cam) if p_cam[2] > 0.2 and K.contains(K.project(p_cam)) else None
+        cmd = law.compute(Observation(k * T, q.copy(), previous, det))
+        qdot = cmd.qdot
+        assert np.all(np.isfinite(qdot))
+        assert np.all(np.abs(qdot) <= limits.qdot_max * (1 + 1e-9))
+        assert np.all(
+            np.abs(qdot - previous) <= law.acceleration_limit.a_max * T * (1 + 1e-6) + 1e-9
+        )
+        q = q + T * qdot
+        assert not limits.position_violation(q)
+        previous = qdot
+
+
+def test_a_configuration_past_a_limit_recovers_without_raising(model):
+    """design.md: a q already past a limit makes a naive QP infeasible."""
+    limits = ArmLimits.from_model(model)
+    law = make_factory("qp")(model, K, limits, T)
+    q = QN.copy()
+    q[4] = limits.q_max[4] + 0.02  # Past the j5 limit.
+    data = mujoco.MjData(model)
+    target = target_ahead(model, q, [0.05, 0.0, 0.8])
+    cmd = law.compute(
+        Observation(0.0, q, np.zeros(6), detection_of(sphere_in_camera(model, data, q, target)))
+    )
+    assert np.all(np.isfinite(cmd.qdot))
+    assert cmd.qdot[4] <= 1e-9  # Never further out.
+
+
+def test_failed_solves_fall_back_to_a_bounded_deceleration(model, monkeypatch):
+    limits = ArmLimits.from_model(model)
+    law = make_factory("qp")(model, K, limits, T)
+    law.previous = np.array([0.5, -0.5, 0.2, 1.0, -1.0, 0.1])
+    monkeypatch.setattr(QPLaw, "_solve", lambda self, limits, index: None)
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.0, 0.0, 0.8])
+    before = law.previous.copy()
+    cmd = law.compute(
+        Observation(0.0, QN.copy(), before, detection_of(sphere_in_camera(model, data, QN, target)))
+    )
+    assert cmd.status == "fallback"
+    assert np.all(np.abs(cmd.qdot) <= np.abs(before))
+    assert np.all(np.abs(cmd.qdot - before) <= law.acceleration_limit.a_max * T + 1e-12)
+
+
+def test_lost_target_decelerates_to_rest_within_bounds(model):
+    limits = ArmLimits.from_model(model)
+    law = make_factory("qp")(model, K, limits, T)
+    law.previous = np.array([0.9, -0.9, 0.9, 1.4, -1.4, 1.4])
+    q = QN.copy()
+    for k in range(200):
+        cmd = law.compute(Observation(k * T, q, law.previous, None))
+        assert cmd.status == "lost"
+        assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
+        q = q + T * cmd.qdot
+    assert np.allclose(cmd.qdot, 0.0)
+
+
+def test_persistent_osqp_agrees_with_daqp(model):
+    limits = ArmLimits.from_model(model)
+    laws = {
+        s: make_factory("qp", solver=s)(model, K, limits, T) for s in ("daqp", "osqp-persistent")
+    }
+    data = mujoco.MjData(model)
+    q = QN.copy()
+    target = target_ahead(model, q, [0.1, -0.05, 0.9])
+    for k in range(20):
+        det = detection_of(sphere_in_camera(model, data, q, target))
+        cmds = {s: law.compute(Observation(k * T, q, np.zeros(6), det)) for s, law in laws.items()}
+        np.testing.assert_allclose(cmds["osqp-persistent"].qdot, cmds["daqp"].qdot, atol=1e-6)
+        q = q + T * cmds["daqp"].qdot

@@ -1,0 +1,478 @@
+"""Tests of the Rerun recordings (qp_servo.recording).
+
+Recordings are read back with Rerun's own reader (``rerun.chunk.RrdReader``: chunks as
+Arrow record batches) and checked with the ``rerun rrd verify`` command.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import multiprocessing
+import os
+import socket
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from qp_servo import recording
+from qp_servo.controllers.presets import make_factory
+from qp_servo.exceptions import QpServoError
+from qp_servo.recording import (
+    STATUS_CODES,
+    Recorder,
+    RecordingError,
+    blueprint,
+    check_connect_url,
+    close_stream,
+    merge_recordings,
+    open_stream,
+)
+from qp_servo.scenario import load_scenario
+from qp_servo.sim import ClosedLoop
+
+APP = "qp_servo_test"
+WIDTH, HEIGHT = 320, 240
+
+
+def _scenario(duration_s: float = 1.0):
+    return load_scenario("circle").with_overrides(
+        duration_s=duration_s, kinematic=True, width=WIDTH, height=HEIGHT
+    )
+
+
+def record_run(path: Path, preset: str, prefix: str = "", duration_s: float = 1.0, **kwargs):
+    """Run ``preset`` on the short circle, recorded to ``path``; returns (result, info)."""
+    loop = ClosedLoop(_scenario(duration_s), make_factory(preset))
+    try:
+        stream = open_stream(APP, rrd=str(path))
+        info = loop.info(preset)
+        recorder = Recorder(stream, info, loop.model, loop.arm_bodies, prefix=prefix, **kwargs)
+        result = loop.run(observers=[recorder], keep_images=True)
+        close_stream(stream)
+    finally:
+        loop.close()
+    return result, info
+
+
+def _worker(path: str, preset: str) -> dict:
+    """A compare-style worker process: one controller, its own temporary .rrd."""
+    result, _ = record_run(Path(path), preset, prefix=preset, duration_s=0.5)
+    return result.metrics
+
+
+class Recording:
+    """A recording read back: per entity, its static components and its temporal rows."""
+
+    def __init__(self, path: Path) -> None:
+        self.reader = RrdReader(path)
+        self.static: dict[str, dict[str, object]] = defaultdict(dict)
+        rows: dict[str, dict[str, list]] = defaultdict(lambda: defaultdict(list))
+        for chunk in self.reader.stream():
+            batch = chunk.to_record_batch()
+            names = [
+                f.name
+                for f in batch.schema
+                if f.name not in ("log_time",) and not f.name.startswith("rerun.controls")
+            ]
+            columns = {n: batch.column(n).to_pylist() for n in names}
+            if chunk.is_static:
+                for name, values in columns.items():
+                    self.static[chunk.entity_path][name] = values[-1]
+                continue
+            for name, values in columns.items():
+                rows[chunk.entity_path][name].extend(values)
+        # Temporal rows of each entity, sorted by step: component -> list of row values.
+        self.temporal: dict[str, dict[str, list]] = {}
+        for entity, cols in rows.items():
+            order = np.argsort(cols["step"], kind="stable")
+            self.temporal[entity] = {n: [v[i] for i in order] for n, v in cols.items()}
+
+    @property
+    def entities(self) -> set[str]:
+        return set(self.static) | set(self.temporal)
+
+    def steps(self, entity: str) -> list[int]:
+        return self.temporal[entity]["step"]
+
+    def scalars(self, entity: str) -> np.ndarray:
+        """The entity's Scalars rows, shape (rows, n)."""
+        return np.array(self.temporal[entity]["Scalars:scalars"], dtype=float)
+
+
+def _view_origins(reader: RrdReader) -> set[str]:
+    """Space origins of the views of the (last) blueprint in a recording file."""
+    origins = set()
+    for chunk in reader.stream(store=reader.blueprints()[-1]):
+        batch = chunk.to_record_batch()
+        if "ViewBlueprint:space_origin" in batch.schema.names:
+            origins.update(o[0] for o in batch.column("ViewBlueprint:space_origin").to_pylist())
+    return origins
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rec") / "qp.rrd"
+    result, info = record_run(path, "qp")
+    return path, result, info, Recording(path)
+
+
+def _rerun_exe() -> str:
+    exe = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    if not exe.is_file():
+        pytest.skip(f"no rerun executable next to {sys.executable}")
+    return str(exe)
+
+
+def _verify(path: Path) -> None:
+    proc = subprocess.run(
+        [_rerun_exe(), "rrd", "verify", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "verified without error" in proc.stdout + proc.stderr
+
+
+# --------------------------------------------------------------------------- one run
+
+
+EXPECTED = [
+    "/info",
+    "/world",
+    "/world/scene/pedestal",
+    *[f"/world/arm/link{i}" for i in range(1, 7)],
+    "/world/arm/link1/geom0",
+    "/world/arm/link6/eye_body",
+    "/world/target",
+    "/world/camera",
+    "/world/camera/image",
+    "/world/camera/image/detected",
+    "/world/camera/image/desired",
+    "/errors/features",
+    "/errors/mae_px",
+    "/errors/center_error_px",
+    "/errors/depth_error_m",
+    *[f"/joints/j{i}/{kind}" for i in range(1, 7) for kind in ("position", "velocity")],
+    "/law/step_time_us",
+    "/law/status_code",
+    "/law/status",
+]
+
+
+def test_expected_entities(run) -> None:
+    _, _, _, rec = run
+    missing = [e for e in EXPECTED if e not in rec.entities]
+    assert not missing, f"missing entities: {missing}"
+
+
+def test_one_entry_per_step(run) -> None:
+    _, result, _, rec = run
+    n = result.metrics["steps"]
+    assert n == 50
+    for entity in (
+        "/world/camera/image",
+        "/world/camera/image/detected",
+        "/world/camera/image/desired",
+        "/world/camera",
+        "/world/target",
+        "/world/arm/link3",
+        "/joints/j2/position",
+        "/law/step_time_us",
+    ):
+        assert rec.steps(entity) == list(range(n)), entity
+    # sim_time is a duration timeline (ns) at k / rate.
+    sim_ns = np.array(rec.temporal["/world/camera/image"]["sim_time"], dtype="timedelta64[ns]")
+    assert np.allclose(sim_ns.astype(np.int64) * 1e-9, np.arange(n) * 0.02, atol=1e-9)
+
+
+def test_images_are_jpegs_of_the_camera(run) -> None:
+    _, _, _, rec = run
+    image = rec.temporal["/world/camera/image"]
+    assert set(map(tuple, image["EncodedImage:media_type"])) == {("image/jpeg",)}
+    blob = np.array(image["EncodedImage:blob"][0][0], dtype=np.uint8)
+    decoded = cv2.imdecode(blob, cv2.IMREAD_COLOR)
+    assert decoded.shape == (HEIGHT, WIDTH, 3)
+    # The red sphere is in view: some strongly red pixels (BGR).
+    red = (decoded[..., 2] > 150) & (decoded[..., 1] < 80) & (decoded[..., 0] < 80)
+    assert red.sum() > 50
+
+
+def test_series_equal_the_metrics(run) -> None:
+    _, result, _, rec = run
+    m = result.metrics
+    for key in ("mae_px", "center_error_px", "depth_error_m"):
+        values = rec.scalars(f"/errors/{key}")[:, 0]
+        assert values.size > 0 and np.all(np.isfinite(values))
+        assert float(np.mean(values)) == pytest.approx(m[key], rel=1e-9), key
+        half = m["steps"] // 2
+        steps = np.array(rec.steps(f"/errors/{key}"))
+        assert float(np.mean(values[steps >= half])) == pytest.approx(m[f"{key}_steady"], rel=1e-9)
+    law_us = rec.scalars("/law/step_time_us")[:, 0]
+    assert float(np.median(law_us)) == pytest.approx(m["step_time_us_median"], rel=1e-9)
+    codes = rec.scalars("/law/status_code")[:, 0]
+    assert int(np.sum(codes == STATUS_CODES["lost"])) == m["target_lost_steps"]
+
+
+def test_features_and_points(run) -> None:
+    _, _, info, rec = run
+    names = rec.static["/errors/features"]["SeriesLines:names"]
+    assert names == [f"qp: e[{f}]" for f in info.feature_names]
+    errors = rec.scalars("/errors/features")
+    assert errors.shape[1] == len(info.feature_names)
+    detected = rec.temporal["/world/camera/image/detected"]["Points2D:positions"]
+    desired = rec.temporal["/world/camera/image/desired"]["Points2D:positions"]
+    assert all(len(d) == len(desired[0]) > 0 for d in detected)
+    # Desired points are fixed; the detected ones converge towards them.
+    assert all(d == desired[0] for d in desired)
+    first = np.abs(np.subtract(detected[0], desired[0])).mean()
+    last = np.abs(np.subtract(detected[-1], desired[-1])).mean()
+    assert last < first
+    # Points are in image pixels (same 2-D space as the image).
+    pts = np.array(detected).reshape(-1, 2)
+    assert np.all((pts >= 0) & (pts <= [WIDTH, HEIGHT]))
+
+
+def test_joints_and_limits(run) -> None:
+    _, _, info, rec = run
+    for i, j in enumerate(info.joint_names):
+        pos = rec.scalars(f"/joints/{j}/position")
+        vel = rec.scalars(f"/joints/{j}/velocity")
+        assert pos.shape == (50, 3) and vel.shape == (50, 4)
+        assert np.allclose(pos[:, 1], info.q_min[i]) and np.allclose(pos[:, 2], info.q_max[i])
+        assert np.allclose(vel[:, 2], -info.qdot_max[i]) and np.allclose(
+            vel[:, 3], info.qdot_max[i]
+        )
+        assert np.all(np.abs(vel[:, 0]) <= info.qdot_max[i] + 1e-9)
+    q0 = [rec.scalars(f"/joints/{j}/position")[0, 0] for j in info.joint_names]
+    assert np.allclose(q0, _scenario().q0)
+
+
+def test_static_scene(run) -> None:
+    _, _, info, rec = run
+    pinhole = rec.static["/world/camera/image"]
+    assert pinhole["Pinhole:resolution"] == [[WIDTH, HEIGHT]]
+    k = np.array(pinhole["Pinhole:image_from_camera"][0]).reshape(3, 3).T  # Column-major.
+    intr = info.intrinsics
+    assert np.allclose(k, [[intr.f, 0, intr.cx], [0, intr.f, intr.cy], [0, 0, 1]], rtol=1e-6)
+    assert "Capsules3D:lengths" in rec.static["/world/arm/link1/geom0"]
+    assert "Boxes3D:half_sizes" in rec.static["/world/arm/link6/eye_body"]
+    target = rec.static["/world/target"]["Ellipsoids3D:half_sizes"]
+    assert np.allclose(target, 0.05)
+    status = rec.temporal["/law/status"]["TextLog:text"]
+    assert status[0] == ["qp: ok"]
+
+
+def test_blueprint_is_in_the_file(run) -> None:
+    path, _, _, _ = run
+    reader = RrdReader(path)
+    assert len(reader.blueprints()) == 1
+    assert {"/world/camera/image", "/world", "/errors/features"} <= _view_origins(reader)
+
+
+def test_rrd_verify(run) -> None:
+    path, _, _, _ = run
+    _verify(path)
+
+
+def test_image_every_and_no_images(tmp_path) -> None:
+    path = tmp_path / "sparse.rrd"
+    record_run(path, "paper-a", duration_s=0.4, image_every=4, jpeg_quality=50)
+    rec = Recording(path)
+    assert rec.steps("/world/camera/image") == [0, 4, 8, 12, 16]
+    assert len(rec.steps("/world/camera/image/detected")) == 20
+    with pytest.raises(RecordingError, match="image_every"):
+        Recorder(None, None, None, np.array([]), image_every=0)  # type: ignore[arg-type]
+    with pytest.raises(RecordingError, match="jpeg_quality"):
+        Recorder(None, None, None, np.array([]), jpeg_quality=101)  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- sinks
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_no_sink_is_none() -> None:
+    assert open_stream(APP) is None
+    close_stream(None)
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda d: d / "missing" / "run.rrd", "does not exist"),
+        (lambda d: d, "is a directory"),
+        (lambda d: Path("/proc/qp_servo_test.rrd"), "cannot write recording"),
+    ],
+    ids=["missing-dir", "is-dir", "unwritable-fs"],
+)
+def test_bad_rrd_raises_before_anything(tmp_path, make, message) -> None:
+    path = make(tmp_path)
+    if str(path).startswith("/proc") and not Path("/proc").is_dir():
+        pytest.skip("no /proc")
+    with pytest.raises(RecordingError, match=message) as exc:
+        open_stream(APP, rrd=str(path))
+    assert isinstance(exc.value, QpServoError)
+    assert "\n" not in str(exc.value)
+    assert not (tmp_path / "missing").exists()
+
+
+@pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="root writes anywhere")
+def test_readonly_directory(tmp_path) -> None:
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    try:
+        with pytest.raises(RecordingError, match="not writable"):
+            open_stream(APP, rrd=str(ro / "run.rrd"))
+    finally:
+        ro.chmod(0o700)
+
+
+def test_unwritable_directory_as_seen_by_access(tmp_path, monkeypatch) -> None:
+    """The permission check itself (root passes any chmod, so fake os.access)."""
+    monkeypatch.setattr(recording.os, "access", lambda path, mode: False)
+    with pytest.raises(RecordingError, match="not writable"):
+        open_stream(APP, rrd=str(tmp_path / "run.rrd"))
+    assert not (tmp_path / "run.rrd").exists()
+
+
+def test_spawn_without_display_raises(monkeypatch) -> None:
+    if recording._port_open("127.0.0.1", recording.SPAWN_PORT):
+        pytest.skip("a viewer already listens on the spawn port")
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is Linux-only")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RecordingError, match="spawn"):
+        open_stream(APP, spawn=True)
+
+
+def test_rrd_check_leaves_no_file(tmp_path) -> None:
+    path = tmp_path / "ok.rrd"
+    recording.validate_sinks(rrd=str(path))
+    assert not path.exists()
+
+
+def test_empty_recording_is_complete(tmp_path) -> None:
+    path = tmp_path / "ok.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    close_stream(stream)  # An empty but complete recording.
+    assert path.is_file()
+    _verify(path)
+
+
+@pytest.mark.parametrize(
+    "url",
+    ["rerun+http://127.0.0.1:{port}/proxy", "garbage", "http://127.0.0.1:{port}/proxy"],
+    ids=["unreachable", "no-scheme", "wrong-scheme"],
+)
+def test_bad_connect_raises_before_anything(url) -> None:
+    url = url.format(port=_free_port())
+    start = time.perf_counter()
+    with pytest.raises(RecordingError) as exc:
+        open_stream(APP, connect=url)
+    assert time.perf_counter() - start < 5.0
+    assert "\n" not in str(exc.value)
+
+
+def test_connect_check_accepts_a_listening_port() -> None:
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen()
+        port = server.getsockname()[1]
+        assert check_connect_url(f"rerun+http://127.0.0.1:{port}/proxy") == ("127.0.0.1", port)
+
+
+# --------------------------------------------------------------------------- several runs
+
+
+def test_blueprint_layouts() -> None:
+    assert blueprint(["qp"]) is not None
+    assert blueprint(["paper-a", "paper-b", "qp"]) is not None
+
+
+def test_two_recorders_share_one_stream(tmp_path) -> None:
+    path = tmp_path / "shared.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    metrics = {}
+    for preset in ("paper-a", "qp"):
+        loop = ClosedLoop(_scenario(0.4), make_factory(preset))
+        rec = Recorder(stream, loop.info(preset), loop.model, loop.arm_bodies, prefix=preset)
+        metrics[preset] = loop.run(observers=[rec], keep_images=True).metrics
+        loop.close()
+    close_stream(stream)
+    rec = Recording(path)
+    for preset in ("paper-a", "qp"):
+        assert rec.steps(f"/{preset}/world/camera/image") == list(range(20))
+        mae = rec.scalars(f"/{preset}/errors/mae_px")[:, 0]
+        assert float(np.mean(mae)) == pytest.approx(metrics[preset]["mae_px"], rel=1e-9)
+    # Each new recorder re-sent the layout of every prefix of the stream so far.
+    reader = RrdReader(path)
+    layouts = []
+    for store in reader.blueprints():
+        origins = set()
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:space_origin" in batch.schema.names:
+                origins.update(o[0] for o in batch.column("ViewBlueprint:space_origin").to_pylist())
+        layouts.append(origins)
+    assert any({"/paper-a/world/camera/image", "/qp/world/camera/image"} <= o for o in layouts)
+    _verify(path)
+
+
+def test_merge_parallel_parts(tmp_path) -> None:
+    presets = ["paper-a", "qp"]
+    parts = [str(tmp_path / f"part-{p}.rrd") for p in presets]
+    ctx = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        metrics = list(pool.map(_worker, parts, presets))
+    out = tmp_path / "merged.rrd"
+    found = merge_recordings(parts, str(out), APP, blueprint(presets))
+    assert found == presets
+    rec = Recording(out)
+    assert len(rec.reader.recordings()) == 1 and len(rec.reader.blueprints()) == 1
+    assert {f"/{p}/world/camera/image" for p in presets} <= _view_origins(rec.reader)
+    for preset, m in zip(presets, metrics, strict=True):
+        assert f"/{preset}/world/arm/link1/geom0" in rec.entities
+        assert rec.steps(f"/{preset}/world/camera/image") == list(range(25))
+        mae = rec.scalars(f"/{preset}/errors/mae_px")[:, 0]
+        assert float(np.mean(mae)) == pytest.approx(m["mae_px"], rel=1e-9)
+    # One set of recording properties, not one per part.
+    assert sum(1 for e in rec.entities if e.startswith("/__properties")) == 1
+    _verify(out)
+    # Default layout from the prefixes found in the parts.
+    out2 = tmp_path / "merged2.rrd"
+    assert merge_recordings(parts, str(out2), APP) == presets
+    _verify(out2)
+
+
+def test_merge_bad_part(tmp_path) -> None:
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(b"not a recording")
+    with pytest.raises(RecordingError, match="cannot read recording part"):
+        merge_recordings([str(bad)], str(tmp_path / "out.rrd"), APP)
+    with pytest.raises(RecordingError):
+        merge_recordings([str(tmp_path / "absent.rrd")], str(tmp_path / "out.rrd"), APP)
+
+
+def test_rerun_cli_reads_the_recording(run) -> None:
+    """`rerun rrd print` lists the recorded entities too (the CLI's view of the file)."""
+    path, _, _, _ = run
+    exe = _rerun_exe()
+    proc = subprocess.run(
+        [exe, "rrd", "print", "-v", str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "/world/camera/image" in proc.stdout
