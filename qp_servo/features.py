@@ -145,6 +145,10 @@ class Descriptor(abc.ABC):
         """Feature vector s of a :class:`~qp_servo.vision.SphereDetection`."""
         return self.features_from_ellipse(detection.ellipse, intrinsics)
 
+    def measure(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float]:
+        """Feature vector s and sphere-centre depth Z (m) of an image ellipse, together."""
+        return self.features_from_ellipse(ellipse, intrinsics), self.depth(ellipse, intrinsics)
+
     def desired(self, intrinsics: CameraIntrinsics) -> np.ndarray:
         """Desired feature vector s*."""
         return self.features_from_ellipse(self.desired_ellipse(intrinsics), intrinsics)
@@ -219,6 +223,10 @@ class SphereDescriptor(Descriptor):
 
     def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
         return sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics) / self.sphere_radius
+
+    def measure(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float]:
+        center = sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics)  # One fit.
+        return center / self.sphere_radius, float(center[2])
 
     def interaction_matrix(
         self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics

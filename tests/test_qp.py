@@ -184,3 +184,42 @@ def test_persistent_osqp_agrees_with_daqp(model):
         cmds = {s: law.compute(Observation(k * T, q, np.zeros(6), det)) for s, law in laws.items()}
         np.testing.assert_allclose(cmds["osqp-persistent"].qdot, cmds["daqp"].qdot, atol=1e-6)
         q = q + T * cmds["daqp"].qdot
+
+
+def test_visibility_limit_rows_are_the_point_law_of_the_extreme_points(model):
+    """G rows = -/+ the u (left/right) and v (top/bottom) rows of L_p J_c at the blob's
+    four extreme points; h = gain x the distances to the margin lines (clipped at 0)."""
+    from qp_servo.controllers.visibility_limit import VisibilityLimit
+    from qp_servo.features import point_interaction_matrix
+
+    limit = VisibilityLimit(K, margin_px=20.0, gain=0.5)
+    config = __import__("mink").Configuration(model)
+    config.update(QN + 0.1)
+    jac = config.get_frame_jacobian("eye_optical", "site")
+    center, radius, depth = np.array([600.0, 100.0]), 30.0, 0.7
+    limit.set_blob(center, radius, depth)  # Jacobian from the configuration...
+    g, h = limit.compute_qp_inequalities(config, T)
+    limit.set_blob(center, radius, depth, jac)  # ...or given: the same rows.
+    np.testing.assert_allclose(limit.compute_qp_inequalities(config, T).G, g)
+    points = center + radius * np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])
+    lj = point_interaction_matrix(points, depth, K) @ jac
+    np.testing.assert_allclose(g, np.vstack([-lj[0], lj[2], -lj[5], lj[7]]), rtol=1e-12)
+    # The right point (630 px) is already past the margin (620 px): it may not move out.
+    np.testing.assert_allclose(h, 0.5 * np.array([550.0, 0.0, 50.0, 330.0]))
+
+
+def test_hinge_configuration_limit_equals_minks(model):
+    import mink
+
+    from qp_servo.controllers.hinge_configuration_limit import HingeConfigurationLimit
+
+    ours = HingeConfigurationLimit(model, min_distance_from_limits=0.05)
+    theirs = mink.ConfigurationLimit(model, min_distance_from_limits=0.05)
+    config = mink.Configuration(model)
+    rng = np.random.default_rng(5)
+    limits = ArmLimits.from_model(model)
+    for _ in range(10):
+        config.update(rng.uniform(limits.q_min, limits.q_max))
+        a, b = ours.compute_qp_inequalities(config, T), theirs.compute_qp_inequalities(config, T)
+        np.testing.assert_array_equal(a.G, b.G)
+        np.testing.assert_allclose(a.h, b.h, rtol=0, atol=1e-15)

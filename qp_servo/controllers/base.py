@@ -123,8 +123,7 @@ class Controller(abc.ABC):
         if detection is None or detection.truncated:
             return None
         try:
-            depth = self.descriptor.depth(detection.ellipse, self.intrinsics)
-            s = self.descriptor.features(detection, self.intrinsics)
+            s, depth = self.descriptor.measure(detection.ellipse, self.intrinsics)
         except GeometryError:
             return None
         if self.interaction == "desired":

@@ -56,20 +56,46 @@ class TargetMotionFilter:
         self.r = (np.sqrt(2.0) * pixel_noise_px / t / scale) ** 2  # (size,)
         qc = (jerk_px / scale) ** 2
         self.q = qc[:, None, None] * np.array([[t**3 / 3, t**2 / 2], [t**2 / 2, t]])
-        self.f = np.array([[1.0, t], [0.0, 1.0]])
+        # Gain sequence after initialisation (see _gain): covariance entries
+        # (p00, p01, p11) per coordinate, starting from diag(R, R/T^2).
+        self._gains: list[tuple[np.ndarray, np.ndarray]] = []
+        self._p = (self.r.copy(), np.zeros(size), self.r / t**2)
+        self._converged = False
         self.reset()
 
     def reset(self) -> None:
         """Forget the estimate (e.g. after the target was lost)."""
         self.x = np.zeros((self.size, 2))
-        self.p = np.zeros((self.size, 2, 2))
         self.initialised = False
+        self._updates = 0  # Kalman updates since the filter was (re)initialised.
         self._previous: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def estimate(self) -> np.ndarray:
         """The filtered target-induced feature velocity (feature units/s)."""
         return self.x[:, 0].copy()
+
+    def _gain(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Kalman gain (k0, k1) of the n-th update after initialisation.
+
+        The covariance recursion does not depend on the measurements, so the gains
+        are computed once, from the initial covariance diag(R, R/T^2), cached, and
+        frozen once they have converged (the steady-state filter).
+        """
+        while len(self._gains) <= n and not self._converged:
+            p00, p01, p11 = self._p
+            t = self.period
+            # Predict: P <- F P F^T + Q with F = [[1, T], [0, 1]].
+            p00 = p00 + 2 * t * p01 + t * t * p11 + self.q[:, 0, 0]
+            p01 = p01 + t * p11 + self.q[:, 0, 1]
+            p11 = p11 + self.q[:, 1, 1]
+            # Update with H = [1, 0]: K = P H^T / (P00 + R), P <- (I - K H) P.
+            k0, k1 = p00 / (p00 + self.r), p01 / (p00 + self.r)
+            self._p = (p00 - k0 * p00, p01 - k0 * p01, p11 - k1 * p01)
+            if self._gains and np.allclose(self._gains[-1], (k0, k1), rtol=1e-12, atol=0.0):
+                self._converged = True
+            self._gains.append((k0, k1))
+        return self._gains[min(n, len(self._gains) - 1)]
 
     def update(
         self, error: np.ndarray, camera_motion: np.ndarray | None, q: np.ndarray
@@ -89,21 +115,17 @@ class TargetMotionFilter:
         if previous is None or camera_motion is None:
             return self.estimate
         e_prev, q_prev = previous
-        z = (error - e_prev) / self.period - camera_motion @ (q - q_prev) / self.period
+        t = self.period
+        z = (error - e_prev) / t - camera_motion @ (q - q_prev) / t
         if not self.initialised:
-            self.x[:, 0] = z
-            self.x[:, 1] = 0.0
-            self.p[:] = np.diag([1.0, 1.0])[None] * self.r[:, None, None]
-            self.p[:, 1, 1] = self.r / self.period**2
+            self.x[:, 0], self.x[:, 1] = z, 0.0
             self.initialised = True
+            self._updates = 0
             return self.estimate
-        # Predict.
-        self.x = self.x @ self.f.T
-        self.p = self.f @ self.p @ self.f.T + self.q
-        # Update with the scalar measurement of x[0] per coordinate.
-        s = self.p[:, 0, 0] + self.r
-        gain = self.p[:, :, 0] / s[:, None]
+        k0, k1 = self._gain(self._updates)
+        self._updates += 1
+        self.x[:, 0] += t * self.x[:, 1]  # Predict: x <- F x.
         innovation = z - self.x[:, 0]
-        self.x = self.x + gain * innovation[:, None]
-        self.p = self.p - gain[:, :, None] * self.p[:, 0:1, :]
+        self.x[:, 0] += k0 * innovation
+        self.x[:, 1] += k1 * innovation
         return self.estimate

@@ -7,7 +7,7 @@ Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
     \min_{\dot q}\ & \| W (L J_c \dot q + \lambda e + \dot e_{target}) \|^2
         + \mu \|\dot q\|^2 + \rho \|\dot q - \dot q_{prev}\|^2 \\
     \text{s.t.}\ & q_{min} + m \le q + T \dot q \le q_{max} - m
-        \quad (\text{ConfigurationLimit, with mink's gain}) \\
+        \quad (\text{mink's ConfigurationLimit, with its gain}) \\
     & |\dot q| \le \dot q_{max} \quad (\text{VelocityLimit}) \\
     & |\dot q - \dot q_{prev}| \le a_{max} T \quad (\text{AccelerationLimit, optional}) \\
     & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
@@ -29,6 +29,7 @@ for the QP (so the configuration limit stays feasible) and recovers from there.
 
 from __future__ import annotations
 
+import daqp
 import mink
 import numpy as np
 import qpsolvers
@@ -37,8 +38,10 @@ from ..arm import JOINT_NAMES
 from ..exceptions import InvalidController
 from .acceleration_limit import AccelerationLimit
 from .base import Command, Controller, Observation
+from .constant import ConstantLimit, ConstantResidualTask
 from .feature_task import FeatureTask
 from .feedforward import TargetMotionFilter
+from .hinge_configuration_limit import HingeConfigurationLimit
 from .osqp_persistent import PersistentOSQP
 from .smoothness_task import SmoothnessTask
 from .visibility_limit import VisibilityLimit
@@ -120,8 +123,8 @@ class QPLaw(Controller):
             )
         self.weights = self.scale * factors
         joint_velocities = dict(zip(JOINT_NAMES, self.limits.qdot_max, strict=True))
-        self.velocity_limit = mink.VelocityLimit(self.model, joint_velocities)
-        self.configuration_limit = mink.ConfigurationLimit(
+        self.velocity_limit = ConstantLimit(mink.VelocityLimit(self.model, joint_velocities))
+        self.configuration_limit = HingeConfigurationLimit(
             self.model, min_distance_from_limits=self.limit_margin
         )
         self._build()
@@ -130,7 +133,9 @@ class QPLaw(Controller):
         """Build the tasks and limits for the control period T."""
         nv = self.model.nv
         self.feature_task = FeatureTask(self.weights, self.gain, self.period)
-        self.damping_task = mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight))
+        self.damping_task = ConstantResidualTask(
+            mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight)), self.configuration
+        )
         self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
         self.tasks = [self.feature_task, self.damping_task, self.smoothness_task]
         self.acceleration_limit = None if self._accel is None else AccelerationLimit(self._accel)
@@ -165,6 +170,12 @@ class QPLaw(Controller):
         problem = mink.build_ik(self.configuration, self.tasks, self.period, 1e-12, limits)
         if self.solver == PERSISTENT_OSQP:
             x = self._osqp[index].solve(problem)
+        elif self.solver == "daqp":
+            # DAQP directly: qpsolvers' wrapper costs as much as the solve itself.
+            x, _, exitflag, _ = daqp.solve(
+                problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30)
+            )
+            x = x if exitflag > 0 else None
         else:
             try:
                 solution = qpsolvers.solve_problem(problem, solver=self.solver)
@@ -197,7 +208,10 @@ class QPLaw(Controller):
             self.acceleration_limit.previous = self.previous
         if self.visibility_limit is not None:
             self.visibility_limit.set_blob(
-                observation.detection.center, observation.detection.radius, state.depth
+                observation.detection.center,
+                observation.detection.radius,
+                state.depth,
+                camera_jacobian,
             )
         status = "ok"
         qdot = None

@@ -23,7 +23,6 @@ import mink
 import numpy as np
 
 from ..camera import EYE_OPTICAL_SITE, CameraIntrinsics
-from ..features import point_interaction_matrix
 
 
 class VisibilityLimit(mink.Limit):
@@ -54,27 +53,39 @@ class VisibilityLimit(mink.Limit):
         self.center: np.ndarray | None = None
         self.radius = 0.0
         self.depth = 1.0
+        self.camera_jacobian: np.ndarray | None = None
 
-    def set_blob(self, center: np.ndarray, radius: float, depth: float) -> None:
-        """This step's blob: centre (px), apparent radius (px), centre depth (m)."""
+    def set_blob(
+        self,
+        center: np.ndarray,
+        radius: float,
+        depth: float,
+        camera_jacobian: np.ndarray | None = None,
+    ) -> None:
+        """This step's blob: centre (px), apparent radius (px), centre depth (m), and
+        the camera Jacobian J_c at this step's q if the caller has it (6 x nv)."""
         self.center, self.radius, self.depth = np.asarray(center, float), float(radius), depth
+        self.camera_jacobian = camera_jacobian
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float):
         if self.center is None:
             return mink.Constraint()
-        k, r, m = self.intrinsics, self.radius, self.margin
+        k, r, m, z = self.intrinsics, self.radius, self.margin, self.depth
+        f = k.f
+        u, v = self.center[0] - k.cx, self.center[1] - k.cy  # Centred pixels.
+        # Only the u row of the left/right points and the v row of the top/bottom ones
+        # matter (rows of the point interaction matrix, qp_servo.features).
+        rows = np.empty((4, 6))
+        for i, uu in enumerate((u - r, u + r)):
+            rows[i] = (-f / z, 0.0, uu / z, uu * v / f, -(f * f + uu * uu) / f, v)
+        for i, vv in enumerate((v - r, v + r)):
+            rows[2 + i] = (0.0, -f / z, vv / z, (f * f + vv * vv) / f, -u * vv / f, -u)
+        jac = self.camera_jacobian
+        if jac is None:
+            jac = configuration.get_frame_jacobian(self.site, "site")
+        g = (rows @ jac) * np.array([-1.0, 1.0, -1.0, 1.0])[:, None]
         c = self.center
-        points = np.array([[c[0] - r, c[1]], [c[0] + r, c[1]], [c[0], c[1] - r], [c[0], c[1] + r]])
-        lmat = point_interaction_matrix(points, self.depth, k)
-        jac = lmat @ configuration.get_frame_jacobian(self.site, "site")
-        # Rows: left point's u >= m, right point's u <= W - m, top v >= m, bottom v <= H - m.
-        g = np.vstack([-jac[0], jac[2], -jac[5], jac[7]])
         distance = np.array(
-            [
-                points[0, 0] - m,
-                k.width - m - points[1, 0],
-                points[2, 1] - m,
-                k.height - m - points[3, 1],
-            ]
+            [c[0] - r - m, k.width - m - (c[0] + r), c[1] - r - m, k.height - m - (c[1] + r)]
         )
         return mink.Constraint(G=g, h=self.gain * np.maximum(distance, 0.0))
