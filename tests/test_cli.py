@@ -39,6 +39,16 @@ BAD = [
     (["run", "--controller", "qp", "--metrics-json", "/nonexistent/m.json"], "does not exist"),
     (["compare", "--out", "/proc/forbidden"], "cannot create output directory"),
     (["compare", "--out", "x", "--controllers", "qp,qp"], "twice"),
+    (["run", "--controller", "qp", "--rrd", "/nonexistent/run.rrd"], "/nonexistent"),
+    (["run", "--controller", "qp", "--connect", "rerun+http://127.0.0.1:9/proxy"], "127.0.0.1"),
+    (["run", "--controller", "qp", "--image-every", "0"], "--image-every must be >= 1"),
+    (["run", "--controller", "qp", "--width", "wide"], "--width must be a whole number"),
+    (["compare", "--out", "x", "--solver", "nope"], "unknown or uninstalled solver"),
+    (["compare", "--out", "x", "--controllers", "qp,zz"], "unknown controller 'zz'"),
+    (["compare", "--out", "x", "--jobs", "0"], "--jobs must be >= 1"),
+    (["compare", "--out", "x", "--pixel-noise", "loud"], "--pixel-noise must be a number"),
+    (["compare", "--out", "x", "--trajectory", "line:amplitude=big"], "amplitude"),
+    (["demo", "--descriptor", "blob"], "unknown descriptor"),
     (["run"], "--controller"),
     (["frobnicate"], "invalid choice"),
 ]
@@ -55,10 +65,27 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, capsys, tmp_path, monk
     assert "Traceback" not in err
 
 
-def test_bad_scenario_file_is_one_line(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "text",
+    [
+        "duration_s = = 3\n",  # Malformed TOML.
+        "duration_s = -3\n",
+        "rate_hz = 'fast'\n",
+        "q0 = [0.0, 1.0]\n",
+        "colour = 'red'\n",  # Unknown key.
+        "trajectory = 'circle:radius=0'\n",
+    ],
+)
+def test_bad_scenario_file_is_one_line(tmp_path, capsys, text):
     bad = tmp_path / "bad.toml"
-    bad.write_text("duration_s = = 3\n")
+    bad.write_text(text)
     assert main(["run", "--controller", "qp", "--scenario", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+
+
+def test_unreadable_scenario_file_is_one_line(tmp_path, capsys):
+    assert main(["run", "--controller", "qp", "--scenario", str(tmp_path / "none.toml")]) == 2
     assert capsys.readouterr().err.count("\n") == 1
 
 
