@@ -380,6 +380,8 @@ def _cmd_run(args) -> int:
     if stream is not None:
         close_stream(stream)
     print_table([result.metrics])
+    if args.rrd:
+        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
     if metrics_path is not None:
         metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
         print(f"metrics written to {metrics_path}")

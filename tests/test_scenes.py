@@ -1,0 +1,33 @@
+"""Scene files: found from the installed package, clear errors when missing or bad."""
+
+import pytest
+
+from qp_servo.exceptions import SceneError
+from qp_servo.scenes import available_scenes, load_model, scenes_dir
+
+
+def test_shipped_scenes_are_found():
+    assert {"puma560", "sphere_tracking"} <= set(available_scenes())
+    assert (scenes_dir() / "scenarios" / "circle.toml").is_file()
+    model = load_model()
+    assert model.nu == 6 and model.body("target").mocapid[0] == 0
+
+
+def test_missing_scene_file_is_a_named_error(tmp_path):
+    with pytest.raises(SceneError, match="scene file not found"):
+        load_model(str(tmp_path / "nothere.xml"))
+
+
+def test_malformed_scene_file_is_one_line(tmp_path):
+    bad = tmp_path / "bad.xml"
+    bad.write_text("<mujoco><worldbody><body></worldbody></mujoco>")
+    with pytest.raises(SceneError) as info:
+        load_model(str(bad))
+    assert "cannot load scene" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_scene_without_the_eye_camera_names_what_is_missing(tmp_path):
+    bare = tmp_path / "bare.xml"
+    bare.write_text("<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>")
+    with pytest.raises(SceneError, match="lacks required elements: j1, j2"):
+        load_model(str(bare))
