@@ -357,28 +357,19 @@ def _cmd_run(args) -> int:
     (spec,) = _specs([args.controller], args)
     metrics_path = _writable_file(args.metrics_json) if args.metrics_json else None
     stream = _open_sink(args, "qp_servo")
-    observers_factory = None
-    if stream is not None:
-        from .recording import Recorder, close_stream
-
-        def observers_factory(loop):
-            return [
-                Recorder(
-                    stream,
-                    loop.info(spec.name),
-                    loop.model,
-                    loop.arm_bodies,
-                    image_every=args.image_every,
-                )
-            ]
-
     bar = Progress(1, "steps", enabled=not args.quiet)
-    result = run_controller(
-        spec, scenario, observers_factory, progress=bar, keep_images=stream is not None
-    )
+    if stream is None:
+        result = run_controller(spec, scenario, progress=bar)
+    else:
+        from .compare import recorder_factory
+        from .recording import close_stream
+
+        try:
+            observers = recorder_factory(stream, spec.name, "", args.image_every)
+            result = run_controller(spec, scenario, observers, progress=bar, keep_images=True)
+        finally:
+            close_stream(stream)
     bar.close()
-    if stream is not None:
-        close_stream(stream)
     print_table([result.metrics])
     if args.rrd:
         print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")

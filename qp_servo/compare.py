@@ -82,16 +82,15 @@ def run_controller(
         progress: Called with (step, total).
         keep_images: Pass images to the observers.
     """
-    loop = ClosedLoop(scenario, spec.factory())
-    try:
+    with ClosedLoop(scenario, spec.factory()) as loop:
         observers = list(observers_factory(loop)) if observers_factory else []
-        result = loop.run(observers=observers, keep_images=keep_images, progress=progress)
-        for observer in observers:
-            close = getattr(observer, "close", None)
-            if close is not None:
-                close()
-    finally:
-        loop.close()
+        try:
+            result = loop.run(observers=observers, keep_images=keep_images, progress=progress)
+        finally:
+            for observer in observers:
+                close = getattr(observer, "close", None)
+                if close is not None:
+                    close()
     meta = {
         "controller": spec.name,
         "descriptor": loop.controller.descriptor.name,
@@ -116,25 +115,34 @@ def run_controller(
     return RunResult(ordered, result.series)
 
 
+def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
+    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
+    from .recording import Recorder
+
+    def build(loop: ClosedLoop) -> list:
+        info = loop.info(name)
+        return [
+            Recorder(
+                stream, info, loop.model, loop.arm_bodies, prefix=prefix, image_every=image_every
+            )
+        ]
+
+    return build
+
+
 def _worker(spec: ControllerSpec, scenario: Scenario, rrd_part: str | None, image_every: int):
-    observers_factory = None
-    if rrd_part is not None:
-        from .recording import Recorder, open_stream
+    """One controller in a worker process; its recording goes to its own part file."""
+    if rrd_part is None:
+        result = run_controller(spec, scenario)
+    else:
+        from .recording import close_stream, open_stream
 
-        def observers_factory(loop: ClosedLoop):
-            stream = open_stream("qp_servo", rrd=rrd_part)
-            return [
-                Recorder(
-                    stream,
-                    loop.info(spec.name),
-                    loop.model,
-                    loop.arm_bodies,
-                    prefix=spec.name,
-                    image_every=image_every,
-                )
-            ]
-
-    result = run_controller(spec, scenario, observers_factory, keep_images=rrd_part is not None)
+        stream = open_stream("qp_servo", rrd=rrd_part)
+        try:
+            observers = recorder_factory(stream, spec.name, spec.name, image_every)
+            result = run_controller(spec, scenario, observers, keep_images=True)
+        finally:
+            close_stream(stream)
     return result.metrics, result.series
 
 

@@ -125,7 +125,13 @@ class Descriptor(abc.ABC):
 
     @property
     def size(self) -> int:
+        """Number of feature coordinates."""
         return len(self.feature_names)
+
+    @property
+    def depth_coordinates(self) -> tuple[int, ...]:
+        """Indices of the coordinates that measure depth (none for point features)."""
+        return ()
 
     def depth(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> float:
         """Depth Z of the sphere centre in metres, from the image ellipse and R."""
@@ -220,6 +226,10 @@ class SphereDescriptor(Descriptor):
     @property
     def feature_names(self) -> tuple[str, ...]:
         return ("s.x", "s.y", "s.z")
+
+    @property
+    def depth_coordinates(self) -> tuple[int, ...]:
+        return (2,)
 
     def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
         return sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics) / self.sphere_radius

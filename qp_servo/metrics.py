@@ -22,7 +22,10 @@ where the quantity is undefined are left out), and
   ``SETTLING_THRESHOLD_PX`` for the rest of the run (null if never);
 - ``joint_limit_violations``: steps where the measured q is outside its limits;
   ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound;
-  ``target_lost_steps``: steps where the law had no usable features;
+  ``target_lost_steps``: steps where the law had a frame without usable features;
+  ``dropped_frames``: steps without a new frame (dropped, or a delayed camera's first
+  steps), where the law held its command; ``relaxed_steps``: QP steps solved without
+  the visibility and acceleration limits; ``solver_failures``: QP fallbacks;
 - ``step_time_us_median`` / ``_p99``: the law's own computation time per step.
 """
 
@@ -58,8 +61,7 @@ class MetricsAccumulator:
         self.law_us: list[float] = []
         self.joint_violation: list[bool] = []
         self.velocity_violation: list[bool] = []
-        self.lost: list[bool] = []
-        self.solver_failures = 0
+        self.status: list[str] = []
 
     def __call__(self, record: StepRecord) -> None:
         self.time.append(record.time_s)
@@ -70,9 +72,7 @@ class MetricsAccumulator:
         self.law_us.append(record.law_time_us)
         self.joint_violation.append(self.limits.position_violation(record.q))
         self.velocity_violation.append(self.limits.velocity_violation(record.qdot_cmd))
-        self.lost.append(record.solver_status == "lost")
-        if record.solver_status == "fallback":
-            self.solver_failures += 1
+        self.status.append(record.solver_status)
 
     def series(self) -> dict[str, list[float]]:
         """Per-step time series (for plots): time_s, mae_px, center_error_px, depth_error_m."""
@@ -113,8 +113,10 @@ class MetricsAccumulator:
             "settling_time_s": self._settling_time(center),
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
-            "target_lost_steps": int(np.sum(self.lost)),
-            "solver_failures": int(self.solver_failures),
+            "target_lost_steps": self.status.count("lost"),
+            "dropped_frames": self.status.count("held"),
+            "relaxed_steps": self.status.count("relaxed"),
+            "solver_failures": self.status.count("fallback"),
             "step_time_us_median": float(np.median(law_us)),
             "step_time_us_p99": float(np.percentile(law_us, 99)),
         }

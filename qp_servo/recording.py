@@ -3,7 +3,9 @@
 A :class:`Recorder` is an observer of :meth:`qp_servo.sim.ClosedLoop.run`: it logs each
 :class:`~qp_servo.step_record.StepRecord` to an explicit :class:`rerun.RecordingStream`
 (never the global one, so several recorders and streams can live side by side) on two
-timelines, ``step`` (sequence) and ``sim_time`` (duration, s).
+timelines, ``step`` (sequence) and ``sim_time`` (duration, s): one row per step and
+entity, sent in batches of steps (``send_columns``) with the JPEG encoding on a worker
+thread; :meth:`Recorder.close` (or :func:`close_stream`) sends the last ones.
 
 Entity paths, under ``R = /{prefix}`` (or the root when there is no prefix)::
 
@@ -34,11 +36,16 @@ rrd=tmp)`` in the worker) and :func:`merge_recordings` joins them into one recor
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
+import queue
 import shutil
 import socket
 import sys
+import threading
+import time
+import warnings
 import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -67,6 +74,19 @@ _CONNECT_SCHEMES = {"rerun": 443, "rerun+https": 443, "rerun+http": 80}
 _CONNECT_TIMEOUT_S = 1.0
 _FLUSH_TIMEOUT_S = 60.0
 
+#: Steps of rows a :class:`Recorder` keeps before sending them (one chunk per entity).
+BATCH_STEPS = 100
+#: ... or wall time since the first kept row, in s, unless the stream only writes a file
+#: (bounds a viewer's lag, as Rerun's own batching does for logged rows).
+BATCH_SECONDS = 0.2
+#: Jobs (images to encode, batches to send) waiting for a recorder's worker thread;
+#: the loop waits when the queue is full.
+_QUEUE_SIZE = 4
+
+_ERROR_KEYS = ("mae_px", "center_error_px", "depth_error_m")
+_ERROR_LABELS = ("MAE (px)", "centre error (px)", "depth error (m)")
+_STATUS_LEVELS = {"ok": rr.TextLogLevel.INFO, "fallback": rr.TextLogLevel.ERROR}
+
 _DETECTED_COLOR = (40, 220, 60)
 _DESIRED_COLOR = (255, 200, 0)
 _LIMIT_COLOR = (200, 60, 60)
@@ -90,12 +110,29 @@ class _StreamState:
     """What this module knows about a stream it opened or recorded to."""
 
     rrd: Path | None = None
+    live: bool = True  # False for a stream that only writes a file (no viewer).
     prefixes: list[str] = field(default_factory=list)
 
 
 # Keyed by the stream itself (weakly): which prefixes record to it, so that each new
 # Recorder re-sends a blueprint with all of them, and which file to check on close.
 _STREAMS: weakref.WeakKeyDictionary[rr.RecordingStream, _StreamState] = weakref.WeakKeyDictionary()
+
+
+# Recorders not closed yet: close_stream closes those of its stream, and the rest are
+# closed at exit (before Rerun's own exit handler flushes the streams).
+_OPEN_RECORDERS: weakref.WeakSet[Recorder] = weakref.WeakSet()
+
+
+def _close_open_recorders() -> None:
+    for recorder in list(_OPEN_RECORDERS):
+        try:
+            recorder.close()
+        except RecordingError as exc:
+            warnings.warn(f"closing a recorder at exit: {exc}", RuntimeWarning, stacklevel=1)
+
+
+atexit.register(_close_open_recorders)
 
 
 def _state(stream: rr.RecordingStream) -> _StreamState:
@@ -172,8 +209,82 @@ def _geom_name(model: mujoco.MjModel, gid: int, index: int) -> str:
     return rr.escape_entity_path_part(name) if name else f"geom{index}"
 
 
+class _Rows:
+    """The rows of up to ``capacity`` control steps, held column by column until sent."""
+
+    def __init__(self, capacity: int, nbodies: int, njoints: int) -> None:
+        self.n = 0
+        self.started = 0.0  # perf_counter() at the first row.
+        self.step = np.empty(capacity, dtype=np.int64)
+        self.sim_ns = np.empty(capacity, dtype=np.int64)
+        self.log_ns = np.empty(capacity, dtype=np.int64)
+        self.camera_t = np.empty((capacity, 3))
+        self.camera_r = np.empty((capacity, 3, 3))
+        self.body_t = np.empty((capacity, nbodies, 3))
+        self.body_q = np.empty((capacity, nbodies, 4))  # MuJoCo (w, x, y, z).
+        self.target = np.empty((capacity, 3))
+        self.q = np.empty((capacity, njoints))
+        self.qdot = np.empty((capacity, njoints))
+        self.qdot_cmd = np.empty((capacity, njoints))
+        self.law_us = np.empty(capacity)
+        self.status_code = np.empty(capacity)
+        self.detected: list[np.ndarray] = []
+        self.desired: list[np.ndarray] = []
+        # Sparse series: (row, value) of the rows where they are defined.
+        self.features: list[tuple[int, np.ndarray]] = []
+        self.scalars: dict[str, list[tuple[int, float]]] = {key: [] for key in _ERROR_KEYS}
+        self.status: list[tuple[int, str, str]] = []
+
+    def indexes(self, rows: slice | list[int]) -> list[rr.TimeColumn]:
+        """The ``step``, ``sim_time`` and ``log_time`` columns of ``rows``."""
+        return [
+            rr.TimeColumn("step", sequence=self.step[rows]),
+            rr.TimeColumn("sim_time", duration=self.sim_ns[rows].astype("timedelta64[ns]")),
+            rr.TimeColumn("log_time", timestamp=self.log_ns[rows].astype("datetime64[ns]")),
+        ]
+
+
+def _points_column(points: list[np.ndarray]) -> rr.ComponentColumnList:
+    """A Points2D positions column with one row (of any length, maybe 0) per array."""
+    lengths = np.array([len(p) for p in points], dtype=np.int64)
+    flat = np.concatenate(points) if points else np.zeros((0, 2))
+    return rr.Points2D.columns(positions=flat).partition(lengths)
+
+
+def _run_job(failed: list[BaseException], job) -> None:
+    if failed:
+        return  # Already failed: skip (the loop's thread raises).
+    func, args = job
+    try:
+        func(*args)
+    except BaseException as exc:  # Reported to the loop's thread.
+        failed.append(exc)
+
+
+def _run_jobs(jobs: queue.Queue, failed: list[BaseException]) -> None:
+    """A recorder's worker thread: runs its queued jobs in order until ``None``."""
+    while True:
+        job = jobs.get()
+        if job is None:
+            return
+        _run_job(failed, job)
+        del job  # Drops the recorder's bound method before waiting again.
+
+
 class Recorder:
     """Logs every control step of a run to a Rerun stream.
+
+    Every step gets one row per entity, at its ``step`` and ``sim_time`` (and at the
+    wall-clock ``log_time`` of the call, as :func:`rerun.log` would stamp it). To keep
+    the loop fast, the rows are not logged one by one: they are kept column by column
+    and sent every :data:`BATCH_STEPS` steps (and at least every :data:`BATCH_SECONDS`
+    of wall time unless the stream only writes a file) as one chunk per entity with
+    ``send_columns``, and the JPEG encoding of the images runs on a worker thread
+    (OpenCV releases the GIL), which also sends those chunks, in order. The queue to
+    the worker is bounded: the loop waits rather than drop anything. :meth:`close`
+    sends what is left and stops the worker; :func:`close_stream` closes the stream's
+    recorders that are still open. A viewer sees the steps in batches, as late as
+    Rerun's own batching would show logged rows.
 
     Args:
         stream: An explicit recording stream (from :func:`open_stream`).
@@ -231,12 +342,33 @@ class Recorder:
         self._last_status: str | None = None
         self._q_bounds = np.stack([info.q_min, info.q_max], axis=1).astype(float)
         self._qdot_max = np.asarray(info.qdot_max, dtype=float)
+        self._rows = self._new_rows()
+        self._closed = True  # Until the worker runs.
+        self._failed: list[BaseException] = []  # The worker's error, if any.
+        self._reported = False
+        self._jobs: queue.Queue = queue.Queue(maxsize=_QUEUE_SIZE)
+        self._images: list[tuple[int, int, int, bytes]] = []  # Encoded, not yet sent.
         self._log_static(model, bodies)
         state = _state(stream)
         if prefix not in state.prefixes:
             state.prefixes.append(prefix)
+        self._batch_seconds = BATCH_SECONDS if state.live else math.inf
         if send_blueprint:
             stream.send_blueprint(blueprint(state.prefixes))
+        # The thread holds the queue, not the recorder: a recorder dropped without close()
+        # is still collected (and closed by __del__).
+        self._worker = threading.Thread(
+            target=_run_jobs,
+            args=(self._jobs, self._failed),
+            name=f"qp_servo recorder {prefix or 'run'}",
+            daemon=True,
+        )
+        self._worker.start()
+        self._closed = False
+        _OPEN_RECORDERS.add(self)
+
+    def _new_rows(self) -> _Rows:
+        return _Rows(BATCH_STEPS, len(self.body_paths), len(self.joint_paths))
 
     # ------------------------------------------------------------------ static
 
@@ -299,11 +431,7 @@ class Recorder:
         )
         names = [f"{name}: e[{f}]" for f in info.feature_names]
         log(f"{r}/errors/features", rr.SeriesLines(names=names), static=True)
-        for key, label in (
-            ("mae_px", "MAE (px)"),
-            ("center_error_px", "centre error (px)"),
-            ("depth_error_m", "depth error (m)"),
-        ):
+        for key, label in zip(_ERROR_KEYS, _ERROR_LABELS, strict=True):
             log(f"{r}/errors/{key}", rr.SeriesLines(names=f"{name}: {label}"), static=True)
         for j, path in zip(info.joint_names, self.joint_paths, strict=True):
             log(
@@ -330,59 +458,196 @@ class Recorder:
     # ------------------------------------------------------------------ per step
 
     def __call__(self, record: StepRecord) -> None:
-        stream, r = self.stream, self.root
-        log = stream.log
-        stream.set_time("step", sequence=int(record.step))
-        stream.set_time("sim_time", duration=float(record.time_s))
-
-        # Camera: pose, image, overlays.
-        log(
-            self.camera,
-            rr.Transform3D(translation=record.camera_position, mat3x3=record.camera_rotation),
+        if self._closed:
+            raise RecordingError("the recorder is closed")
+        if self._failed:
+            self._raise_failure()
+        rows = self._rows
+        i = rows.n
+        now = time.perf_counter()
+        if i == 0:
+            rows.started = now
+        step = int(record.step)
+        # The times rr.log would give the row (set_time rounds seconds to ns).
+        sim_ns = round(1e9 * float(record.time_s))
+        log_ns = time.time_ns()
+        rows.step[i] = step
+        rows.sim_ns[i] = sim_ns
+        rows.log_ns[i] = log_ns
+        # Copies (row assignments): the record's arrays may be reused by the loop.
+        rows.camera_t[i] = record.camera_position
+        rows.camera_r[i] = record.camera_rotation
+        rows.body_t[i] = record.body_positions
+        rows.body_q[i] = record.body_quaternions
+        rows.target[i] = record.target_position
+        rows.q[i] = record.q
+        rows.qdot[i] = record.qdot
+        rows.qdot_cmd[i] = record.qdot_cmd
+        rows.law_us[i] = float(record.law_time_us)
+        status = record.solver_status
+        rows.status_code[i] = float(STATUS_CODES.get(status, -1))
+        points = record.image_points
+        rows.detected.append(
+            np.zeros((0, 2)) if points is None else np.array(points, dtype=float).reshape(-1, 2)
         )
-        if record.image is not None and record.step % self.image_every == 0:
-            bgr = cv2.cvtColor(np.ascontiguousarray(record.image), cv2.COLOR_RGB2BGR)
-            ok, jpeg = cv2.imencode(".jpg", bgr, self._encode)
-            if ok:
-                log(self.image, rr.EncodedImage(contents=jpeg.tobytes(), media_type="image/jpeg"))
-        points = record.image_points if record.image_points is not None else np.zeros((0, 2))
-        log(f"{self.image}/detected", rr.Points2D(points))
-        log(f"{self.image}/desired", rr.Points2D(record.desired_image_points))
-
-        # 3-D scene.
-        for path, pos, quat in zip(
-            self.body_paths, record.body_positions, record.body_quaternions, strict=True
-        ):
-            log(path, rr.Transform3D(translation=pos, quaternion=_xyzw(quat)))
-        log(self.target, rr.Ellipsoids3D(centers=[record.target_position]))
-
-        # Errors.
+        rows.desired.append(np.array(record.desired_image_points, dtype=float).reshape(-1, 2))
         if record.error is not None:
-            log(f"{r}/errors/features", rr.Scalars(np.asarray(record.error, dtype=float)))
-        for key in ("mae_px", "center_error_px", "depth_error_m"):
+            rows.features.append((i, np.array(record.error, dtype=float).reshape(-1)))
+        for key in _ERROR_KEYS:
             value = float(getattr(record, key))
             if math.isfinite(value):
-                log(f"{r}/errors/{key}", rr.Scalars(value))
+                rows.scalars[key].append((i, value))
+        if status != self._last_status:
+            level = _STATUS_LEVELS.get(status, rr.TextLogLevel.WARN)
+            rows.status.append((i, f"{self.info.controller}: {status}", level))
+            self._last_status = status
+        rows.n = i + 1
 
-        # Joints.
-        q, qdot, cmd = record.q, record.qdot, record.qdot_cmd
-        for i, path in enumerate(self.joint_paths):
-            lo, hi = self._q_bounds[i]
-            vmax = self._qdot_max[i]
-            log(f"{path}/position", rr.Scalars([q[i], lo, hi]))
-            log(f"{path}/velocity", rr.Scalars([cmd[i], qdot[i], -vmax, vmax]))
+        if record.image is not None and step % self.image_every == 0:
+            # The conversion copies the image, so the worker owns what it encodes.
+            bgr = cv2.cvtColor(np.ascontiguousarray(record.image), cv2.COLOR_RGB2BGR)
+            self._submit((self._encode_image, (step, sim_ns, log_ns, bgr)))
+        if rows.n == BATCH_STEPS or now - rows.started >= self._batch_seconds:
+            self._submit((self._send_rows, (rows,)))
+            self._rows = self._new_rows()
+
+    def close(self) -> None:
+        """Send the buffered rows and images, and stop the worker thread; idempotent.
+
+        :func:`close_stream` closes the stream's recorders that are still open, and
+        recorders left open are closed at exit or when garbage-collected.
+
+        Raises:
+            RecordingError: The worker failed to encode or send something (raised once).
+        """
+        if getattr(self, "_closed", True):  # Also after an __init__ that raised.
+            return
+        self._closed = True
+        _OPEN_RECORDERS.discard(self)
+        rows, self._rows = self._rows, self._new_rows()
+        if threading.current_thread() is self._worker:
+            # From __del__ after the worker ran the recorder's last queued job: nothing
+            # else is queued, so send in place and let the thread end.
+            _run_job(self._failed, (self._send_rows, (rows,)))
+            self._jobs.put(None)
+            return
+        self._submit((self._send_rows, (rows,)))  # Also sends the last images.
+        self._jobs.put(None)
+        self._worker.join()
+        if self._failed and not self._reported:
+            self._raise_failure()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # Nobody to tell; already warned by the worker's error.
+            pass
+
+    # ------------------------------------------------------------------ worker
+
+    def _submit(self, job) -> None:
+        """Queue a job for the worker, waiting while the queue is full (never drops)."""
+        self._jobs.put(job)
+
+    def _raise_failure(self) -> None:
+        self._reported = True
+        error = self._failed[0]
+        raise RecordingError(f"recording failed: {type(error).__name__}: {error}") from error
+
+    def _encode_image(self, step: int, sim_ns: int, log_ns: int, bgr: np.ndarray) -> None:
+        """Encode one image; it is sent with the rows of its batch."""
+        ok, jpeg = cv2.imencode(".jpg", bgr, self._encode)
+        if ok:
+            self._images.append((step, sim_ns, log_ns, jpeg.tobytes()))
+
+    def _send_images(self) -> None:
+        """Send the encoded images so far as one chunk."""
+        images, self._images = self._images, []
+        if not images:
+            return
+        self.stream.send_columns(
+            self.image,
+            indexes=[
+                rr.TimeColumn("step", sequence=[im[0] for im in images]),
+                rr.TimeColumn(
+                    "sim_time", duration=np.array([im[1] for im in images], dtype="timedelta64[ns]")
+                ),
+                rr.TimeColumn(
+                    "log_time", timestamp=np.array([im[2] for im in images], dtype="datetime64[ns]")
+                ),
+            ],
+            columns=rr.EncodedImage.columns(
+                blob=[im[3] for im in images], media_type=["image/jpeg"] * len(images)
+            ),
+        )
+
+    def _send_rows(self, rows: _Rows) -> None:
+        """Send buffered rows and the images encoded so far: one chunk per entity."""
+        self._send_images()
+        self._send_row_chunks(rows)
+
+    def _send_row_chunks(self, rows: _Rows) -> None:
+        n = rows.n
+        if n == 0:
+            return
+        send, r = self.stream.send_columns, self.root
+        every = rows.indexes(slice(0, n))
+
+        # Camera: pose, overlays.
+        send(
+            self.camera,
+            every,
+            rr.Transform3D.columns(translation=rows.camera_t[:n], mat3x3=rows.camera_r[:n]),
+        )
+        send(f"{self.image}/detected", every, _points_column(rows.detected))
+        send(f"{self.image}/desired", every, _points_column(rows.desired))
+
+        # 3-D scene.
+        for b, path in enumerate(self.body_paths):
+            send(
+                path,
+                every,
+                rr.Transform3D.columns(
+                    translation=rows.body_t[:n, b], quaternion=_xyzw(rows.body_q[:n, b])
+                ),
+            )
+        send(self.target, every, rr.Ellipsoids3D.columns(centers=rows.target[:n]))
+
+        # Errors (only the rows where they are defined).
+        if rows.features:
+            at = [i for i, _ in rows.features]
+            values = np.stack([e for _, e in rows.features])
+            send(f"{r}/errors/features", rows.indexes(at), rr.Scalars.columns(scalars=values))
+        for key, pairs in rows.scalars.items():
+            if pairs:
+                at = [i for i, _ in pairs]
+                values = np.array([v for _, v in pairs])
+                send(f"{r}/errors/{key}", rows.indexes(at), rr.Scalars.columns(scalars=values))
+
+        # Joints: [q, q_min, q_max] and [qdot_cmd, qdot, -qdot_max, qdot_max] per row.
+        ones = np.ones(n)
+        for j, path in enumerate(self.joint_paths):
+            lo, hi = self._q_bounds[j]
+            vmax = self._qdot_max[j]
+            position = np.column_stack([rows.q[:n, j], lo * ones, hi * ones])
+            velocity = np.column_stack(
+                [rows.qdot_cmd[:n, j], rows.qdot[:n, j], -vmax * ones, vmax * ones]
+            )
+            send(f"{path}/position", every, rr.Scalars.columns(scalars=position))
+            send(f"{path}/velocity", every, rr.Scalars.columns(scalars=velocity))
 
         # Law.
-        log(f"{r}/law/step_time_us", rr.Scalars(float(record.law_time_us)))
-        status = record.solver_status
-        log(f"{r}/law/status_code", rr.Scalars(float(STATUS_CODES.get(status, -1))))
-        if status != self._last_status:
-            level = {
-                "ok": rr.TextLogLevel.INFO,
-                "fallback": rr.TextLogLevel.ERROR,
-            }.get(status, rr.TextLogLevel.WARN)
-            log(f"{r}/law/status", rr.TextLog(f"{self.info.controller}: {status}", level=level))
-            self._last_status = status
+        send(f"{r}/law/step_time_us", every, rr.Scalars.columns(scalars=rows.law_us[:n]))
+        send(f"{r}/law/status_code", every, rr.Scalars.columns(scalars=rows.status_code[:n]))
+        if rows.status:
+            send(
+                f"{r}/law/status",
+                rows.indexes([i for i, _, _ in rows.status]),
+                rr.TextLog.columns(
+                    text=[text for _, text, _ in rows.status],
+                    level=[level for _, _, level in rows.status],
+                ),
+            )
 
 
 # --------------------------------------------------------------------------- blueprint
@@ -633,6 +898,7 @@ def open_stream(
             sinks.append(rr.GrpcSink(url))
     if connect is not None:
         sinks.append(rr.GrpcSink(connect))
+    state.live = spawn or connect is not None
     try:
         stream.set_sinks(*sinks)
     except (RuntimeError, ValueError) as exc:
@@ -643,17 +909,27 @@ def open_stream(
 def close_stream(stream: rr.RecordingStream | None) -> None:
     """Flush and close a stream from :func:`open_stream`; None is a no-op.
 
-    For a file sink, waits until the file is complete (footer written) and checks that
-    it reads back.
+    First closes the stream's recorders that are still open (:meth:`Recorder.close`:
+    their last rows and images). For a file sink, waits until the file is complete
+    (footer written) and checks that it reads back.
 
     Raises:
-        RecordingError: The file is missing or incomplete after closing.
+        RecordingError: A recorder failed, or the file is missing or incomplete after
+            closing (the stream is closed in any case).
     """
     if stream is None:
         return
     state = _STREAMS.pop(stream, None)
+    failure: RecordingError | None = None
+    for recorder in [r for r in list(_OPEN_RECORDERS) if r.stream is stream]:
+        try:
+            recorder.close()
+        except RecordingError as exc:
+            failure = failure or exc
     stream.flush(timeout_sec=_FLUSH_TIMEOUT_S)
     stream.disconnect()  # Closes the sinks; the file sink writes its footer.
+    if failure is not None:
+        raise failure
     if state is not None and state.rrd is not None:
         try:
             reader = RrdReader(state.rrd)

@@ -26,19 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from .arm import QN as ARM_QN
 from .exceptions import InvalidScenario, InvalidTrajectory
 from .scenes import scenes_dir
 from .targets import Trajectory, parse_trajectory
 
 #: The nominal joint configuration ``qn`` (rad), the ``qn`` keyframe of ``puma560.xml``.
-QN: tuple[float, float, float, float, float, float] = (
-    0.0,
-    math.pi / 4,
-    -math.pi,
-    0.0,
-    math.pi / 4,
-    0.0,
-)
+QN: tuple[float, ...] = tuple(float(x) for x in ARM_QN)
 
 _FLOAT_FIELDS = ("duration_s", "rate_hz", "pixel_noise_px", "drop_frames", "fovy_deg")
 _INT_FIELDS = ("latency_steps", "seed", "width", "height")

@@ -37,7 +37,6 @@ from .rendering import EyeRenderer
 from .scenario import Scenario
 from .scenes import load_model
 from .step_record import RunInfo, StepRecord
-from .targets import parse_trajectory
 from .vision import detect_sphere, with_pixel_noise
 
 #: Builds a controller for a model, camera and arm limits.
@@ -76,15 +75,21 @@ class ClosedLoop:
         self.qpos_adr = self.model.jnt_qposadr[self.joint_ids]
         self.dof_adr = self.model.jnt_dofadr[self.joint_ids]
         self.limits = ArmLimits.from_model(self.model)
-        self.renderer = EyeRenderer(self.model, scenario.width, scenario.height)
-        self.intrinsics = self.renderer.intrinsics
-        self.period = 1.0 / scenario.rate_hz
-        self.controller = controller_factory(self.model, self.intrinsics, self.limits, self.period)
-        self.trajectory = parse_trajectory(scenario.trajectory, seed=scenario.seed)
+        self.intrinsics = CameraIntrinsics.from_model(
+            self.model, "eye", scenario.width, scenario.height
+        )
+        self.period = scenario.dt
+        # The law gets its own model of the arm alone: it cannot see the target body.
+        self.controller = controller_factory(
+            load_model("puma560"), self.intrinsics, self.limits, self.period
+        )
+        self.trajectory = scenario.build_trajectory()
         self.substeps = max(1, round(self.period / self.model.opt.timestep))
         self.target_mocap = self.model.body("target").mocapid[0]
         self.sphere_radius = float(self.model.geom("target_sphere").size[0])
         self.arm_bodies = np.array([self.model.body(f"link{i}").id for i in range(1, 7)], dtype=int)
+        # Last, so that nothing above can fail with a GL context left open.
+        self.renderer = EyeRenderer(self.model, scenario.width, scenario.height)
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings."""
@@ -142,7 +147,7 @@ class ClosedLoop:
         descriptor = self.controller.descriptor
         desired_points = descriptor.image_points(self.controller.s_star, self.intrinsics)
         pending: deque = deque()
-        steps = max(1, round(sc.duration_s * sc.rate_hz))
+        steps = max(1, sc.n_steps)
         wall_start = time.perf_counter()
         for k in range(steps):
             t = k * self.period
@@ -151,17 +156,20 @@ class ClosedLoop:
             mujoco.mj_camlight(model, data)  # Camera poses: mj_kinematics skips them.
             image = self.renderer.render(data)
             clean = detect_sphere(image)
-            seen = clean
-            if seen is not None and sc.drop_frames > 0.0 and drop_rng.random() < sc.drop_frames:
-                seen = None
-            if seen is not None and sc.pixel_noise_px > 0.0:
-                seen = with_pixel_noise(seen, sc.pixel_noise_px, noise_rng)
-            pending.append(seen)
-            delayed = pending.popleft() if len(pending) > sc.latency_steps else None
-
             q = data.qpos[self.qpos_adr].copy()
             qdot = data.qvel[self.dof_adr].copy()
-            obs = Observation(time_s=t, q=q, qdot=qdot, detection=delayed)
+            # A dropped frame never reaches the law; a delivered one may be late.
+            dropped = sc.drop_frames > 0.0 and drop_rng.random() < sc.drop_frames
+            seen = clean
+            if seen is not None and sc.pixel_noise_px > 0.0:
+                seen = with_pixel_noise(seen, sc.pixel_noise_px, noise_rng)
+            pending.append(None if dropped else (seen, q, t))
+            frame = pending.popleft() if len(pending) > sc.latency_steps else None
+            if frame is None:  # Dropped, or the delayed camera's first frames.
+                obs = Observation(time_s=t, q=q, qdot=qdot, detection=None, new_frame=False)
+            else:
+                detection, image_q, image_t = frame
+                obs = Observation(image_t, q, qdot, detection, image_q=image_q)
             t0 = time.perf_counter_ns()
             command = self.controller.compute(obs)
             law_us = (time.perf_counter_ns() - t0) / 1000.0
@@ -229,4 +237,11 @@ class ClosedLoop:
             mujoco.mj_step(model, data)
 
     def close(self) -> None:
+        """Release the renderer's OpenGL context."""
         self.renderer.close()
+
+    def __enter__(self) -> ClosedLoop:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -50,7 +50,7 @@ class StepRecord:
         step: Control step index from 0.
         time_s: Simulated time at the image, in s.
         image: The rendered RGB eye image (H, W, 3) uint8, or None if not kept.
-        detected: Whether the sphere was detected (and the frame used).
+        detected: Whether the detector found the sphere in this step's image.
         image_points: Measured image points of the descriptor (n, 2) px, or None.
         desired_image_points: Desired image points (n, 2) px.
         error: Feature error e = s - s* (descriptor units), or None when lost.
@@ -61,7 +61,7 @@ class StepRecord:
         qdot: Measured joint velocities (6,) rad/s.
         qdot_cmd: Commanded joint velocities (6,) rad/s.
         law_time_us: The law's own computation time this step, in microseconds.
-        solver_status: ``ok``, ``lost`` (no features), ``fallback`` (QP failed) ...
+        solver_status: The law's status (:class:`~qp_servo.controllers.base.Command`).
         target_position: Sphere centre in the world frame (ground truth), (3,) m.
         camera_rotation: World-from-optical rotation (3, 3).
         camera_position: Optical centre in the world (3,) m.

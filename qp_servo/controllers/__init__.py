@@ -4,6 +4,7 @@ the QP controller; presets bind a law to a descriptor and gains."""
 from .base import Command, Controller, FeatureState, Observation
 from .pinv import PseudoInverseLaw
 from .presets import PRESETS, make_factory
+from .qp import QPLaw
 from .resolved_rates import ResolvedRatesLaw
 
 __all__ = [
@@ -13,6 +14,7 @@ __all__ = [
     "FeatureState",
     "Observation",
     "PseudoInverseLaw",
+    "QPLaw",
     "ResolvedRatesLaw",
     "make_factory",
 ]

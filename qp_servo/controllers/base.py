@@ -30,24 +30,33 @@ class Observation:
     """What a law is given at a control step.
 
     Attributes:
-        time_s: Time of the image in s.
-        q: Measured joint positions (6,) rad.
-        qdot: Measured joint velocities (6,) rad/s.
-        detection: The sphere detection (after any added pixel noise), or None.
+        time_s: Time at which the image was taken, in s.
+        q: Measured joint positions now (6,) rad: the command acts from here.
+        qdot: Measured joint velocities now (6,) rad/s.
+        detection: The sphere detection in that image (after any added pixel noise),
+            or None if the image shows no usable sphere.
+        new_frame: False when no new image arrived this step (a dropped frame, or the
+            first steps of a delayed camera): the law holds its command.
+        image_q: Joint positions when the image was taken (None: the same as ``q``).
+            With camera latency they differ; the feed-forward pairs features with them.
     """
 
     time_s: float
     q: np.ndarray
     qdot: np.ndarray
     detection: object | None
+    new_frame: bool = True
+    image_q: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
 class Command:
     """A law's output: joint velocity command (6,) rad/s and a status word.
 
-    Status: ``ok``; ``lost`` (no usable features this step); ``fallback`` (the QP
-    failed and the safe deceleration was used).
+    Status: ``ok``; ``held`` (no new frame: the previous command is held); ``lost``
+    (a frame without usable features); ``relaxed`` (the QP was solved without its
+    visibility and acceleration limits); ``fallback`` (the QP failed and the safe
+    deceleration was used).
     """
 
     qdot: np.ndarray
@@ -110,9 +119,11 @@ class Controller(abc.ABC):
         self._l_star = descriptor.interaction_matrix(
             self.s_star, descriptor.desired_depth, intrinsics
         )
+        self.previous = np.zeros(model.nv)  # The last command, held on a missing frame.
 
-    def reset(self) -> None:  # noqa: B027 (optional hook: stateless laws keep it empty)
+    def reset(self) -> None:
         """Forget any state carried between steps."""
+        self.previous = np.zeros(self.model.nv)
 
     def feature_state(self, detection) -> FeatureState | None:
         """Features, error and interaction matrix of a detection; None if unusable.
@@ -142,3 +153,25 @@ class Controller(abc.ABC):
     @abc.abstractmethod
     def compute(self, observation: Observation) -> Command:
         """The joint velocity command for this step."""
+
+
+class TwistLaw(Controller):
+    r"""A law that commands a camera twist :math:`\xi` and resolves it exactly:
+    :math:`\dot q = J_c(q)^+ \xi` (the paper's eqs. 5 and 6). With no usable
+    features it commands zero velocity (the servos then brake the arm); with no new
+    frame it holds its last command."""
+
+    @abc.abstractmethod
+    def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
+        """The camera twist (v, w) in the optical frame, m/s and rad/s."""
+
+    def compute(self, observation: Observation) -> Command:
+        if not observation.new_frame:
+            return Command(self.previous.copy(), "held")  # Zero-order hold.
+        state = self.feature_state(observation.detection)
+        if state is None:
+            self.previous = np.zeros(self.model.nv)
+            return Command(self.previous.copy(), "lost")
+        twist = self.camera_twist(state.error, state.interaction)
+        self.previous = np.linalg.pinv(self.camera_jacobian(observation.q)) @ twist
+        return Command(self.previous.copy(), "ok")

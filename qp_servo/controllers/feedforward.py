@@ -68,7 +68,7 @@ class TargetMotionFilter:
         self.x = np.zeros((self.size, 2))
         self.initialised = False
         self._updates = 0  # Kalman updates since the filter was (re)initialised.
-        self._previous: tuple[np.ndarray, np.ndarray] | None = None
+        self._previous: tuple[np.ndarray, np.ndarray, float] | None = None
 
     @property
     def estimate(self) -> np.ndarray:
@@ -98,25 +98,34 @@ class TargetMotionFilter:
         return self._gains[min(n, len(self._gains) - 1)]
 
     def update(
-        self, error: np.ndarray, camera_motion: np.ndarray | None, q: np.ndarray
+        self,
+        error: np.ndarray,
+        camera_motion: np.ndarray | None,
+        q: np.ndarray,
+        time_s: float | None = None,
     ) -> np.ndarray:
-        """Feed this step's error and the features' camera-induced rate.
+        """Feed a frame's error and the features' camera-induced rate.
 
         Args:
             error: e_k (size,).
             camera_motion: L_k J_c(q_k) (size x nv), or None.
-            q: Measured joints q_k.
+            q: Joint positions when the frame was taken.
+            time_s: Time of the frame (None: one period after the previous one). After
+                missing frames the measurement spans the whole gap and the state is
+                predicted over it (the gain is that of one update).
 
         Returns:
             The filtered estimate of the target-induced feature velocity.
         """
         previous = self._previous
-        self._previous = (error.copy(), q.copy())
+        if time_s is None:
+            time_s = self.period if previous is None else previous[2] + self.period
+        self._previous = (error.copy(), q.copy(), float(time_s))
         if previous is None or camera_motion is None:
             return self.estimate
-        e_prev, q_prev = previous
-        t = self.period
-        z = (error - e_prev) / t - camera_motion @ (q - q_prev) / t
+        e_prev, q_prev, t_prev = previous
+        gap = max(float(time_s) - t_prev, 1e-9)
+        z = (error - e_prev) / gap - camera_motion @ (q - q_prev) / gap
         if not self.initialised:
             self.x[:, 0], self.x[:, 1] = z, 0.0
             self.initialised = True
@@ -124,7 +133,7 @@ class TargetMotionFilter:
             return self.estimate
         k0, k1 = self._gain(self._updates)
         self._updates += 1
-        self.x[:, 0] += t * self.x[:, 1]  # Predict: x <- F x.
+        self.x[:, 0] += gap * self.x[:, 1]  # Predict over the gap: x <- F x.
         innovation = z - self.x[:, 0]
         self.x[:, 0] += k0 * innovation
         self.x[:, 1] += k1 * innovation

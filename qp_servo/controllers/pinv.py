@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Command, Controller, Observation
+from .base import TwistLaw
 
 
-class PseudoInverseLaw(Controller):
+class PseudoInverseLaw(TwistLaw):
     """Eq. 5: joint velocities from the pseudo-inverse of L and of the camera Jacobian."""
 
     law = "pinv"
@@ -27,11 +27,3 @@ class PseudoInverseLaw(Controller):
     def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
         r"""The camera twist :math:`\xi = L^+ (-\lambda e)` in the optical frame."""
         return np.linalg.pinv(interaction) @ (-self.gain * error)
-
-    def compute(self, observation: Observation) -> Command:
-        state = self.feature_state(observation.detection)
-        if state is None:
-            return Command(np.zeros(6), "lost")
-        twist = self.camera_twist(state.error, state.interaction)
-        qdot = np.linalg.pinv(self.camera_jacobian(observation.q)) @ twist
-        return Command(qdot, "ok")

@@ -70,7 +70,7 @@ PRESETS: dict[str, Preset] = {
             "sphere",
             4.0,
             "QP (mink + qpsolvers): exact sphere features, limits, feed-forward",
-            (("weight_factors", (1.0, 1.0, 4.0)),),
+            (("depth_weight", 4.0),),
         ),
         Preset(
             "qp-triangle",
@@ -96,13 +96,6 @@ LAWS: dict[str, type[Controller]] = {
     "resolved_rates": ResolvedRatesLaw,
     "qp": QPLaw,
 }
-
-#: The presets `compare` runs when none are named (the paper's three iterations).
-DEFAULT_COMPARISON = ("paper-a", "paper-b", "paper-c")
-
-
-def controller_names() -> list[str]:
-    return list(PRESETS)
 
 
 def make_factory(

@@ -70,8 +70,9 @@ class QPLaw(Controller):
         feedforward: Whether to feed the target's estimated feature motion forward.
         limit_margin: Joint-limit margin m in rad.
         assumed_pixel_noise_px, target_jerk_px: Feed-forward filter tuning.
-        weight_factors: Per-coordinate factors on the feature weights: W is the
-            descriptor's pixel scale times these (default all 1).
+        depth_weight: Factor on the weight of the descriptor's depth coordinates (the
+            sphere's s_z; point descriptors have none): W is the descriptor's pixel
+            scale, times this on depth.
         (other arguments as :class:`~qp_servo.controllers.base.Controller`)
     """
 
@@ -89,7 +90,7 @@ class QPLaw(Controller):
         limit_margin: float = 0.05,
         assumed_pixel_noise_px: float = 0.5,
         target_jerk_px: float = 200.0,
-        weight_factors: tuple[float, ...] | None = None,
+        depth_weight: float = 1.0,
         **kwargs,
     ) -> None:
         super().__init__(*args, **kwargs)
@@ -114,14 +115,10 @@ class QPLaw(Controller):
         self._visibility_margin = visibility_margin_px
         self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
         self.scale = self.descriptor.pixel_scale(self.intrinsics)
-        factors = np.ones(self.descriptor.size) if weight_factors is None else weight_factors
-        factors = np.asarray(factors, dtype=float)
-        if factors.shape != (self.descriptor.size,) or np.any(factors <= 0.0):
-            raise InvalidController(
-                f"weight_factors must be {self.descriptor.size} positive numbers, "
-                f"got {weight_factors}"
-            )
-        self.weights = self.scale * factors
+        if not depth_weight > 0.0:
+            raise InvalidController(f"depth_weight must be positive, got {depth_weight}")
+        self.weights = self.scale.copy()
+        self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
         joint_velocities = dict(zip(JOINT_NAMES, self.limits.qdot_max, strict=True))
         self.velocity_limit = ConstantLimit(mink.VelocityLimit(self.model, joint_velocities))
         self.configuration_limit = HingeConfigurationLimit(
@@ -154,6 +151,7 @@ class QPLaw(Controller):
         self.reset()
 
     def reset(self) -> None:
+        """Forget the previous command and the feed-forward estimate."""
         self.previous = np.zeros(self.model.nv)
         self.filter.reset()
 
@@ -172,9 +170,12 @@ class QPLaw(Controller):
             x = self._osqp[index].solve(problem)
         elif self.solver == "daqp":
             # DAQP directly: qpsolvers' wrapper costs as much as the solve itself.
-            x, _, exitflag, _ = daqp.solve(
-                problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30)
-            )
+            try:
+                x, _, exitflag, _ = daqp.solve(
+                    problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30)
+                )
+            except Exception:  # A backend error is a failed solve, never a crash.
+                return None
             x = x if exitflag > 0 else None
         else:
             try:
@@ -186,8 +187,17 @@ class QPLaw(Controller):
             return None
         return x / self.period
 
+    def _hold(self, q: np.ndarray) -> np.ndarray:
+        """The previous command, cut to what the joint limits (with margin) allow."""
+        lo = (self.limits.q_min + self.limit_margin - q) / self.period
+        hi = (self.limits.q_max - self.limit_margin - q) / self.period
+        return np.clip(self.previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+
     def compute(self, observation: Observation) -> Command:
         q = np.asarray(observation.q, dtype=float)
+        if not observation.new_frame:
+            self.previous = self._hold(q)
+            return Command(self.previous.copy(), "held")
         state = self.feature_state(observation.detection)
         if state is None:
             self.filter.reset()
@@ -199,7 +209,8 @@ class QPLaw(Controller):
         self.configuration.update(np.clip(q, lo, hi))
         camera_jacobian = self.configuration.get_frame_jacobian(self.feature_task.site, "site")
         task_jacobian = state.interaction @ camera_jacobian  # L J_c, once per step.
-        feedforward = self.filter.update(state.error, task_jacobian, q)
+        image_q = q if observation.image_q is None else observation.image_q
+        feedforward = self.filter.update(state.error, task_jacobian, image_q, observation.time_s)
         self.feature_task.set_features(
             state, feedforward if self.use_feedforward else None, task_jacobian
         )
@@ -222,8 +233,7 @@ class QPLaw(Controller):
             status = "relaxed"
         if qdot is None:
             qdot, status = self._decelerate(q), "fallback"
-        # Remove solver-tolerance overshoot of the velocity bounds (the raw
-        # solutions' violations are measured by benchmarks/solve_time.py).
-        qdot = np.clip(qdot, -self.limits.qdot_max, self.limits.qdot_max)
+        # The solution is returned as the solver gave it: any overshoot of a bound
+        # (solver tolerance) is counted by the metrics, not hidden.
         self.previous = qdot
         return Command(qdot, status)

@@ -24,12 +24,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..exceptions import InvalidController
-from .base import Command, Controller, Observation
+from .base import TwistLaw
 
 READINGS = ("design", "literal")
 
 
-class ResolvedRatesLaw(Controller):
+class ResolvedRatesLaw(TwistLaw):
     """Eq. 6: direction from eq. 5, magnitude from the feature error.
 
     Args:
@@ -61,11 +61,3 @@ class ResolvedRatesLaw(Controller):
         mae_px = float(np.mean(np.abs(self.pixel_scale * error)))
         magnitude = min(self.gain * mae_px, self.max_twist)
         return direction * (magnitude / norm)
-
-    def compute(self, observation: Observation) -> Command:
-        state = self.feature_state(observation.detection)
-        if state is None:
-            return Command(np.zeros(6), "lost")
-        twist = self.camera_twist(state.error, state.interaction)
-        qdot = np.linalg.pinv(self.camera_jacobian(observation.q)) @ twist
-        return Command(qdot, "ok")

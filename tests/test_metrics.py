@@ -1,0 +1,91 @@
+"""The metric definitions (design.md section 4) on synthetic step records."""
+
+import numpy as np
+import pytest
+
+from qp_servo.arm import ArmLimits
+from qp_servo.metrics import MetricsAccumulator
+from qp_servo.step_record import StepRecord
+
+LIMITS = ArmLimits(np.full(6, -1.0), np.full(6, 1.0), np.full(6, 0.5))
+RATE = 50.0
+
+
+def record(k, qdot_cmd, center=1.0, mae=1.0, depth=0.01, q=None, status="ok"):
+    zeros = np.zeros(6)
+    return StepRecord(
+        step=k,
+        time_s=k / RATE,
+        image=None,
+        detected=True,
+        image_points=None,
+        desired_image_points=np.zeros((1, 2)),
+        error=None,
+        mae_px=mae,
+        center_error_px=center,
+        depth_error_m=depth,
+        q=zeros if q is None else q,
+        qdot=zeros,
+        qdot_cmd=np.asarray(qdot_cmd, float),
+        law_time_us=10.0 + k,
+        solver_status=status,
+        target_position=np.zeros(3),
+        camera_rotation=np.eye(3),
+        camera_position=np.zeros(3),
+        body_positions=np.zeros((6, 3)),
+        body_quaternions=np.zeros((6, 4)),
+    )
+
+
+def summary(records):
+    acc = MetricsAccumulator(LIMITS, RATE)
+    for r in records:
+        acc(r)
+    return acc.summary()
+
+
+def test_jitter_is_the_rms_commanded_acceleration():
+    # qdot alternates 0, 0.1 on joint 1: |dqdot|/T = 0.1 * 50 = 5 rad/s^2 every step.
+    m = summary([record(k, [0.1 * (k % 2), 0, 0, 0, 0, 0]) for k in range(100)])
+    assert m["jitter_rad_s2"] == pytest.approx(5.0)
+    # Each step reverses the sign of joint 1's acceleration: 98 reversals in 2 s;
+    # the other joints never move: chatter = mean over joints = 98 / 6 / 2 s.
+    assert m["chatter_hz"] == pytest.approx(98 / 6 / 2.0)
+
+
+def test_a_constant_command_has_no_jitter_nor_chatter():
+    m = summary([record(k, [0.2, -0.1, 0, 0, 0, 0.3]) for k in range(50)])
+    assert m["jitter_rad_s2"] == 0.0 and m["chatter_hz"] == 0.0
+
+
+def test_steady_state_is_the_second_half_and_nan_is_left_out():
+    centers = [10.0] * 50 + [2.0] * 49 + [float("nan")]
+    m = summary([record(k, np.zeros(6), center=c) for k, c in enumerate(centers)])
+    assert m["center_error_px"] == pytest.approx((500 + 98) / 99)
+    assert m["center_error_px_steady"] == pytest.approx(2.0)
+
+
+def test_settling_time_is_the_last_entry_into_the_band():
+    centers = [5.0] * 10 + [1.0] * 5 + [3.0] + [1.5] * 34
+    m = summary([record(k, np.zeros(6), center=c) for k, c in enumerate(centers)])
+    assert m["settling_time_s"] == pytest.approx(16 / RATE)
+    never = summary([record(k, np.zeros(6), center=5.0) for k in range(20)])
+    assert never["settling_time_s"] is None
+
+
+def test_violations_and_statuses_are_counted_per_step():
+    q_out = np.array([0, 0, 1.2, 0, 0, 0])
+    records = [
+        record(0, [0.6, 0, 0, 0, 0, 0]),  # Over the 0.5 rad/s bound.
+        record(1, np.zeros(6), q=q_out),  # Past the joint limit.
+        record(2, np.zeros(6), status="lost"),
+        record(3, np.zeros(6), status="held"),
+        record(4, np.zeros(6), status="relaxed"),
+        record(5, np.zeros(6), status="fallback"),
+        record(6, [0.5, -0.5, 0, 0, 0, 0]),  # On the bound: not a violation.
+    ]
+    m = summary(records)
+    assert m["velocity_limit_violations"] == 1 and m["joint_limit_violations"] == 1
+    assert m["target_lost_steps"] == 1 and m["dropped_frames"] == 1
+    assert m["relaxed_steps"] == 1 and m["solver_failures"] == 1
+    assert m["step_time_us_median"] == pytest.approx(13.0)
