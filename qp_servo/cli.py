@@ -79,6 +79,24 @@ def _q0(text: str) -> tuple[float, ...]:
     return values
 
 
+def _law_option(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` with VALUE a number, true/false, none, or a word."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip() or not raw.strip():
+        raise argparse.ArgumentTypeError(f"--law-option needs KEY=VALUE, got {text!r}")
+    raw = raw.strip()
+    words = {"true": True, "false": False, "none": None}
+    if raw.lower() in words:
+        return key.strip(), words[raw.lower()]
+    try:
+        value = float(raw)
+    except ValueError:
+        return key.strip(), raw
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"--law-option {key}: value must be finite")
+    return key.strip(), value
+
+
 def _writable_file(path: str) -> Path:
     """Check an output file can be written, before any long work starts."""
     p = Path(path)
@@ -153,6 +171,15 @@ def _add_controller_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--solver", help="QP backend (qp presets): see `qp-servo list`")
     g.add_argument(
         "--no-feedforward", action="store_true", help="QP: switch the target feed-forward off"
+    )
+    g.add_argument(
+        "--law-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=_law_option,
+        help="a law option, repeatable (e.g. smoothness=100, visibility_margin_px=none); "
+        "`qp-servo list` names them",
     )
 
 
@@ -253,7 +280,7 @@ def _scenario(args):
 
 def _specs(names: list[str], args):
     from .compare import ControllerSpec
-    from .controllers.presets import PRESETS, make_factory
+    from .controllers.presets import PRESETS
     from .controllers.qp import available_solvers
     from .features import make_descriptor
 
@@ -272,14 +299,28 @@ def _specs(names: list[str], args):
                 options["solver"] = args.solver
             if args.no_feedforward:
                 options["feedforward"] = False
+        if name in PRESETS:
+            options.update(dict(args.law_option))
         spec = ControllerSpec(name, args.descriptor, args.gain, tuple(options.items()))
-        make_factory(spec.name, spec.descriptor, spec.gain, **options)  # Validate.
+        _check_builds(spec)
         specs.append(spec)
     return specs
 
 
+def _check_builds(spec) -> None:
+    """Build the law once on the arm model, so that bad options fail before any work."""
+    from .arm import ArmLimits
+    from .camera import CameraIntrinsics
+    from .scenes import load_model
+
+    model = load_model("puma560")
+    spec.factory()(
+        model, CameraIntrinsics.from_fovy(640, 480, 60.0), ArmLimits.from_model(model), 0.02
+    )
+
+
 def _cmd_list(args) -> int:
-    from .controllers.presets import PRESETS
+    from .controllers.presets import LAWS, PRESETS, law_options_of
     from .controllers.qp import available_solvers
     from .features import DESCRIPTOR_NAMES
     from .scenario import available_scenarios
@@ -294,6 +335,9 @@ def _cmd_list(args) -> int:
     print("controllers:")
     for p in PRESETS.values():
         print(f"  {p.name:15s} {p.law:15s} {p.descriptor:9s} gain {p.gain:g}  {p.description}")
+    print("law options (--law-option KEY=VALUE):")
+    for law, cls in LAWS.items():
+        print(f"  {law:15s} {', '.join(law_options_of(cls))}")
     return 0
 
 

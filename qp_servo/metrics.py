@@ -18,6 +18,9 @@ where the quantity is undefined are left out), and
   (the commanded joint acceleration);
 - ``chatter_hz``: sign reversals of each joint's commanded acceleration per second,
   averaged over joints (changes below 1e-9 rad/s are not counted as a sign);
+- ``center_error_px_max``: the largest centre error of the run;
+- ``joint_travel_rad``: the joints' total travel, :math:`\sum_k \|q_k - q_{k-1}\|_1`
+  (a law drifting through its null space travels far for nothing);
 - ``settling_time_s``: the first time from which the centre error stays at or below
   ``SETTLING_THRESHOLD_PX`` for the rest of the run (null if never);
 - ``joint_limit_violations``: steps where the measured q is outside its limits;
@@ -42,6 +45,11 @@ SETTLING_THRESHOLD_PX = 2.0
 _SIGN_EPS = 1e-9
 
 
+def _max(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.max(values)) if values.size else None
+
+
 def _mean(values: np.ndarray) -> float | None:
     values = values[np.isfinite(values)]
     return float(np.mean(values)) if values.size else None
@@ -58,6 +66,7 @@ class MetricsAccumulator:
         self.center: list[float] = []
         self.depth: list[float] = []
         self.qdot_cmd: list[np.ndarray] = []
+        self.q: list[np.ndarray] = []
         self.law_us: list[float] = []
         self.joint_violation: list[bool] = []
         self.velocity_violation: list[bool] = []
@@ -69,6 +78,7 @@ class MetricsAccumulator:
         self.center.append(record.center_error_px)
         self.depth.append(record.depth_error_m)
         self.qdot_cmd.append(np.array(record.qdot_cmd, dtype=float))
+        self.q.append(np.array(record.q, dtype=float))
         self.law_us.append(record.law_time_us)
         self.joint_violation.append(self.limits.position_violation(record.q))
         self.velocity_violation.append(self.limits.velocity_violation(record.qdot_cmd))
@@ -106,11 +116,13 @@ class MetricsAccumulator:
             "mae_px_steady": _mean(mae[half:]),
             "center_error_px": _mean(center),
             "center_error_px_steady": _mean(center[half:]),
+            "center_error_px_max": _max(center),
             "depth_error_m": _mean(depth),
             "depth_error_m_steady": _mean(depth[half:]),
             "jitter_rad_s2": jitter,
             "chatter_hz": chatter,
             "settling_time_s": self._settling_time(center),
+            "joint_travel_rad": float(np.abs(np.diff(np.array(self.q), axis=0)).sum()),
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
             "target_lost_steps": self.status.count("lost"),

@@ -540,7 +540,7 @@ class Recorder:
     def __del__(self) -> None:
         try:
             self.close()
-        except Exception:  # Nobody to tell; already warned by the worker's error.
+        except Exception:  # A finalizer has nobody to raise to.
             pass
 
     # ------------------------------------------------------------------ worker

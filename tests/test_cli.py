@@ -49,6 +49,11 @@ BAD = [
     (["compare", "--out", "x", "--pixel-noise", "loud"], "--pixel-noise must be a number"),
     (["compare", "--out", "x", "--trajectory", "line:amplitude=big"], "amplitude"),
     (["demo", "--descriptor", "blob"], "unknown descriptor"),
+    (["run", "--controller", "qp", "--law-option", "smoothnes=3"], "has no option smoothnes"),
+    (["run", "--controller", "qp", "--law-option", "damping=abc"], "bad option value"),
+    (["run", "--controller", "qp", "--law-option", "damping"], "needs KEY=VALUE"),
+    (["run", "--controller", "paper-c", "--law-option", "reading=wrong"], "reading must be"),
+    (["run", "--controller", "qp", "--law-option", "damping=-1"], "must be >= 0"),
     (["run"], "--controller"),
     (["frobnicate"], "invalid choice"),
 ]

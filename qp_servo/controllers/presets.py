@@ -25,6 +25,7 @@ Gains (lambda in 1/s, or k_rr for resolved rates) are the defaults of each prese
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -119,8 +120,27 @@ def make_factory(
         raise InvalidController(f"gain must be a positive number, got {law_gain}")
     law_options = dict(preset.options) | options
     law_cls = LAWS[preset.law]
+    accepted = law_options_of(law_cls)
+    unknown = sorted(set(law_options) - set(accepted))
+    if unknown:
+        raise InvalidController(
+            f"{name} ({preset.law}) has no option {', '.join(unknown)} "
+            f"(options: {', '.join(accepted) or 'none'})"
+        )
 
     def factory(model, intrinsics, limits, period) -> Controller:
-        return law_cls(model, desc, intrinsics, limits, gain=law_gain, period=period, **law_options)
+        try:
+            return law_cls(
+                model, desc, intrinsics, limits, gain=law_gain, period=period, **law_options
+            )
+        except (TypeError, ValueError) as exc:  # A wrongly typed option value.
+            raise InvalidController(f"{name}: bad option value ({exc})") from None
 
     return factory
+
+
+def law_options_of(law_cls: type[Controller]) -> list[str]:
+    """Options a law takes by keyword: its own keyword-only parameters, and the
+    interaction-matrix choice every law has."""
+    params = inspect.signature(law_cls.__init__).parameters.values()
+    return [p.name for p in params if p.kind is p.KEYWORD_ONLY] + ["interaction"]
