@@ -17,7 +17,8 @@ Gains (lambda in 1/s, or k_rr for resolved rates) are the defaults of each prese
   0.5 m jump (README, "Choosing the QP's weights"): smoothness cuts noise-driven
   jitter; the damping must stay within a few times the smoothness or null-space
   velocity outlives every transient and the arm drifts; with plain pixel weights the
-  depth (1.6 px per unit of s_z against 26 for s_x) lags by about 1 cm, 4x fixes it.
+  depth (1.6 px per unit of s_z against 26 for s_x) lags by 1-2 cm at smoothness
+  100-300; weighting it 4x brings that under 1 cm.
 - ``qp-triangle``: the paper's triangle descriptor with the same gain as paper-a/b
   (2 /s) and the law's default weights, no feed-forward: it isolates what the
   optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
