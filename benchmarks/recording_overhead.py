@@ -4,15 +4,20 @@ Runs the kinematic ``circle`` scenario with the ``qp`` preset twice per repeat: 
 a recorder, and with a :class:`qp_servo.recording.Recorder` writing an ``.rrd`` file
 (JPEG image every step at 640x480, everything else every step). Reports, per variant,
 the median wall time of a control step (render, detection, law, recording), the
-recorder's own median time per step, the law's median step time and the total wall
-time of the run (for the recorded run including closing the file), and the overhead
-ratio recorded / plain.
+recorder's own time per step (median of its calls, and mean including its
+:meth:`~qp_servo.recording.Recorder.close`: the recorder sends its rows every few
+steps, so its median alone would hide those calls), the law's median step time and
+the total wall time of the run (for the recorded run including closing the recorder
+and the file), and the overhead ratios recorded / plain. The recorder's JPEG encoding
+runs on a worker thread, so its cost shows in the step time rather than in the
+recorder's own time.
 
 Usage::
 
     python benchmarks/recording_overhead.py            # 20 s runs, 3 repeats
     python benchmarks/recording_overhead.py --quick    # 4 s runs, 1 repeat
     python benchmarks/recording_overhead.py --json overhead.json
+    python benchmarks/recording_overhead.py --jpeg-quality 60
 """
 
 from __future__ import annotations
@@ -36,19 +41,27 @@ PRESET = "qp"
 
 
 class _Timed:
-    """Wraps an observer and keeps its own time per call, in seconds."""
+    """Wraps an observer and keeps its own time per call and for ``close()``, in s."""
 
     def __init__(self, observer) -> None:
         self.observer = observer
         self.times: list[float] = []
+        self.close_time = 0.0
 
     def __call__(self, record) -> None:
         t0 = time.perf_counter()
         self.observer(record)
         self.times.append(time.perf_counter() - t0)
 
+    def close(self) -> None:
+        close = getattr(self.observer, "close", None)
+        if close is not None:
+            t0 = time.perf_counter()
+            close()
+            self.close_time += time.perf_counter() - t0
 
-def run_once(scenario, rrd: Path | None, image_every: int = 1) -> dict:
+
+def run_once(scenario, rrd: Path | None, image_every: int = 1, jpeg_quality: int = 80) -> dict:
     """One run; with ``rrd``, recorded to that file. Returns timings."""
     loop = ClosedLoop(scenario, make_factory(PRESET))
     stamps: list[float] = []
@@ -60,10 +73,16 @@ def run_once(scenario, rrd: Path | None, image_every: int = 1) -> dict:
             stream = open_stream("qp_servo_benchmark", rrd=str(rrd))
             recorder = _Timed(
                 Recorder(
-                    stream, loop.info(PRESET), loop.model, loop.arm_bodies, image_every=image_every
+                    stream,
+                    loop.info(PRESET),
+                    loop.model,
+                    loop.arm_bodies,
+                    image_every=image_every,
+                    jpeg_quality=jpeg_quality,
                 )
             )
             observers.append(recorder)
+        cpu_start = time.process_time()
         start = time.perf_counter()
         stamps.append(start)
         result = loop.run(
@@ -72,8 +91,11 @@ def run_once(scenario, rrd: Path | None, image_every: int = 1) -> dict:
             progress=lambda k, n: stamps.append(time.perf_counter()),
         )
         close_start = time.perf_counter()
+        if recorder is not None:
+            recorder.close()  # As compare.run_controller does, before the stream.
         close_stream(stream)
         end = time.perf_counter()
+        cpu_end = time.process_time()
     finally:
         loop.close()
     steps = np.diff(stamps)
@@ -83,12 +105,16 @@ def run_once(scenario, rrd: Path | None, image_every: int = 1) -> dict:
         "step_ms_p90": float(np.percentile(steps, 90) * 1e3),
         "law_us_median": result.metrics["step_time_us_median"],
         "wall_s": end - start,
+        "cpu_s": cpu_end - cpu_start,
         "close_s": end - close_start,
         "recorder_ms_median": None,
+        "recorder_ms_mean": None,
         "rrd_mb": None,
     }
     if recorder is not None:
         out["recorder_ms_median"] = float(np.median(recorder.times) * 1e3)
+        total = sum(recorder.times) + recorder.close_time
+        out["recorder_ms_mean"] = float(total / len(recorder.times) * 1e3)
         out["rrd_mb"] = rrd.stat().st_size / 1e6
     return out
 
@@ -109,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     parser.add_argument("--image-every", type=int, default=1, help="log an image every N steps")
+    parser.add_argument("--jpeg-quality", type=int, default=80, help="JPEG quality, 1..100 (80)")
     parser.add_argument("--json", metavar="PATH", help="also write the results as JSON")
     args = parser.parse_args(argv)
 
@@ -126,7 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory(prefix="qp_servo_bench_") as tmp:
         for i in range(repeats):
             plain.append(run_once(scenario, None))
-            recorded.append(run_once(scenario, Path(tmp) / f"run{i}.rrd", args.image_every))
+            recorded.append(
+                run_once(scenario, Path(tmp) / f"run{i}.rrd", args.image_every, args.jpeg_quality)
+            )
 
     summary = {}
     for name, runs in (("plain", plain), ("recorded", recorded)):
@@ -137,13 +166,24 @@ def main(argv: list[str] | None = None) -> int:
                 "step_ms_p90",
                 "law_us_median",
                 "recorder_ms_median",
+                "recorder_ms_mean",
                 "wall_s",
+                "cpu_s",
                 "close_s",
                 "rrd_mb",
             )
         }
     ratio_step = summary["recorded"]["step_ms_median"] / summary["plain"]["step_ms_median"]
     ratio_wall = summary["recorded"]["wall_s"] / summary["plain"]["wall_s"]
+    # CPU time of the whole process (all threads: the recorder's worker, Rerun's own): what
+    # recording costs in all, less sensitive than wall times to other load on the machine.
+    ratio_cpu = summary["recorded"]["cpu_s"] / summary["plain"]["cpu_s"]
+    # Each repeat ran plain then recorded back to back: their ratio shares the conditions.
+    paired = [
+        r["step_ms_median"] / p["step_ms_median"] for p, r in zip(plain, recorded, strict=True)
+    ]
+    # The recorder's own share of a plain step (its calls and close, on the loop's thread).
+    ratio_own = summary["recorded"]["recorder_ms_mean"] / summary["plain"]["step_ms_median"]
     steps = plain[0]["steps"]
 
     def fmt(value, spec: str) -> str:
@@ -152,24 +192,28 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"Recording overhead: circle (kinematic), preset {PRESET}, {duration:g} s = {steps} steps, "
         f"{args.width}x{args.height}, image every {args.image_every} step(s), "
-        f"median of {repeats} repeat(s)\n"
+        f"JPEG quality {args.jpeg_quality}, median of {repeats} repeat(s)\n"
     )
     print(
-        "| variant | step median (ms) | step p90 (ms) | recorder / step (ms) | law median (us) "
-        "| total wall (s) | close (s) | .rrd (MB) |"
+        "| variant | step median (ms) | step p90 (ms) | recorder / step, median (ms) "
+        "| recorder / step, mean (ms) | law median (us) | total wall (s) | CPU (s) | close (s) "
+        "| .rrd (MB) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in ("plain", "recorded"):
         s = summary[name]
         print(
             f"| {name} | {fmt(s['step_ms_median'], '.2f')} | {fmt(s['step_ms_p90'], '.2f')} "
-            f"| {fmt(s['recorder_ms_median'], '.2f')} | {fmt(s['law_us_median'], '.0f')} "
-            f"| {fmt(s['wall_s'], '.2f')} | {fmt(s['close_s'], '.3f')} "
+            f"| {fmt(s['recorder_ms_median'], '.3f')} | {fmt(s['recorder_ms_mean'], '.3f')} "
+            f"| {fmt(s['law_us_median'], '.0f')} "
+            f"| {fmt(s['wall_s'], '.2f')} | {fmt(s['cpu_s'], '.2f')} | {fmt(s['close_s'], '.3f')} "
             f"| {fmt(s['rrd_mb'], '.1f')} |"
         )
     print(
-        f"\nOverhead ratio (recorded / plain): step median x{ratio_step:.2f}, "
-        f"total wall x{ratio_wall:.2f}"
+        f"\nOverhead ratio (recorded / plain): step median x{ratio_step:.2f} "
+        f"(per repeat: {', '.join(f'x{x:.2f}' for x in paired)}), total wall x{ratio_wall:.2f}, "
+        f"CPU x{ratio_cpu:.2f}; recorder's own time (mean, loop thread) / plain step median "
+        f"{100 * ratio_own:.1f} %"
     )
 
     if args.json:
@@ -182,10 +226,14 @@ def main(argv: list[str] | None = None) -> int:
             "width": args.width,
             "height": args.height,
             "image_every": args.image_every,
+            "jpeg_quality": args.jpeg_quality,
             "repeats": repeats,
             "summary": summary,
             "ratio_step_median": ratio_step,
             "ratio_wall": ratio_wall,
+            "ratio_cpu": ratio_cpu,
+            "ratio_step_median_per_repeat": paired,
+            "ratio_recorder_own": ratio_own,
             "runs": {"plain": plain, "recorded": recorded},
         }
         Path(args.json).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")

@@ -1,12 +1,16 @@
 """Tests of the Rerun recordings (qp_servo.recording).
 
 Recordings are read back with Rerun's own reader (``rerun.chunk.RrdReader``: chunks as
-Arrow record batches) and checked with the ``rerun rrd verify`` command.
+Arrow record batches) and checked with the ``rerun rrd verify`` command. The recorder
+sends its rows in batches from a worker thread: the batching tests check that no step
+is lost, doubled or altered whatever the batch size, and how the worker is closed.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
+import gc
 import multiprocessing
 import os
 import socket
@@ -19,6 +23,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import rerun as rr
 from rerun.chunk import RrdReader
 
 from qp_servo import recording
@@ -292,6 +297,222 @@ def test_image_every_and_no_images(tmp_path) -> None:
         Recorder(None, None, None, np.array([]), image_every=0)  # type: ignore[arg-type]
     with pytest.raises(RecordingError, match="jpeg_quality"):
         Recorder(None, None, None, np.array([]), jpeg_quality=101)  # type: ignore[arg-type]
+
+
+# --------------------------------------------------------------------------- batching
+
+
+@pytest.fixture(scope="module")
+def records():
+    """The StepRecords (with images) of a 1 s qp run, and what a Recorder needs."""
+    loop = ClosedLoop(_scenario(), make_factory("qp"))
+    kept: list = []
+    try:
+        loop.run(observers=[kept.append], keep_images=True)
+    finally:
+        loop.close()
+    return kept, loop.info("qp"), loop.model, loop.arm_bodies
+
+
+def _replay(stream, records, info, model, bodies, **kwargs) -> Recorder:
+    recorder = Recorder(stream, info, model, bodies, **kwargs)
+    for record in records:
+        recorder(record)
+    return recorder
+
+
+def _check_complete(rec: Recording, records) -> None:
+    """One row per step for every per-step entity, each equal to its record."""
+    steps = [r.step for r in records]
+    for entity in (
+        "/world/camera",
+        "/world/camera/image",
+        "/world/camera/image/detected",
+        "/world/camera/image/desired",
+        "/world/target",
+        *[f"/world/arm/link{i}" for i in range(1, 7)],
+        *[f"/joints/j{i}/{kind}" for i in range(1, 7) for kind in ("position", "velocity")],
+        "/law/step_time_us",
+        "/law/status_code",
+    ):
+        assert rec.steps(entity) == steps, entity
+    law = rec.scalars("/law/step_time_us")[:, 0]
+    assert np.array_equal(law, [r.law_time_us for r in records])
+    q = rec.scalars("/joints/j3/position")[:, 0]
+    assert np.array_equal(q, [r.q[2] for r in records])
+
+
+def test_transforms_are_the_records(tmp_path, records) -> None:
+    kept, info, model, bodies = records
+    path = tmp_path / "poses.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    _replay(stream, kept, info, model, bodies).close()
+    close_stream(stream)
+    rec = Recording(path)
+    cam = rec.temporal["/world/camera"]
+    for k, record in enumerate(kept):
+        assert np.allclose(cam["Transform3D:translation"][k][0], record.camera_position)
+        mat = np.array(cam["Transform3D:mat3x3"][k][0]).reshape(3, 3).T  # Column-major.
+        assert np.allclose(mat, record.camera_rotation, atol=1e-6)  # float32.
+    link = rec.temporal["/world/arm/link4"]
+    for k, record in enumerate(kept):
+        assert np.allclose(link["Transform3D:translation"][k][0], record.body_positions[3])
+        w, x, y, z = record.body_quaternions[3]
+        assert np.allclose(link["Transform3D:quaternion"][k][0], [x, y, z, w], atol=1e-6)
+    target = rec.temporal["/world/target"]["Ellipsoids3D:centers"]
+    assert np.allclose([t[0] for t in target], [r.target_position for r in kept])
+    # log_time is the wall clock of each step, as rr.log would have stamped it.
+    stamps = np.concatenate(
+        [
+            c.to_record_batch().column("log_time").to_numpy().astype(np.int64)
+            for c in rec.reader.stream()
+            if c.entity_path == "/world/camera" and not c.is_static
+        ]
+    )
+    assert stamps.size == len(kept) and np.all(np.diff(stamps) >= 0)
+    assert abs(stamps[-1] - time.time_ns()) < 600e9
+
+
+@pytest.mark.parametrize("batch_steps", [1, 7, 100])
+def test_batches_keep_every_step(tmp_path, records, monkeypatch, batch_steps) -> None:
+    """Rows sent in batches of any size (and the partial last one): no step lost or doubled."""
+    kept, info, model, bodies = records
+    monkeypatch.setattr(recording, "BATCH_STEPS", batch_steps)
+    path = tmp_path / "batches.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    _replay(stream, kept, info, model, bodies)  # Not closed: close_stream does it.
+    close_stream(stream)
+    rec = Recording(path)
+    _check_complete(rec, kept)
+    chunks = [c for c in rec.reader.stream() if c.entity_path == "/law/step_time_us"]
+    assert sum(not c.is_static for c in chunks) == -(-len(kept) // batch_steps)
+    _verify(path)
+
+
+def test_live_stream_batches_by_time(tmp_path, records, monkeypatch) -> None:
+    """A stream with a viewer (not only a file) gets its rows at least every BATCH_SECONDS."""
+    kept, info, model, bodies = records
+    monkeypatch.setattr(recording, "BATCH_SECONDS", 0.0)
+    path = tmp_path / "live.rrd"
+    stream = rr.RecordingStream(APP)  # Not from open_stream: assumed to feed a viewer.
+    stream.save(str(path))
+    _replay(stream, kept[:10], info, model, bodies).close()
+    stream.flush()
+    stream.disconnect()
+    rec = Recording(path)
+    _check_complete(rec, kept[:10])
+    chunks = [c for c in rec.reader.stream() if c.entity_path == "/law/step_time_us"]
+    assert sum(not c.is_static for c in chunks) == 10
+
+
+def test_lost_target_and_status_changes(tmp_path, records) -> None:
+    kept, info, model, bodies = records
+    lost = {5, 6, 7}
+    edited = []
+    for k, record in enumerate(kept[:12]):
+        if k in lost:
+            record = dataclasses.replace(
+                record, image_points=None, error=None, mae_px=float("nan"), solver_status="lost"
+            )
+        elif k == 9:
+            record = dataclasses.replace(record, solver_status="fallback", image=None)
+        edited.append(record)
+    path = tmp_path / "lost.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    _replay(stream, edited, info, model, bodies).close()
+    close_stream(stream)
+    rec = Recording(path)
+    detected = rec.temporal["/world/camera/image/detected"]["Points2D:positions"]
+    assert [len(p) == 0 for p in detected] == [k in lost for k in range(12)]
+    kept_steps = [k for k in range(12) if k not in lost]
+    assert rec.steps("/errors/features") == kept_steps
+    assert rec.steps("/errors/mae_px") == kept_steps
+    assert rec.steps("/world/camera/image") == [k for k in range(12) if k != 9]
+    status = rec.temporal["/law/status"]
+    assert rec.steps("/law/status") == [0, 5, 8, 9, 10]
+    assert [t[0] for t in status["TextLog:text"]] == [
+        "qp: ok",
+        "qp: lost",
+        "qp: ok",
+        "qp: fallback",
+        "qp: ok",
+    ]
+    assert [lv[0] for lv in status["TextLog:level"]] == ["INFO", "WARN", "INFO", "ERROR", "INFO"]
+    codes = rec.scalars("/law/status_code")[:, 0]
+    assert list(codes) == [2.0 if k in lost else 3.0 if k == 9 else 0.0 for k in range(12)]
+
+
+def test_close(tmp_path, records) -> None:
+    kept, info, model, bodies = records
+    stream = open_stream(APP, rrd=str(tmp_path / "close.rrd"))
+    recorder = _replay(stream, kept[:3], info, model, bodies)
+    recorder.close()
+    recorder.close()  # Idempotent.
+    assert not recorder._worker.is_alive()
+    with pytest.raises(RecordingError, match="closed"):
+        recorder(kept[3])
+    close_stream(stream)
+    assert Recording(tmp_path / "close.rrd").steps("/law/step_time_us") == [0, 1, 2]
+
+
+def test_unclosed_recorder_is_closed_when_collected(tmp_path, records) -> None:
+    """A recorder dropped without close() still sends its last rows (its thread lets go)."""
+    kept, info, model, bodies = records
+    path = tmp_path / "dropped.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    recorder = _replay(stream, kept[:5], info, model, bodies)
+    worker = recorder._worker
+    del recorder
+    gc.collect()
+    worker.join(timeout=10)
+    assert not worker.is_alive()
+    stream.flush()
+    stream.disconnect()
+    rec = Recording(path)
+    assert rec.steps("/world/camera/image") == rec.steps("/law/status_code") == [0, 1, 2, 3, 4]
+
+
+def test_worker_failure_is_raised(tmp_path, records, monkeypatch) -> None:
+    kept, info, model, bodies = records
+
+    def broken(*args, **kwargs):
+        raise cv2.error("no encoder")
+
+    monkeypatch.setattr(recording.cv2, "imencode", broken)
+    stream = open_stream(APP, rrd=str(tmp_path / "broken.rrd"))
+    recorder = Recorder(stream, info, model, bodies)
+    with pytest.raises(RecordingError, match="no encoder"):
+        for record in kept:
+            recorder(record)
+        time.sleep(0.5)
+        recorder(kept[0])  # The error shows by the next call at the latest...
+    with pytest.raises(RecordingError, match="no encoder"):
+        recorder(kept[0])  # ... and stays.
+    recorder.close()  # Already reported: no second raise.
+    close_stream(stream)
+
+
+def test_queue_is_bounded(tmp_path, records, monkeypatch) -> None:
+    """A slow worker makes the loop wait: nothing is dropped, the queue stays bounded."""
+    kept, info, model, bodies = records
+    encode = recording.cv2.imencode
+    seen: list[int] = []
+
+    def slow(*args, **kwargs):
+        time.sleep(0.02)
+        seen.append(recorder._jobs.qsize())
+        return encode(*args, **kwargs)
+
+    monkeypatch.setattr(recording.cv2, "imencode", slow)
+    path = tmp_path / "slow.rrd"
+    stream = open_stream(APP, rrd=str(path))
+    recorder = Recorder(stream, info, model, bodies)
+    for record in kept[:20]:
+        recorder(record)
+    recorder.close()
+    close_stream(stream)
+    assert max(seen) <= recording._QUEUE_SIZE
+    assert Recording(path).steps("/world/camera/image") == list(range(20))
 
 
 # --------------------------------------------------------------------------- sinks
