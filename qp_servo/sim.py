@@ -169,7 +169,7 @@ class ClosedLoop:
                 obs = Observation(time_s=t, q=q, qdot=qdot, detection=None, new_frame=False)
             else:
                 detection, image_q, image_t = frame
-                obs = Observation(image_t, q, qdot, detection, image_q=image_q)
+                obs = Observation(image_t, q, qdot, detection, image_q=image_q, now_s=t)
             t0 = time.perf_counter_ns()
             command = self.controller.compute(obs)
             law_us = (time.perf_counter_ns() - t0) / 1000.0

@@ -163,3 +163,12 @@ def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
             ).metrics
             assert _no_violations(metrics), (controller, scenario)
             assert metrics["solver_failures"] == 0
+
+
+def test_qp_tracks_a_late_camera():
+    """Two steps (40 ms) of camera latency: the feed-forward, extrapolated to now,
+    keeps the QP within a pixel of the moving target, within its limits."""
+    scenario = load_scenario("circle").with_overrides(duration_s=8.0, latency_steps=2)
+    metrics = run_controller(ControllerSpec("qp"), scenario).metrics
+    assert metrics["center_error_px_steady"] < 1.0
+    assert _no_violations(metrics) and metrics["target_lost_steps"] == 0

@@ -39,6 +39,7 @@ class Observation:
             first steps of a delayed camera): the law holds its command.
         image_q: Joint positions when the image was taken (None: the same as ``q``).
             With camera latency they differ; the feed-forward pairs features with them.
+        now_s: The time now, when the command is computed (None: ``time_s``).
     """
 
     time_s: float
@@ -47,6 +48,7 @@ class Observation:
     detection: object | None
     new_frame: bool = True
     image_q: np.ndarray | None = None
+    now_s: float | None = None
 
 
 @dataclass(frozen=True)

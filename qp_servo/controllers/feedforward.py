@@ -75,6 +75,10 @@ class TargetMotionFilter:
         """The filtered target-induced feature velocity (feature units/s)."""
         return self.x[:, 0].copy()
 
+    def predict(self, delay_s: float) -> np.ndarray:
+        """The estimate extrapolated ``delay_s`` ahead with the filter's own rate state."""
+        return self.x[:, 0] + delay_s * self.x[:, 1]
+
     def _gain(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Kalman gain (k0, k1) of the n-th update after initialisation.
 
