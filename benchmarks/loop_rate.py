@@ -34,15 +34,13 @@ import contextlib
 import json
 import math
 import os
-import platform
-import subprocess
 import sys
 import tempfile
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+from machine import code_state, machine_info, package_versions
 
 import qp_servo.sim as sim
 from qp_servo.controllers.presets import make_factory
@@ -71,53 +69,14 @@ def gl_renderer() -> str | None:
         return None
 
 
-def machine_info() -> dict:
+def _machine_info() -> dict:
     """CPU, OS, Python, package versions, OpenGL backend and load average."""
-    cpu = platform.processor() or "unknown"
-    with contextlib.suppress(OSError):
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    versions = {}
-    for name in PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
-    return {
-        "cpu": cpu,
-        "logical_cpus": os.cpu_count(),
-        "platform": platform.platform(),
-        "python": sys.version.split()[0],
-        "mujoco_gl": os.environ.get("MUJOCO_GL"),
-        "gl_renderer": gl_renderer(),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "versions": versions,
-        "code": code_state(),
-    }
-
-
-def code_state() -> dict:
-    """The git commit measured and the files of ``qp_servo/`` modified since."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-    def git(*args: str) -> str | None:
-        try:
-            out = subprocess.run(
-                ["git", *args], cwd=root, capture_output=True, text=True, timeout=10
-            )
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout if out.returncode == 0 else None
-
-    status = git("status", "--porcelain", "--", "qp_servo", "scenes")
-    commit = git("rev-parse", "HEAD")
-    return {
-        "commit": None if commit is None else commit.strip(),
-        "modified": None if status is None else [line[3:] for line in status.splitlines()],
-    }
+    return machine_info(
+        mujoco_gl=os.environ.get("MUJOCO_GL"),
+        gl_renderer=gl_renderer(),
+        versions=package_versions(PACKAGES),
+        code=code_state(),
+    )
 
 
 class StageClock:
@@ -389,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     if duration is not None and not duration > 0.0:
         parser.error("--duration must be > 0")
     modes = MODES if args.mode == "both" else (args.mode,)
-    machine = machine_info()
+    machine = _machine_info()
     report = {
         "scenario": "circle",
         "controller": args.controller,

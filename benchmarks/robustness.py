@@ -37,15 +37,14 @@ import json
 import math
 import multiprocessing
 import os
-import platform
 import signal
-import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
 import numpy as np
+from machine import code_state, machine_info
 
 from qp_servo.compare import ControllerSpec, run_controller
 from qp_servo.scenario import Scenario, load_scenario
@@ -127,40 +126,9 @@ def _finite_or_none(value):
     return value
 
 
-def machine_info() -> dict:
+def _machine_info() -> dict:
     """CPU, Python, load average, the git commit and whether qp_servo/ is modified."""
-    cpu = platform.processor() or "unknown"
-    with contextlib.suppress(OSError):
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    root = Path(__file__).resolve().parents[1]
-    commit = modified = None
-    with contextlib.suppress(OSError, subprocess.SubprocessError):
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10
-        )
-        commit = out.stdout.strip() if out.returncode == 0 else None
-        out = subprocess.run(
-            ["git", "status", "--porcelain", "--", "qp_servo", "scenes"],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        )
-        modified = [x[3:] for x in out.stdout.splitlines()] if out.returncode == 0 else None
-    return {
-        "cpu": cpu,
-        "logical_cpus": os.cpu_count(),
-        "python": sys.version.split()[0],
-        "platform": platform.platform(),
-        "mujoco_gl": os.environ.get("MUJOCO_GL"),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "commit": commit,
-        "modified": modified,
-    }
+    return machine_info(mujoco_gl=os.environ.get("MUJOCO_GL"), **code_state())
 
 
 def _num(x, fmt: str, scale: float = 1.0) -> str:
@@ -313,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     jobs = [(p, c, base.with_overrides(**CONDITIONS[c][1])) for p in presets for c in conditions]
     results: dict[str, dict[str, dict]] = {p: {} for p in presets}
     runs: list[dict] = []
-    machine = machine_info()  # Before the runs: the code they run.
+    machine = _machine_info()  # Before the runs: the code they run.
     start = time.perf_counter()
     print(
         f"robustness: {len(jobs)} runs ({len(presets)} presets x {len(conditions)} conditions), "

@@ -45,9 +45,7 @@ import gc
 import json
 import math
 import os
-import platform
 import resource
-import subprocess
 import sys
 import time
 import tracemalloc
@@ -62,6 +60,12 @@ from qp_servo.compare import ControllerSpec, run_controller
 from qp_servo.metrics import MetricsAccumulator
 from qp_servo.scenario import load_scenario
 from qp_servo.step_record import StepRecord
+
+try:
+    from machine import code_state, machine_info
+except ModuleNotFoundError:  # Loaded by path (tests/test_soak.py): benchmarks/ is not on sys.path.
+    sys.path.append(str(Path(__file__).resolve().parent))
+    from machine import code_state, machine_info
 
 DEFAULT_TRAJECTORY = "random:amplitude=0.15,period=6,axes=xyz,seed=1"
 DEFAULT_MINUTES = 10.0
@@ -299,7 +303,7 @@ def run_soak(
     observer = SoakObserver(
         steps, scenario.rate_hz, sample_every, window, warmup, progress=progress, trace=trace
     )
-    code = _code_state()  # Before the run: the code it runs.
+    code = code_state()  # Before the run: the code it runs.
     gc.collect()
     rss_before = rss_mb()
     if trace:
@@ -439,47 +443,9 @@ def run_soak(
             "tracemalloc_top_growth": top_growth,
             "rss_samples": [[s, v] for s, v in observer.rss],
         },
-        "machine": {
-            "cpu": _cpu(),
-            "logical_cpus": os.cpu_count(),
-            "python": sys.version.split()[0],
-            "platform": platform.platform(),
-            "mujoco_gl": os.environ.get("MUJOCO_GL"),
-            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-            "code": code,
-        },
+        "machine": machine_info(mujoco_gl=os.environ.get("MUJOCO_GL"), code=code),
     }
     return _finite_or_none(report)
-
-
-def _code_state() -> dict:
-    """The git commit measured and the files of ``qp_servo/`` and ``scenes/`` modified."""
-    root = Path(__file__).resolve().parents[1]
-
-    def git(*args: str) -> str | None:
-        try:
-            out = subprocess.run(
-                ["git", *args], cwd=root, capture_output=True, text=True, timeout=10
-            )
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout if out.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    status = git("status", "--porcelain", "--", "qp_servo", "scenes")
-    return {
-        "commit": None if commit is None else commit.strip(),
-        "modified": None if status is None else [x[3:] for x in status.splitlines()],
-    }
-
-
-def _cpu() -> str:
-    with contextlib.suppress(OSError):
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    return platform.processor() or "unknown"
 
 
 def _finite_or_none(value):

@@ -56,15 +56,14 @@ import math
 import os
 import platform
 import pstats
-import subprocess
 import sys
 import time
 import warnings
 from dataclasses import dataclass
-from importlib import metadata
 
 import numpy as np
 import qpsolvers
+from machine import code_state, machine_info, package_versions
 
 from qp_servo.controllers import qp as qp_module
 from qp_servo.controllers.osqp_persistent import PersistentOSQP
@@ -115,57 +114,18 @@ class Captured:
 # --------------------------------------------------------------------------- machine
 
 
-def machine_info() -> dict:
+def _machine_info() -> dict:
     """CPU, OS, Python and package versions."""
-    cpu = platform.processor() or "unknown"
-    with contextlib.suppress(OSError):
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    versions = {}
-    for name in PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
     blas = None
     with contextlib.suppress(Exception):
         blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]["name"]
-    return {
-        "cpu": cpu,
-        "logical_cpus": os.cpu_count(),
-        "platform": platform.platform(),
-        "python": sys.version.split()[0],
-        "implementation": platform.python_implementation(),
-        "blas": blas,
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
-        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
-        "versions": versions,
-        "code": code_state(),
-    }
-
-
-def code_state() -> dict:
-    """The git commit measured and the files of ``qp_servo/`` modified since."""
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-    def git(*args: str) -> str | None:
-        try:
-            out = subprocess.run(
-                ["git", *args], cwd=root, capture_output=True, text=True, timeout=10
-            )
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout if out.returncode == 0 else None
-
-    status = git("status", "--porcelain", "--", "qp_servo", "scenes")
-    commit = git("rev-parse", "HEAD")
-    return {
-        "commit": None if commit is None else commit.strip(),
-        "modified": None if status is None else [line[3:] for line in status.splitlines()],
-    }
+    return machine_info(
+        implementation=platform.python_implementation(),
+        blas=blas,
+        omp_num_threads=os.environ.get("OMP_NUM_THREADS"),
+        versions=package_versions(PACKAGES),
+        code=code_state(),
+    )
 
 
 # --------------------------------------------------------------------------- capture
@@ -496,7 +456,7 @@ def run(
     if REFERENCE not in qpsolvers.available_solvers:
         raise SystemExit(f"reference solver {REFERENCE} is not installed")
     scenario = load_scenario(scenario_name).with_overrides(duration_s=duration_s)
-    machine = machine_info()  # Before the run: the load average is the other processes'.
+    machine = _machine_info()  # Before the run: the load average is the other processes'.
     t_start = time.perf_counter()
     loop, observations, captured, episode = capture_episode(scenario)
     if not captured:
