@@ -36,6 +36,8 @@ QN: tuple[float, ...] = tuple(float(x) for x in ARM_QN)
 
 _FLOAT_FIELDS = ("duration_s", "rate_hz", "pixel_noise_px", "drop_frames", "fovy_deg")
 _INT_FIELDS = ("latency_steps", "seed", "width", "height")
+#: Largest eye image side, in pixels.
+MAX_IMAGE_SIDE_PX = 4096
 
 
 @dataclass(frozen=True)
@@ -58,8 +60,8 @@ class Scenario:
             trajectory whose spec has no ``seed``.
         kinematic: If true, the joints follow the commanded velocities exactly
             (integrated), instead of the simulated velocity servos.
-        width, height: Eye camera image size in pixels, > 0 (the scene's offscreen
-            buffer bounds what can be rendered).
+        width, height: Eye camera image size in pixels, in (0, 4096] (an offscreen
+            OpenGL buffer larger than that is not available everywhere).
         fovy_deg: Vertical field of view in degrees, in (0, 180).
     """
 
@@ -104,6 +106,11 @@ class Scenario:
         for key in ("duration_s", "rate_hz", "width", "height"):
             if getattr(self, key) <= 0:
                 raise InvalidScenario(f"{key} must be > 0 (got {getattr(self, key)!r})")
+        for key in ("width", "height"):
+            if getattr(self, key) > MAX_IMAGE_SIDE_PX:
+                raise InvalidScenario(
+                    f"{key} must be at most {MAX_IMAGE_SIDE_PX} px (got {getattr(self, key)})"
+                )
         for key in ("pixel_noise_px", "latency_steps", "seed"):
             if getattr(self, key) < 0:
                 raise InvalidScenario(f"{key} must be >= 0 (got {getattr(self, key)!r})")

@@ -43,6 +43,7 @@ BAD = [
     (["run", "--controller", "qp", "--connect", "rerun+http://127.0.0.1:9/proxy"], "127.0.0.1"),
     (["run", "--controller", "qp", "--image-every", "0"], "--image-every must be >= 1"),
     (["run", "--controller", "qp", "--width", "wide"], "--width must be a whole number"),
+    (["run", "--controller", "qp", "--width", "40000"], "width must be at most 4096"),
     (["compare", "--out", "x", "--solver", "nope"], "unknown or uninstalled solver"),
     (["compare", "--out", "x", "--controllers", "qp,zz"], "unknown controller 'zz'"),
     (["compare", "--out", "x", "--jobs", "0"], "--jobs must be >= 1"),
