@@ -1,0 +1,99 @@
+"""Rerun recordings of closed-loop runs.
+
+A :class:`Recorder` is an observer of :meth:`qp_servo.sim.ClosedLoop.run`: it logs each
+:class:`~qp_servo.step_record.StepRecord` to an explicit :class:`rerun.RecordingStream`
+(never the global one, so several recorders and streams can live side by side) on two
+timelines, ``step`` (sequence) and ``sim_time`` (duration, s): one row per step and
+entity, sent in batches of steps (``send_columns``) with the JPEG encoding on a worker
+thread; :meth:`Recorder.close` (or :func:`close_stream`) sends the last ones.
+
+Entity paths, under ``R = /{prefix}`` (or the root when there is no prefix)::
+
+    R/info                                TextDocument (static): controller, law, camera...
+    R/world                               ViewCoordinates RIGHT_HAND_Z_UP (static)
+    R/world/scene/{geom}                  world-fixed geoms (pedestal...), static
+    R/world/arm/{link}                    Transform3D of the body, every step
+    R/world/arm/{link}/{geom}             the body's geoms, static, in the body frame
+    R/world/target                        Ellipsoids3D, the sphere (radius 0.05 m)
+    R/world/camera                        Transform3D of the optical frame, every step
+    R/world/camera/image                  Pinhole (static) + EncodedImage (JPEG)
+    R/world/camera/image/detected         Points2D, measured image points (empty if lost)
+    R/world/camera/image/desired          Points2D, desired image points
+    R/errors/features                     Scalars, e = s - s*, one named series per feature
+    R/errors/mae_px                       Scalars (only when defined)
+    R/errors/center_error_px              Scalars (only when defined)
+    R/errors/depth_error_m                Scalars (only when defined)
+    R/joints/{j}/position                 Scalars [q, q_min, q_max] (rad)
+    R/joints/{j}/velocity                 Scalars [qdot_cmd, qdot, -qdot_max, qdot_max] (rad/s)
+    R/law/step_time_us                    Scalars, the law's computation time
+    R/law/status_code                     Scalars, :data:`STATUS_CODES` (-1: other)
+    R/law/status                          TextLog, at the first step and on every change
+
+Sinks: :func:`open_stream` (file, spawned viewer, gRPC URL; validated before the run),
+:func:`close_stream`. Parallel runs write one temporary ``.rrd`` each (``open_stream(
+rrd=tmp)`` in the worker) and :func:`merge_recordings` joins them into one recording.
+
+Modules (one concept each; everything public is re-exported here):
+
+- :mod:`.recorder`: :class:`Recorder`, the per-step observer (batching, JPEG worker).
+- :mod:`.rows`: the rows a recorder keeps between two sends.
+- :mod:`.scene`: MuJoCo geoms as Rerun primitives (the static scene).
+- :mod:`.paths`: the entity paths above, :func:`entity_root`.
+- :mod:`.blueprints`: the viewer layouts, :func:`blueprint`.
+- :mod:`.sinks`: :func:`open_stream`, :func:`close_stream`, :func:`validate_sinks`,
+  :func:`check_rrd_path`, :func:`check_connect_url`, :class:`RecordingError`.
+- :mod:`.streams`: what is known about each stream (its sinks, its open recorders).
+- :mod:`.merge`: :func:`merge_recordings`.
+
+The batching settings :data:`BATCH_STEPS` and :data:`BATCH_SECONDS` live here, in the
+package: the recorder reads them from it at each use, so setting
+``qp_servo.recording.BATCH_STEPS`` takes effect.
+"""
+
+from __future__ import annotations
+
+# Module attributes of the former single module (tests patch ``recording.cv2.imencode``
+# and ``recording.os.access``).
+import os as os
+
+import cv2 as cv2
+
+from .blueprints import blueprint
+from .merge import merge_recordings
+from .paths import entity_root
+from .recorder import _QUEUE_SIZE as _QUEUE_SIZE
+from .recorder import STATUS_CODES, TARGET_RADIUS_M, Recorder
+from .sinks import (
+    SPAWN_PORT,
+    RecordingError,
+    check_connect_url,
+    check_rrd_path,
+    close_stream,
+    open_stream,
+    validate_sinks,
+)
+from .sinks import _port_open as _port_open
+
+__all__ = [
+    "BATCH_SECONDS",
+    "BATCH_STEPS",
+    "SPAWN_PORT",
+    "STATUS_CODES",
+    "TARGET_RADIUS_M",
+    "Recorder",
+    "RecordingError",
+    "blueprint",
+    "check_connect_url",
+    "check_rrd_path",
+    "close_stream",
+    "entity_root",
+    "merge_recordings",
+    "open_stream",
+    "validate_sinks",
+]
+
+#: Steps of rows a :class:`Recorder` keeps before sending them (one chunk per entity).
+BATCH_STEPS = 100
+#: ... or wall time since the first kept row, in s, unless the stream only writes a file
+#: (bounds a viewer's lag, as Rerun's own batching does for logged rows).
+BATCH_SECONDS = 0.2

@@ -1,0 +1,464 @@
+"""The per-step :class:`Recorder`: an observer of a closed-loop run logging to Rerun.
+
+A :class:`Recorder` is an observer of :meth:`qp_servo.sim.ClosedLoop.run`: it logs each
+:class:`~qp_servo.step_record.StepRecord` to an explicit :class:`rerun.RecordingStream`
+(never the global one, so several recorders and streams can live side by side) on two
+timelines, ``step`` (sequence) and ``sim_time`` (duration, s): one row per step and
+entity, sent in batches of steps (``send_columns``) with the JPEG encoding on a worker
+thread; :meth:`Recorder.close` (or :func:`~.sinks.close_stream`) sends the last ones.
+Its entities are listed in :mod:`.paths`.
+
+The batch sizes, :data:`qp_servo.recording.BATCH_STEPS` and
+:data:`qp_servo.recording.BATCH_SECONDS`, are read from the package at each use, so
+setting them there takes effect.
+"""
+
+from __future__ import annotations
+
+import atexit
+import math
+import queue
+import threading
+import time
+import warnings
+
+import cv2
+import mujoco
+import numpy as np
+import rerun as rr
+
+from .. import recording as _package
+from ..step_record import RunInfo, StepRecord
+from .blueprints import blueprint
+from .paths import entity_root
+from .rows import _ERROR_KEYS, _points_column, _Rows
+from .scene import _geom_archetype, _geom_name, _xyzw
+from .sinks import RecordingError
+from .streams import _OPEN_RECORDERS, _state
+
+#: Radius of the target sphere in the recordings, m.
+TARGET_RADIUS_M = 0.05
+#: Solver status words and their code in ``law/status_code`` (anything else is -1).
+STATUS_CODES: dict[str, int] = {"ok": 0, "relaxed": 1, "lost": 2, "fallback": 3}
+
+#: Jobs (images to encode, batches to send) waiting for a recorder's worker thread;
+#: the loop waits when the queue is full.
+_QUEUE_SIZE = 4
+
+_ERROR_LABELS = ("MAE (px)", "centre error (px)", "depth error (m)")
+_STATUS_LEVELS = {"ok": rr.TextLogLevel.INFO, "fallback": rr.TextLogLevel.ERROR}
+
+_DETECTED_COLOR = (40, 220, 60)
+_DESIRED_COLOR = (255, 200, 0)
+_LIMIT_COLOR = (200, 60, 60)
+_TARGET_COLOR = (217, 13, 13)
+
+
+def _close_open_recorders() -> None:
+    for recorder in list(_OPEN_RECORDERS):
+        try:
+            recorder.close()
+        except RecordingError as exc:
+            warnings.warn(f"closing a recorder at exit: {exc}", RuntimeWarning, stacklevel=1)
+
+
+atexit.register(_close_open_recorders)
+
+
+def _run_job(failed: list[BaseException], job) -> None:
+    if failed:
+        return  # Already failed: skip (the loop's thread raises).
+    func, args = job
+    try:
+        func(*args)
+    except BaseException as exc:  # Reported to the loop's thread.
+        failed.append(exc)
+
+
+def _run_jobs(jobs: queue.Queue, failed: list[BaseException]) -> None:
+    """A recorder's worker thread: runs its queued jobs in order until ``None``."""
+    while True:
+        job = jobs.get()
+        if job is None:
+            return
+        _run_job(failed, job)
+        del job  # Drops the recorder's bound method before waiting again.
+
+
+class Recorder:
+    """Logs every control step of a run to a Rerun stream.
+
+    Every step gets one row per entity, at its ``step`` and ``sim_time`` (and at the
+    wall-clock ``log_time`` of the call, as :func:`rerun.log` would stamp it). To keep
+    the loop fast, the rows are not logged one by one: they are kept column by column
+    and sent every :data:`BATCH_STEPS` steps (and at least every :data:`BATCH_SECONDS`
+    of wall time unless the stream only writes a file) as one chunk per entity with
+    ``send_columns``, and the JPEG encoding of the images runs on a worker thread
+    (OpenCV releases the GIL), which also sends those chunks, in order. The queue to
+    the worker is bounded: the loop waits rather than drop anything. :meth:`close`
+    sends what is left and stops the worker; :func:`close_stream` closes the stream's
+    recorders that are still open. A viewer sees the steps in batches, as late as
+    Rerun's own batching would show logged rows.
+
+    Args:
+        stream: An explicit recording stream (from :func:`open_stream`).
+        info: The run's constants (:meth:`ClosedLoop.info`).
+        model: The simulated model (geoms of the arm and the world).
+        arm_bodies: Body ids whose poses are in ``StepRecord.body_positions``.
+        prefix: Entity root ``/{prefix}`` (e.g. the preset) when runs share a stream.
+        image_every: Log the camera image every this many steps (>= 1).
+        jpeg_quality: JPEG quality of the logged images, 1..100.
+        send_blueprint: Send the layout of all recorders of ``stream`` (see
+            :func:`blueprint`) when constructed.
+
+    Raises:
+        RecordingError: For invalid ``image_every``, ``jpeg_quality`` or body ids.
+    """
+
+    def __init__(
+        self,
+        stream: rr.RecordingStream,
+        info: RunInfo,
+        model: mujoco.MjModel,
+        arm_bodies: np.ndarray,
+        prefix: str = "",
+        image_every: int = 1,
+        jpeg_quality: int = 80,
+        *,
+        send_blueprint: bool = True,
+    ) -> None:
+        if int(image_every) != image_every or image_every < 1:
+            raise RecordingError(f"image_every must be an integer >= 1 (got {image_every!r})")
+        if int(jpeg_quality) != jpeg_quality or not 1 <= jpeg_quality <= 100:
+            raise RecordingError(
+                f"jpeg_quality must be an integer in 1..100 (got {jpeg_quality!r})"
+            )
+        bodies = np.asarray(arm_bodies, dtype=int).reshape(-1)
+        if bodies.size and (bodies.min() < 1 or bodies.max() >= model.nbody):
+            raise RecordingError(f"arm body ids must be in 1..{model.nbody - 1} (got {bodies})")
+        self.stream = stream
+        self.info = info
+        self.prefix = prefix
+        self.image_every = int(image_every)
+        self.jpeg_quality = int(jpeg_quality)
+        self.root = entity_root(prefix)
+        r = self.root
+        self.world = f"{r}/world"
+        self.camera = f"{r}/world/camera"
+        self.image = f"{r}/world/camera/image"
+        self.target = f"{r}/world/target"
+        self.body_paths = [
+            f"{r}/world/arm/{rr.escape_entity_path_part(model.body(int(b)).name or f'body{b}')}"
+            for b in bodies
+        ]
+        self.joint_paths = [f"{r}/joints/{rr.escape_entity_path_part(j)}" for j in info.joint_names]
+        self._encode = [int(cv2.IMWRITE_JPEG_QUALITY), self.jpeg_quality]
+        self._last_status: str | None = None
+        self._q_bounds = np.stack([info.q_min, info.q_max], axis=1).astype(float)
+        self._qdot_max = np.asarray(info.qdot_max, dtype=float)
+        self._rows = self._new_rows()
+        self._closed = True  # Until the worker runs.
+        self._failed: list[BaseException] = []  # The worker's error, if any.
+        self._reported = False
+        self._jobs: queue.Queue = queue.Queue(maxsize=_QUEUE_SIZE)
+        self._images: list[tuple[int, int, int, bytes]] = []  # Encoded, not yet sent.
+        self._log_static(model, bodies)
+        state = _state(stream)
+        if prefix not in state.prefixes:
+            state.prefixes.append(prefix)
+        self._batch_seconds = _package.BATCH_SECONDS if state.live else math.inf
+        if send_blueprint:
+            stream.send_blueprint(blueprint(state.prefixes))
+        # The thread holds the queue, not the recorder: a recorder dropped without close()
+        # is still collected (and closed by __del__).
+        self._worker = threading.Thread(
+            target=_run_jobs,
+            args=(self._jobs, self._failed),
+            name=f"qp_servo recorder {prefix or 'run'}",
+            daemon=True,
+        )
+        self._worker.start()
+        self._closed = False
+        _OPEN_RECORDERS.add(self)
+
+    def _new_rows(self) -> _Rows:
+        return _Rows(_package.BATCH_STEPS, len(self.body_paths), len(self.joint_paths))
+
+    # ------------------------------------------------------------------ static
+
+    def _log_static(self, model: mujoco.MjModel, bodies: np.ndarray) -> None:
+        log, info, r = self.stream.log, self.info, self.root
+        k = info.intrinsics
+        name = info.controller
+        log(
+            f"{r}/info",
+            rr.TextDocument(
+                f"# {name}\n\n"
+                f"- law: `{info.law}`\n- descriptor: `{info.descriptor}` "
+                f"({', '.join(info.feature_names)})\n"
+                f"- control rate: {info.rate_hz:g} Hz\n"
+                f"- camera: {k.width}x{k.height} px, f = {k.f:.1f} px, "
+                f"c = ({k.cx:g}, {k.cy:g}) px\n",
+                media_type=rr.MediaType.MARKDOWN,
+            ),
+            static=True,
+        )
+        log(self.world, rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        # World-fixed geoms (the pedestal); planes are left to the viewer's grid.
+        index = 0
+        for gid in np.flatnonzero(model.geom_bodyid == 0):
+            arch = _geom_archetype(model, int(gid))
+            if arch is not None:
+                log(f"{self.world}/scene/{_geom_name(model, int(gid), index)}", arch, static=True)
+            index += 1
+        for body, path in zip(bodies, self.body_paths, strict=True):
+            for i, gid in enumerate(np.flatnonzero(model.geom_bodyid == body)):
+                arch = _geom_archetype(model, int(gid))
+                if arch is not None:
+                    log(f"{path}/{_geom_name(model, int(gid), i)}", arch, static=True)
+        log(
+            self.image,
+            rr.Pinhole(
+                image_from_camera=np.array([[k.f, 0.0, k.cx], [0.0, k.f, k.cy], [0.0, 0.0, 1.0]]),
+                resolution=[k.width, k.height],
+                camera_xyz=rr.ViewCoordinates.RDF,
+                image_plane_distance=0.15,
+            ),
+            static=True,
+        )
+        log(
+            f"{self.image}/detected",
+            rr.Points2D.from_fields(colors=[_DETECTED_COLOR], radii=[3.0], draw_order=[20.0]),
+            static=True,
+        )
+        log(
+            f"{self.image}/desired",
+            rr.Points2D.from_fields(colors=[_DESIRED_COLOR], radii=[4.0], draw_order=[10.0]),
+            static=True,
+        )
+        log(
+            self.target,
+            rr.Ellipsoids3D.from_fields(
+                half_sizes=[[TARGET_RADIUS_M] * 3], colors=[_TARGET_COLOR], fill_mode="solid"
+            ),
+            static=True,
+        )
+        names = [f"{name}: e[{f}]" for f in info.feature_names]
+        log(f"{r}/errors/features", rr.SeriesLines(names=names), static=True)
+        for key, label in zip(_ERROR_KEYS, _ERROR_LABELS, strict=True):
+            log(f"{r}/errors/{key}", rr.SeriesLines(names=f"{name}: {label}"), static=True)
+        for j, path in zip(info.joint_names, self.joint_paths, strict=True):
+            log(
+                f"{path}/position",
+                rr.SeriesLines(
+                    names=[f"{name}: q {j}", "q_min", "q_max"],
+                    colors=[(60, 120, 220), _LIMIT_COLOR, _LIMIT_COLOR],
+                    widths=[2.0, 1.0, 1.0],
+                ),
+                static=True,
+            )
+            log(
+                f"{path}/velocity",
+                rr.SeriesLines(
+                    names=[f"{name}: qdot_cmd {j}", "qdot measured", "-qdot_max", "qdot_max"],
+                    colors=[(60, 120, 220), (120, 120, 120), _LIMIT_COLOR, _LIMIT_COLOR],
+                    widths=[2.0, 1.0, 1.0, 1.0],
+                ),
+                static=True,
+            )
+        log(f"{r}/law/step_time_us", rr.SeriesLines(names=f"{name}: law step (us)"), static=True)
+        log(f"{r}/law/status_code", rr.SeriesPoints(names=f"{name}: status code"), static=True)
+
+    # ------------------------------------------------------------------ per step
+
+    def __call__(self, record: StepRecord) -> None:
+        if self._closed:
+            raise RecordingError("the recorder is closed")
+        if self._failed:
+            self._raise_failure()
+        rows = self._rows
+        i = rows.n
+        now = time.perf_counter()
+        if i == 0:
+            rows.started = now
+        step = int(record.step)
+        # The times rr.log would give the row (set_time rounds seconds to ns).
+        sim_ns = round(1e9 * float(record.time_s))
+        log_ns = time.time_ns()
+        rows.step[i] = step
+        rows.sim_ns[i] = sim_ns
+        rows.log_ns[i] = log_ns
+        # Copies (row assignments): the record's arrays may be reused by the loop.
+        rows.camera_t[i] = record.camera_position
+        rows.camera_r[i] = record.camera_rotation
+        rows.body_t[i] = record.body_positions
+        rows.body_q[i] = record.body_quaternions
+        rows.target[i] = record.target_position
+        rows.q[i] = record.q
+        rows.qdot[i] = record.qdot
+        rows.qdot_cmd[i] = record.qdot_cmd
+        rows.law_us[i] = float(record.law_time_us)
+        status = record.solver_status
+        rows.status_code[i] = float(STATUS_CODES.get(status, -1))
+        points = record.image_points
+        rows.detected.append(
+            np.zeros((0, 2)) if points is None else np.array(points, dtype=float).reshape(-1, 2)
+        )
+        rows.desired.append(np.array(record.desired_image_points, dtype=float).reshape(-1, 2))
+        if record.error is not None:
+            rows.features.append((i, np.array(record.error, dtype=float).reshape(-1)))
+        for key in _ERROR_KEYS:
+            value = float(getattr(record, key))
+            if math.isfinite(value):
+                rows.scalars[key].append((i, value))
+        if status != self._last_status:
+            level = _STATUS_LEVELS.get(status, rr.TextLogLevel.WARN)
+            rows.status.append((i, f"{self.info.controller}: {status}", level))
+            self._last_status = status
+        rows.n = i + 1
+
+        if record.image is not None and step % self.image_every == 0:
+            # The conversion copies the image, so the worker owns what it encodes.
+            bgr = cv2.cvtColor(np.ascontiguousarray(record.image), cv2.COLOR_RGB2BGR)
+            self._submit((self._encode_image, (step, sim_ns, log_ns, bgr)))
+        if rows.n == _package.BATCH_STEPS or now - rows.started >= self._batch_seconds:
+            self._submit((self._send_rows, (rows,)))
+            self._rows = self._new_rows()
+
+    def close(self) -> None:
+        """Send the buffered rows and images, and stop the worker thread; idempotent.
+
+        :func:`close_stream` closes the stream's recorders that are still open, and
+        recorders left open are closed at exit or when garbage-collected.
+
+        Raises:
+            RecordingError: The worker failed to encode or send something (raised once).
+        """
+        if getattr(self, "_closed", True):  # Also after an __init__ that raised.
+            return
+        self._closed = True
+        _OPEN_RECORDERS.discard(self)
+        rows, self._rows = self._rows, self._new_rows()
+        if threading.current_thread() is self._worker:
+            # From __del__ after the worker ran the recorder's last queued job: nothing
+            # else is queued, so send in place and let the thread end.
+            _run_job(self._failed, (self._send_rows, (rows,)))
+            self._jobs.put(None)
+            return
+        self._submit((self._send_rows, (rows,)))  # Also sends the last images.
+        self._jobs.put(None)
+        self._worker.join()
+        if self._failed and not self._reported:
+            self._raise_failure()
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # A finalizer has nobody to raise to.
+            pass
+
+    # ------------------------------------------------------------------ worker
+
+    def _submit(self, job) -> None:
+        """Queue a job for the worker, waiting while the queue is full (never drops)."""
+        self._jobs.put(job)
+
+    def _raise_failure(self) -> None:
+        self._reported = True
+        error = self._failed[0]
+        raise RecordingError(f"recording failed: {type(error).__name__}: {error}") from error
+
+    def _encode_image(self, step: int, sim_ns: int, log_ns: int, bgr: np.ndarray) -> None:
+        """Encode one image; it is sent with the rows of its batch."""
+        ok, jpeg = cv2.imencode(".jpg", bgr, self._encode)
+        if ok:
+            self._images.append((step, sim_ns, log_ns, jpeg.tobytes()))
+
+    def _send_images(self) -> None:
+        """Send the encoded images so far as one chunk."""
+        images, self._images = self._images, []
+        if not images:
+            return
+        self.stream.send_columns(
+            self.image,
+            indexes=[
+                rr.TimeColumn("step", sequence=[im[0] for im in images]),
+                rr.TimeColumn(
+                    "sim_time", duration=np.array([im[1] for im in images], dtype="timedelta64[ns]")
+                ),
+                rr.TimeColumn(
+                    "log_time", timestamp=np.array([im[2] for im in images], dtype="datetime64[ns]")
+                ),
+            ],
+            columns=rr.EncodedImage.columns(
+                blob=[im[3] for im in images], media_type=["image/jpeg"] * len(images)
+            ),
+        )
+
+    def _send_rows(self, rows: _Rows) -> None:
+        """Send buffered rows and the images encoded so far: one chunk per entity."""
+        self._send_images()
+        self._send_row_chunks(rows)
+
+    def _send_row_chunks(self, rows: _Rows) -> None:
+        n = rows.n
+        if n == 0:
+            return
+        send, r = self.stream.send_columns, self.root
+        every = rows.indexes(slice(0, n))
+
+        # Camera: pose, overlays.
+        send(
+            self.camera,
+            every,
+            rr.Transform3D.columns(translation=rows.camera_t[:n], mat3x3=rows.camera_r[:n]),
+        )
+        send(f"{self.image}/detected", every, _points_column(rows.detected))
+        send(f"{self.image}/desired", every, _points_column(rows.desired))
+
+        # 3-D scene.
+        for b, path in enumerate(self.body_paths):
+            send(
+                path,
+                every,
+                rr.Transform3D.columns(
+                    translation=rows.body_t[:n, b], quaternion=_xyzw(rows.body_q[:n, b])
+                ),
+            )
+        send(self.target, every, rr.Ellipsoids3D.columns(centers=rows.target[:n]))
+
+        # Errors (only the rows where they are defined).
+        if rows.features:
+            at = [i for i, _ in rows.features]
+            values = np.stack([e for _, e in rows.features])
+            send(f"{r}/errors/features", rows.indexes(at), rr.Scalars.columns(scalars=values))
+        for key, pairs in rows.scalars.items():
+            if pairs:
+                at = [i for i, _ in pairs]
+                values = np.array([v for _, v in pairs])
+                send(f"{r}/errors/{key}", rows.indexes(at), rr.Scalars.columns(scalars=values))
+
+        # Joints: [q, q_min, q_max] and [qdot_cmd, qdot, -qdot_max, qdot_max] per row.
+        ones = np.ones(n)
+        for j, path in enumerate(self.joint_paths):
+            lo, hi = self._q_bounds[j]
+            vmax = self._qdot_max[j]
+            position = np.column_stack([rows.q[:n, j], lo * ones, hi * ones])
+            velocity = np.column_stack(
+                [rows.qdot_cmd[:n, j], rows.qdot[:n, j], -vmax * ones, vmax * ones]
+            )
+            send(f"{path}/position", every, rr.Scalars.columns(scalars=position))
+            send(f"{path}/velocity", every, rr.Scalars.columns(scalars=velocity))
+
+        # Law.
+        send(f"{r}/law/step_time_us", every, rr.Scalars.columns(scalars=rows.law_us[:n]))
+        send(f"{r}/law/status_code", every, rr.Scalars.columns(scalars=rows.status_code[:n]))
+        if rows.status:
+            send(
+                f"{r}/law/status",
+                rows.indexes([i for i, _, _ in rows.status]),
+                rr.TextLog.columns(
+                    text=[text for _, text, _ in rows.status],
+                    level=[level for _, _, level in rows.status],
+                ),
+            )
