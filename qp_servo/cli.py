@@ -183,18 +183,23 @@ def _add_controller_flags(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_recording_flags(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("recording (Rerun); without a sink nothing is recorded")
-    g.add_argument("--rrd", help="save the recording to this .rrd file")
-    g.add_argument("--spawn", action="store_true", help="start a Rerun viewer")
-    g.add_argument("--connect", metavar="URL", help="stream to a running viewer")
-    g.add_argument(
+def _add_image_every(p) -> None:
+    """``--image-every N``, shared by ``run`` and ``compare``."""
+    p.add_argument(
         "--image-every",
         type=_integer("--image-every", 1),
         default=1,
         metavar="N",
         help="log the camera image every N steps (1)",
     )
+
+
+def _add_recording_flags(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("recording (Rerun); without a sink nothing is recorded")
+    g.add_argument("--rrd", help="save the recording to this .rrd file")
+    g.add_argument("--spawn", action="store_true", help="start a Rerun viewer")
+    g.add_argument("--connect", metavar="URL", help="stream to a running viewer")
+    _add_image_every(g)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -245,13 +250,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", required=True, help="output directory")
     cmp_.add_argument("--no-rrd", action="store_true", help="do not write comparison.rrd")
     cmp_.add_argument("--jobs", type=_integer("--jobs", 1), help="parallel processes")
-    cmp_.add_argument(
-        "--image-every",
-        type=_integer("--image-every", 1),
-        default=1,
-        metavar="N",
-        help="log the camera image every N steps (1)",
-    )
+    _add_image_every(cmp_)
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_controller_flags(cmp_)
     _add_scenario_flags(cmp_)

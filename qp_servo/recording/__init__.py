@@ -7,27 +7,7 @@ timelines, ``step`` (sequence) and ``sim_time`` (duration, s): one row per step 
 entity, sent in batches of steps (``send_columns``) with the JPEG encoding on a worker
 thread; :meth:`Recorder.close` (or :func:`close_stream`) sends the last ones.
 
-Entity paths, under ``R = /{prefix}`` (or the root when there is no prefix)::
-
-    R/info                                TextDocument (static): controller, law, camera...
-    R/world                               ViewCoordinates RIGHT_HAND_Z_UP (static)
-    R/world/scene/{geom}                  world-fixed geoms (pedestal...), static
-    R/world/arm/{link}                    Transform3D of the body, every step
-    R/world/arm/{link}/{geom}             the body's geoms, static, in the body frame
-    R/world/target                        Ellipsoids3D, the sphere (radius 0.05 m)
-    R/world/camera                        Transform3D of the optical frame, every step
-    R/world/camera/image                  Pinhole (static) + EncodedImage (JPEG)
-    R/world/camera/image/detected         Points2D, measured image points (empty if lost)
-    R/world/camera/image/desired          Points2D, desired image points
-    R/errors/features                     Scalars, e = s - s*, one named series per feature
-    R/errors/mae_px                       Scalars (only when defined)
-    R/errors/center_error_px              Scalars (only when defined)
-    R/errors/depth_error_m                Scalars (only when defined)
-    R/joints/{j}/position                 Scalars [q, q_min, q_max] (rad)
-    R/joints/{j}/velocity                 Scalars [qdot_cmd, qdot, -qdot_max, qdot_max] (rad/s)
-    R/law/step_time_us                    Scalars, the law's computation time
-    R/law/status_code                     Scalars, :data:`STATUS_CODES` (-1: other)
-    R/law/status                          TextLog, at the first step and on every change
+The entity paths are listed in :mod:`.paths`.
 
 Sinks: :func:`open_stream` (file, spawned viewer, gRPC URL; validated before the run),
 :func:`close_stream`. Parallel runs write one temporary ``.rrd`` each (``open_stream(
