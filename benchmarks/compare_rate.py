@@ -21,10 +21,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from qp_servo.compare import ControllerSpec, compare
+from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, compare
 from qp_servo.scenario import load_scenario
 
-CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
+CONTROLLERS = DEFAULT_CONTROLLERS
 
 
 def timed(jobs: int, duration: float | None, record: bool) -> float:

@@ -24,10 +24,10 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from qp_servo.compare import ControllerSpec, run_controller
+from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, run_controller
 from qp_servo.scenario import load_scenario
 
-PRESETS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
+PRESETS = (*DEFAULT_CONTROLLERS, "qp-image")
 WRIST_PRESETS = ("pinv", *PRESETS)
 
 

@@ -548,11 +548,8 @@ def _cmd_run(args) -> int:
     return 0
 
 
-DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
-
-
 def _cmd_compare(args) -> int:
-    from .compare import compare, print_table
+    from .compare import DEFAULT_CONTROLLERS, compare, print_table
 
     scenario = _scenario(args)
     names = (

@@ -56,6 +56,11 @@ METRIC_KEYS = (
 )
 
 
+#: The controllers of the reference comparison (``qp-servo compare`` without
+#: ``--controllers``): the paper's three laws, the QP and the QP on the paper's triangle.
+DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
     """A preset and its overrides: descriptor, gain and law options."""

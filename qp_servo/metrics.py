@@ -32,7 +32,8 @@ where the quantity is undefined are left out), and
   ``target_lost_steps``: steps where the law had a frame without usable features;
   ``dropped_frames``: steps without a new frame (dropped, or a delayed camera's first
   steps), where the law held its command; ``relaxed_steps``: QP steps solved without
-  the visibility and acceleration limits; ``solver_failures``: QP fallbacks;
+  the visibility limit (and, if still infeasible, the acceleration limit);
+  ``solver_failures``: QP fallbacks;
 - ``step_time_us_median`` / ``_p99``: the law's own computation time per step.
 """
 

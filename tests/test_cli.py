@@ -201,7 +201,7 @@ def test_compare_into_an_old_folder_leaves_no_stale_recording(tmp_path):
 def test_list_shows_option_types_and_defaults(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert "feedforward: bool = true" in out and "smoothness: float = 200.0" in out
+    assert "feedforward: bool = true" in out and "smoothness: float = 400.0" in out
     assert "visibility_margin_px: float | none = 20.0" in out
 
 

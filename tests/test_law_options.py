@@ -24,7 +24,7 @@ def _specs(cls) -> dict[str, OptionSpec]:
 
 def test_specs_come_from_the_signature() -> None:
     qp = _specs(QPLaw)
-    assert qp["smoothness"] == OptionSpec("smoothness", "float", 200.0)
+    assert qp["smoothness"] == OptionSpec("smoothness", "float", 400.0)
     assert qp["feedforward"] == OptionSpec("feedforward", "bool", True)
     assert qp["solver"].type_name == "str" and qp["solver"].default == "daqp"
     # float | np.ndarray | None: a number, or none.

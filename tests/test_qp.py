@@ -231,6 +231,33 @@ def test_visibility_limit_rows_are_the_point_law_of_the_extreme_points(model, ki
     np.testing.assert_allclose(h, 0.5 * np.array(distances, dtype=float).ravel())
 
 
+def test_the_braking_bound_stops_a_joint_at_its_margin_within_the_acceleration(kin):
+    """A joint driven at full acceleration toward its upper limit, as fast as the
+    configuration limit with a braking bound lets it: every step stays reachable within
+    the acceleration limit (recursive feasibility), and the joint stops at the margin."""
+    import mink
+
+    from qp_servo.controllers.hinge_configuration_limit import HingeConfigurationLimit
+
+    a, margin, joint = 20.0, 0.05, 2
+    limit = HingeConfigurationLimit(kin, min_distance_from_limits=margin, acceleration=a)
+    config = mink.Configuration(kin.model)
+    q = np.array(kin.model.qpos0, dtype=float)
+    upper = kin.limits.q_max[joint] - margin
+    n = len(kin.limits.q_max)
+    v = 0.0
+    for _ in range(500):
+        config.update(q)
+        h = limit.compute_qp_inequalities(config, T).h
+        v_new = min(v + a * T, h[joint] / T)  # The fastest admissible step up.
+        assert v_new >= v - a * T * (1 + 1e-9)  # Reachable within the acceleration.
+        v = v_new
+        q[joint] += T * v
+        assert q[joint] <= upper + 1e-12
+    assert upper - q[joint] < 1e-3 and abs(v) < 0.05
+    assert len(h) == 2 * n
+
+
 def test_hinge_configuration_limit_equals_minks(model, kin):
     import mink
 

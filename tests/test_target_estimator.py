@@ -63,11 +63,12 @@ def test_world_estimator_needs_a_3d_point():
 def test_world_estimator_cuts_the_jitter_of_pixel_noise():
     """A finding, measured (docs/qp.md): on the reference circle with 0.5 px of noise,
     the world-frame constant-acceleration estimator keeps qp within 1 px and cuts its
-    jitter to well under that of the image-space filter, with the same weights."""
+    jitter to well under that of the image-space filter, with the same weights (qp-image's:
+    only the estimator differs)."""
     scenario = load_scenario("circle").with_overrides(duration_s=6.0, pixel_noise_px=0.5)
-    image = run_controller(ControllerSpec("qp"), scenario).metrics
+    image = run_controller(ControllerSpec("qp-image"), scenario).metrics
     options = (("estimator", "world"), ("target_model", 2), ("target_noise_psd", 0.01))
-    world = run_controller(ControllerSpec("qp", options=options), scenario).metrics
+    world = run_controller(ControllerSpec("qp-image", options=options), scenario).metrics
     assert world["center_error_px_steady"] < 1.0
     assert world["jitter_rad_s2"] < 0.6 * image["jitter_rad_s2"]
     assert world["velocity_limit_violations"] == 0 == world["joint_limit_violations"]

@@ -12,24 +12,27 @@ on (one source of defaults). ``--gain`` overrides a gain. How the defaults were 
   capped at 0.5: near the desired pose this matches the twist magnitude eq. 5 would
   command with lambda ~ 2 (a lateral image error of 1 px at Z = 0.8 m, f = 416 px,
   needs 1.9 mm of camera motion; lambda * 1.9e-3 ~ 0.004).
-- ``qp``: lambda = 4 /s with the target feed-forward (the feed-forward removes the
-  lag, so the gain only sets how fast errors decay); the law's default smoothness
-  (200) and damping (60), and the depth coordinate weighted 4x its pixel scale.
-  Chosen from sweeps on the reference circle with and without 0.5 px noise and on a
-  0.5 m jump (README, "Choosing the QP's weights"): smoothness cuts noise-driven
-  jitter; the damping must stay within a few times the smoothness or null-space
-  velocity outlives every transient and the arm drifts; with plain pixel weights the
-  depth (1.6 px per unit of s_z against 26 for s_x) lags by 1-2 cm at smoothness
-  100-300; weighting it 4x brings that under 1 cm.
-- ``qp-world``: the ``qp`` law with the world-frame target estimator (a constant-
-  acceleration Kalman filter of the sphere's centre in the world frame,
-  ``target_estimator.py``) and the weights chosen from the Pareto front of
-  ``benchmarks/specs/qp_pareto.toml`` (docs/qp.md): on the reference circle with 0.5 px
-  of noise over 10 seeds it keeps ``qp``'s centre error (0.50 px) with 3.0 mm of depth
-  error instead of 6.9 and a third of its jitter (0.37 against 1.05 rad/s^2).
+- ``qp``: lambda = 4 /s with the target feed-forward from the world-frame target
+  estimator (a constant-acceleration Kalman filter of the sphere's centre in the world
+  frame with an innovation gate for jumps, ``target_estimator.py``), smoothness 400,
+  damping 60 and the depth coordinate weighted 8x its pixel scale: the point chosen
+  from the Pareto front of ``benchmarks/specs/qp_pareto.toml`` (docs/qp.md). On the
+  reference circle with 0.5 px of noise over 10 seeds it keeps ``qp-image``'s centre
+  error (0.50 px) with 3.0 mm of depth error instead of 6.9 and a third of its jitter
+  (0.37 against 1.05 rad/s^2); the gate keeps a 0.5 m jump from winding the filter's
+  velocity up (joint travel 1.85 rad; 6.7 without the gate, 2.33 for ``qp-image``).
+- ``qp-image``: the former ``qp``: the image-space feed-forward filter
+  (``feedforward.py``), smoothness 200, depth weight 4. Chosen from sweeps on the
+  reference circle with and without 0.5 px noise and on a 0.5 m jump (docs/qp.md):
+  the damping must stay within a few times the smoothness or null-space velocity
+  outlives every transient and the arm drifts; with plain pixel weights the depth
+  (1.6 px per unit of s_z against 26 for s_x) lags by 1-2 cm; weighting it 4x brings
+  that under 1 cm. The image filter lags the arm's own motion as well as the target's.
 - ``qp-triangle``: the paper's triangle descriptor with the same gain as paper-a/b
-  (2 /s) and the law's default weights, no feed-forward: it isolates what the
+  (2 /s), ``qp-image``'s smoothness (200), no feed-forward: it isolates what the
   optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
+- ``qp-points``: the QP on a marker's four corners (no 3-D point: the image filter),
+  ``qp-image``'s smoothness (200).
 """
 
 from __future__ import annotations
@@ -81,20 +84,17 @@ PRESETS: dict[str, Preset] = {
             "qp",
             "qp",
             "sphere",
-            "QP (mink + qpsolvers): exact sphere features, limits, feed-forward",
+            "QP (mink + qpsolvers): exact sphere features, limits, world-frame feed-forward",
         ),
         Preset(
-            "qp-world",
+            "qp-image",
             "qp",
             "sphere",
-            "QP with the world-frame target estimator: the Pareto choice under 0.5 px noise",
+            "QP with the image-space feed-forward filter (the former qp)",
             options=(
-                ("estimator", "world"),
-                ("target_model", 2),
-                ("target_noise_psd", 0.01),
-                ("smoothness", 400.0),
-                ("damping", 60.0),
-                ("depth_weight", 8.0),
+                ("estimator", "image"),
+                ("smoothness", 200.0),
+                ("depth_weight", 4.0),
             ),
         ),
         Preset(
@@ -103,12 +103,18 @@ PRESETS: dict[str, Preset] = {
             "triangle",
             "QP with the paper's triangle descriptor, no feed-forward",
             gain=2.0,
-            options=(("feedforward", False),),
+            options=(("feedforward", False), ("smoothness", 200.0)),
         ),
         Preset("ibvs-points", "pinv", "points", "marker: IBVS on the four corners (eq. 5)"),
         Preset("pbvs", "pinv", "pose", "marker: PBVS on (t, theta u) from solvePnP"),
         Preset("2.5d", "pinv", "2.5d", "marker: 2.5-D (Malis 1999): centre, log Z, theta u"),
-        Preset("qp-points", "qp", "points", "marker: the QP on the four corners, with limits"),
+        Preset(
+            "qp-points",
+            "qp",
+            "points",
+            "marker: the QP on the four corners, with limits",
+            options=(("smoothness", 200.0),),
+        ),
         Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),
         Preset(
             "resolved_rates",

@@ -18,8 +18,10 @@ model of the robot and solved by a backend (``solver``: a name or an object,
 :mod:`.backends`). With n controlled joints in a model of nv > n dofs, the other dofs
 are held (:math:`\Delta q_i = 0`).
 
-Failure handling. A solve that fails is retried without the visibility and the
-acceleration limits (status ``relaxed``); if that fails too, the law decelerates:
+Failure handling. A solve that fails is retried without the visibility limit, then
+without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
+the acceleration bound a property of the arm, so it goes last); if that fails too, the
+law decelerates:
 :math:`\dot q = \operatorname{sign}(\dot q_{prev}) \max(|\dot q_{prev}| - a_{max}T, 0)`,
 clipped to the velocity bounds and to what the joint limits allow (status
 ``fallback``, counted as ``solver_failures``). It never raises and never returns NaN.
@@ -49,7 +51,7 @@ from .visibility_limit import VisibilityLimit
 __all__ = ["ESTIMATORS", "PERSISTENT_OSQP", "QPLaw", "available_solvers"]
 
 #: How the QP estimates the target's motion (see ``estimator``).
-ESTIMATORS = ("image", "world")
+ESTIMATORS = ("auto", "image", "world")
 
 
 class QPLaw(Controller):
@@ -70,14 +72,17 @@ class QPLaw(Controller):
             sphere's s_z; point descriptors have none): W is the descriptor's pixel
             scale, times this on depth.
         estimator: ``image`` (filter the target's feature velocity in the image,
-            :mod:`.feedforward`) or ``world`` (filter the target's position in the
+            :mod:`.feedforward`), ``world`` (filter the target's position in the
             world frame and see it from the current camera pose,
             :mod:`.target_estimator`; descriptors that recover a 3-D point only:
-            ``sphere``).
+            ``sphere``) or ``auto``: ``world`` where the descriptor recovers a 3-D
+            point, else ``image``.
         target_noise_psd: The world estimator's noise density: white acceleration
             (m²/s³) for ``target_model=1``, white jerk (m²/s⁵) for 2.
         target_model: The world estimator's model: 1 constant velocity, 2 constant
             acceleration.
+        target_jump_gate: The world estimator restarts at a measurement whose
+            normalised innovation squared exceeds this (a jump; None: never).
         (other arguments as :class:`~qp_servo.controllers.base.Controller`)
     """
 
@@ -89,17 +94,18 @@ class QPLaw(Controller):
         *args,
         solver: str | QPBackend = "daqp",
         damping: float = 60.0,
-        smoothness: float = 200.0,
+        smoothness: float = 400.0,
         acceleration_limit: float | None = 20.0,
         visibility_margin_px: float | None = 20.0,
         feedforward: bool = True,
         limit_margin: float = 0.05,
         assumed_pixel_noise_px: float = 0.5,
         target_jerk_px: float = 200.0,
-        depth_weight: float = 4.0,
-        estimator: str = "image",
-        target_noise_psd: float = 0.05,
-        target_model: int = 1,
+        depth_weight: float = 8.0,
+        estimator: str = "auto",
+        target_noise_psd: float = 0.01,
+        target_model: int = 2,
+        target_jump_gate: float | None = 1000.0,
         **kwargs,
     ) -> None:
         super().__init__(*args, **kwargs)
@@ -131,7 +137,10 @@ class QPLaw(Controller):
             raise InvalidController(
                 f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
             )
-        if estimator == "world" and not hasattr(self.descriptor, "target_point"):
+        recovers_point = hasattr(self.descriptor, "target_point")
+        if estimator == "auto":
+            estimator = "world" if recovers_point else "image"
+        if estimator == "world" and not recovers_point:
             raise InvalidController(
                 f"estimator=world needs a descriptor that recovers the target's 3-D point "
                 f"(sphere), not {self.descriptor.name}"
@@ -140,14 +149,20 @@ class QPLaw(Controller):
             raise InvalidController(f"target_noise_psd must be positive, got {target_noise_psd}")
         if target_model not in (1, 2):
             raise InvalidController(f"target_model must be 1 or 2, got {target_model}")
+        if target_jump_gate is not None and not target_jump_gate > 0.0:
+            raise InvalidController(
+                f"target_jump_gate must be positive or none, got {target_jump_gate}"
+            )
         self.estimator = estimator
-        self._world_tuning = (float(target_noise_psd), int(target_model))
+        self._world_tuning = (float(target_noise_psd), int(target_model), 0.5, target_jump_gate)
         self.weights = self.scale.copy()
         self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
         joint_velocities = dict(zip(kin.joint_names, self.limits.qdot_max, strict=True))
         self.velocity_limit = ConstantLimit(mink.VelocityLimit(self.model, joint_velocities))
         self.configuration_limit = HingeConfigurationLimit(
-            kin, min_distance_from_limits=self.limit_margin
+            kin,
+            min_distance_from_limits=self.limit_margin,
+            acceleration=None if self._accel is None else self._accel[self._dofs],
         )
         held = np.setdiff1d(np.arange(nv), self._dofs)
         self._all_dofs = held.size == 0 and np.array_equal(self._dofs, np.arange(nv))
@@ -178,8 +193,9 @@ class QPLaw(Controller):
             base.insert(0, self.configuration_limit)
         if self.held_limit is not None:
             base.append(self.held_limit)
+        # Dropped in this order when a step is infeasible: visibility, then acceleration.
         optional = [x for x in (self.acceleration_limit, self.visibility_limit) if x is not None]
-        self.limit_sets = [base + optional] + ([base] if optional else [])
+        self.limit_sets = [base + optional[:k] for k in range(len(optional), -1, -1)]
         self._backends = [make_backend(self._solver_arg) for _ in self.limit_sets]
         self.reset()
 
@@ -209,7 +225,8 @@ class QPLaw(Controller):
         return np.clip(qdot, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
 
     def build_problem(self, index: int = 0):
-        """The QP of this step with limit set ``index`` (0: all limits; 1: relaxed)."""
+        """The QP of this step with limit set ``index`` (0: all limits; then without the
+        visibility limit; then without the acceleration limit too)."""
         return mink.build_ik(
             self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index]
         )

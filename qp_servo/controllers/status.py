@@ -16,7 +16,8 @@ class LawStatus(StrEnum):
     - ``HELD``: no new frame arrived (a dropped frame, or a delayed camera's first
       steps): the previous command is held.
     - ``LOST``: a frame arrived without usable features: the law brakes.
-    - ``RELAXED``: the QP was solved without its visibility and acceleration limits.
+    - ``RELAXED``: the QP was infeasible and was solved without its visibility limit
+      (and, if still infeasible, without its acceleration limit).
     - ``FALLBACK``: the QP failed; the law decelerated within its bounds.
     """
 

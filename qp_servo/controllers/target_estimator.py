@@ -29,6 +29,14 @@ radius :math:`\sqrt{ab}`. The law then uses the filtered target, predicted to no
 seen from the *current* camera pose, as its features, and the target's filtered
 velocity as the feed-forward: ego-motion carries no filter lag, so the noise can be
 filtered harder.
+
+A filter tuned for smooth motion believes a jump only slowly, and its velocity (and
+acceleration) state winds up meanwhile: the arm overshoots the new position and swings
+back. The innovation gate catches that: a measurement whose normalised innovation
+squared :math:`d^2 = \nu^T S^{-1} \nu`, :math:`\nu = z_k - \hat P_w`,
+:math:`S = P_{PP} + \mathrm{cov}(n_k)`, exceeds ``jump_gate`` (chi-square with 3
+degrees of freedom: 1e-6 of the draws of a consistent filter exceed 30.7)
+restarts the filter at that measurement.
 """
 
 from __future__ import annotations
@@ -48,16 +56,29 @@ class WorldTargetFilter:
         order: 1 (state P, V) or 2 (state P, V, A).
         initial_speed: Standard deviation of the velocity at initialisation, m/s (and of
             the acceleration, in m/s², for order 2).
+        jump_gate: Restart at a measurement whose normalised innovation squared exceeds
+            this (None: never). :attr:`nis` holds the last value, :attr:`jumps` the
+            number of restarts.
     """
 
-    def __init__(self, noise_psd: float = 0.05, order: int = 1, initial_speed: float = 0.5):
+    def __init__(
+        self,
+        noise_psd: float = 0.05,
+        order: int = 1,
+        initial_speed: float = 0.5,
+        jump_gate: float | None = None,
+    ):
         if not noise_psd > 0.0:
             raise ValueError(f"noise_psd must be positive, got {noise_psd}")
         if order not in (1, 2):
             raise ValueError(f"order must be 1 or 2, got {order}")
+        if jump_gate is not None and not jump_gate > 0.0:
+            raise ValueError(f"jump_gate must be positive or None, got {jump_gate}")
         self.noise_psd = float(noise_psd)
         self.order = int(order)
         self.initial_speed = float(initial_speed)
+        self.jump_gate = None if jump_gate is None else float(jump_gate)
+        self.jumps = 0
         self.reset()
 
     def reset(self) -> None:
@@ -65,6 +86,7 @@ class WorldTargetFilter:
         self.x: np.ndarray | None = None
         self.p = np.zeros((3 * (self.order + 1),) * 2)
         self.time_s = 0.0
+        self.nis = 0.0
 
     @property
     def initialised(self) -> bool:
@@ -102,8 +124,15 @@ class WorldTargetFilter:
         x = f @ self.x
         p = f @ self.p @ f.T + q
         s = p[:3, :3] + covariance
+        innovation = point - x[:3]
+        self.nis = float(innovation @ np.linalg.solve(s, innovation))
+        if self.jump_gate is not None and self.nis > self.jump_gate:
+            self.jumps += 1
+            self.x = None
+            self.update(point, covariance, time_s)
+            return
         gain = np.linalg.solve(s, p[:3, :]).T  # K = P H^T S^-1, H = [I 0 ...].
-        self.x = x + gain @ (point - x[:3])
+        self.x = x + gain @ innovation
         self.p = p - gain @ p[:3, :]
         self.p = 0.5 * (self.p + self.p.T)
         self.time_s = float(time_s)

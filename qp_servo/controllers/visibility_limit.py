@@ -15,7 +15,7 @@ at a fraction ``gain`` of its distance per step:
 A point already past the margin (:math:`d < 0`) must not move further out
 (:math:`d` is clipped at 0), which keeps the limit feasible: :math:`\Delta q = 0`
 always satisfies it. The QP law drops the limit for a step if the problem is still
-infeasible (status ``relaxed``).
+infeasible (status ``relaxed``), before it drops the acceleration limit.
 """
 
 from __future__ import annotations
