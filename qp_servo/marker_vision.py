@@ -18,9 +18,32 @@ Pipeline of :class:`MarkerDetector` (and :func:`detect_marker`):
    half-way between its black and white ends (a symmetric blur, as texture filtering
    and pixel integration are, leaves that point on the edge), a total-least-squares
    line is fitted to those points, and adjacent lines are intersected. Two passes (the
-   second re-centred on the first pass's lines). A side with fewer than
-   :data:`MIN_EDGE_POINTS` good profiles (contrast under :data:`MIN_EDGE_CONTRAST`,
-   e.g. cut by the image border) keeps ArUco's corners for the whole marker.
+   second re-centred on the first pass's lines); in the second, each side's line is
+   then re-fitted to the pixels themselves (:data:`EDGE_MODEL_FIT`, below). A side
+   with fewer than :data:`MIN_EDGE_POINTS` good profiles (contrast under
+   :data:`MIN_EDGE_CONTRAST`, e.g. cut by the image border) keeps ArUco's corners for
+   the whole marker.
+
+   *Why the model fit*: the half-way crossing of interpolated samples is exact only
+   if the edge's ramp spans the two samples around it (>= 2 px). The renders' ramp is
+   narrower: MuJoCo samples the texture once per pixel centre with trilinear mipmap
+   filtering, and at a level of detail ``L + f`` (``2**(L + f)`` texels per pixel,
+   the cell edges on texel-block boundaries) a step becomes a mix of two linear ramps
+   ``2**-f`` and ``2**(1 - f)`` px wide, weights ``1 - f`` and ``f`` (measured on
+   the goal view of the textbook case, 4.9 texels per pixel, ``f`` = 0.3: the pixel
+   values across an edge match that mix to ~1 grey level). With ramps under 1 px the
+   crossing is biased by up to +-0.10 px, periodic in the edge's sub-pixel phase
+   (zero at phases 0 and 0.5). On an oblique side the phase runs along the side and
+   the line fit averages the bias away; on a side aligned with the pixel grid every
+   profile has the same bias, and the textbook goal's sides are all aligned. Fitting
+   that ramp mix (``f`` free) to the band's pixels removes it: on the goal view
+   shifted by 0-1 px, errors +-0.04 px instead of +-0.10 px; 20 views within 5 mm and
+   3 deg of the goal median 0.009 / max 0.025 px instead of 0.12 / 0.25 px. (The area
+   under each profile, exact for pixel-integrated edges, leaves +-0.06 px at that
+   ``f``; an error-function edge with a fitted width leaves +-0.17 px at ``f`` = 0.)
+   The model is the renderer's: a camera's pixel-integrated edge is not a ramp mix,
+   and on such images the fit may fall back to the crossing line
+   (:data:`EDGE_FIT_MAX_RMS`) or leave a bias of its own.
 3. **Coordinates**: OpenCV puts pixel centres at integer coordinates (a contour
    pixel ``(row i, col j)`` is the point ``(j, i)``); :mod:`qp_servo.camera` puts them
    at ``+0.5``. Corners are returned in ours (OpenCV's + 0.5; measured: with that
@@ -32,15 +55,18 @@ Measured on rendered views of ``scenes/free_camera_marker.xml`` (AprilTag 36h11,
 0.10 m, 640x480, fovy 60 deg; distance 0.4-1.5 m, tilt up to 50 deg about a random
 axis, any in-plane rotation, all corners 15 px inside the image), corner error
 against the exact projection of :func:`qp_servo.marker.marker_corners` at the target
-body's pose: over the 120 seeded views of tests/test_marker_vision.py median 0.014 px,
-max 0.15 px; over 3 x 300 other seeded views median 0.013-0.015 px, p99 0.15-0.17 px,
-max 0.175-0.20 px (the largest errors on small, oblique markers, cells ~2 px across).
+body's pose: over the 120 seeded views of tests/test_marker_vision.py median 0.005 px,
+max 0.18 px (without the model fit: 0.014 / 0.15 px); over 3 x 200 views (seeds 11, 1,
+2) median 0.005 px, p99 0.06-0.08 px, max 0.13-0.18 px (without: 0.013-0.015, p99
+0.13-0.17, max 0.17-0.22 px); the largest errors on small, oblique markers, cells
+~2-4 px across, where the model fit falls back to the crossing line.
 The alternatives, on 60 such views: ArUco's corners unrefined median 0.65 / max
 1.5 px; ``CORNER_REFINE_SUBPIX`` 0.37 / 1.5 px; ``cv2.cornerSubPix`` after detection
 (window 3 or 5) 0.38-0.95 / 4.6-6.1 px (the window catches the marker's inner cells
 on small markers); ``CORNER_REFINE_CONTOUR`` 0.71 / 1.3 px; ``CORNER_REFINE_APRILTAG``
 0.6 / 0.9 px (and 2.7 ms). Time per 640x480 frame on one (busy) core: ~0.8 ms for
-the ArUco detection, ~2.5 ms for the edge refinement, ~3 ms in all.
+the ArUco detection, ~2.5 ms for the edge refinement, ~1.5 ms more for the model fit,
+~5 ms in all (3.6 ms without the model fit, measured in the same session).
 
 The marker's side length, dictionary and id live in the scene file as MJCF
 ``<custom>`` elements (:func:`marker_size_from_model`, :meth:`MarkerDetector.from_model`).
@@ -79,6 +105,21 @@ PROFILE_STEP = 0.2
 #: 0.45, 0.6 and 0.75 give the same p99 error (0.15-0.18 px) with side-wide levels;
 #: with each profile's own end levels, 0.75 reached 2 px and 0.35 0.7 px.
 PROFILE_FRACTION = 0.6
+#: Last pass: fit the rendered edge's model (:func:`_trilinear_edge`) to the pixels
+#: of a band around each side's crossing line (module docstring, step 2).
+EDGE_MODEL_FIT = True
+#: Half-width of that band, px (at most the profiles' half-length): the ramps are at
+#: most 2 px wide, so 2 px holds the whole ramp and ~1 px of each plateau.
+EDGE_BAND_PX = 2.0
+#: Gauss-Newton iterations of the edge model (3-5 suffice; stops when the line moves
+#: less than :data:`EDGE_FIT_TOLERANCE` px).
+EDGE_FIT_ITERATIONS = 6
+EDGE_FIT_TOLERANCE = 1e-3
+#: Largest RMS residual of the edge model (in units of the side's contrast) for its
+#: line to be used; above it (the band catches a neighbouring cell's edge on small
+#: oblique markers, or the filtering is anisotropic) the crossing line is kept.
+#: Measured: good fits 0.001-0.012, the mis-fits 0.04-0.15.
+EDGE_FIT_MAX_RMS = 0.03
 #: Minimum white-minus-black contrast of a side, grey levels (rendered: white ~150,
 #: black ~5).
 MIN_EDGE_CONTRAST = 20.0
@@ -239,13 +280,15 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndar
     g = gray.astype(np.float32)
     start = np.asarray(corners, dtype=float)
     quad = start
-    for _ in range(REFINE_PASSES):
+    for pass_ in range(REFINE_PASSES):
+        model = EDGE_MODEL_FIT and pass_ == REFINE_PASSES - 1
         lines = []
         lengths = np.linalg.norm(np.roll(quad, -1, axis=0) - quad, axis=1)
         centre = quad.mean(axis=0)
         for k in range(4):
             a, b = quad[k], quad[(k + 1) % 4]
-            line = _fit_side(g, a, b, centre, min(lengths[k - 1], lengths[(k + 1) % 4]) / cells)
+            cell = min(lengths[k - 1], lengths[(k + 1) % 4]) / cells
+            line = _fit_side(g, a, b, centre, cell, model)
             if line is None:
                 return None
             lines.append(line)
@@ -264,7 +307,9 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndar
     return quad
 
 
-def _fit_side(g: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray, cell: float):
+def _fit_side(
+    g: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray, cell: float, model: bool
+):
     """(point, unit direction) of the edge from corner ``a`` to ``b``, or None."""
     along = (b - a) / np.linalg.norm(b - a)
     normal = np.array([along[1], -along[0]])
@@ -303,7 +348,65 @@ def _fit_side(g: np.ndarray, a: np.ndarray, b: np.ndarray, centre: np.ndarray, c
     edge = base[rows] + (ts[j] + frac * PROFILE_STEP)[:, None] * normal
     mean = edge.mean(axis=0)
     _, _, vt = np.linalg.svd(edge - mean)
-    return mean, vt[0]
+    if not model:
+        return mean, vt[0]
+    return _fit_edge_model(g, a, b, mean, vt[0], normal, half, lo, hi)
+
+
+def _fit_edge_model(g, a, b, point, direction, normal, half, lo, hi):
+    """(point, direction) of the side from the edge model fitted to the pixels of a
+    band around the line (point, direction) over the middle 76 % of the side: grey
+    level ``lo + (hi - lo) * _trilinear_edge(s, f)``, ``s`` a pixel centre's signed
+    distance to the line (outwards), by Gauss-Newton on the line's angle and offset
+    and on ``f``. The input line if the band is too small or the model does not fit
+    (:data:`EDGE_FIT_MAX_RMS`)."""
+    if normal @ np.array([-direction[1], direction[0]]) < 0.0:
+        direction = -direction
+    n = np.array([-direction[1], direction[0]])  # Outwards, like ``normal``.
+    width = min(EDGE_BAND_PX, half)
+    corners = np.array([a, b])
+    x0, y0 = np.floor(corners.min(axis=0) - width - 1).astype(int)
+    x1, y1 = np.ceil(corners.max(axis=0) + width + 1).astype(int)
+    height, w_img = g.shape
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w_img - 1), min(y1, height - 1)
+    if x1 <= x0 or y1 <= y0:
+        return point, direction
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1))
+    pix = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(float)
+    length = float(np.linalg.norm(b - a))
+    along = (pix - point) @ direction
+    mid = 0.5 * (a + b)
+    t_mid = (mid - point) @ direction
+    s0 = (pix - point) @ n
+    keep = (np.abs(along - t_mid) <= 0.38 * length) & (np.abs(s0) <= width)
+    if np.count_nonzero(keep) < 3 * MIN_EDGE_POINTS:
+        return point, direction
+    values = (g[ys.ravel()[keep], xs.ravel()[keep]] - lo) / (hi - lo)
+    pix = pix[keep] - mid
+    angle = np.arctan2(n[1], n[0])
+    offset = float((point - mid) @ n)
+    f = 0.4
+    for _ in range(EDGE_FIT_ITERATIONS):
+        nn = np.array([np.cos(angle), np.sin(angle)])
+        tt = np.array([-nn[1], nn[0]])
+        sd = pix @ nn - offset
+        model, slope = _trilinear_edge(sd, f)
+        r = values - model
+        h = 1e-3 if f < 0.5 else -1e-3
+        dm_df = (_trilinear_edge(sd, f + h)[0] - model) / h
+        jac = np.stack([slope * (pix @ tt), -slope, dm_df], axis=1)
+        step, *_ = np.linalg.lstsq(jac, r, rcond=None)
+        step[:2] = np.clip(step[:2], -0.2, 0.2)
+        angle += step[0]
+        offset += step[1]
+        f = float(np.clip(f + np.clip(step[2], -0.3, 0.3), 0.0, 1.0))
+        if np.max(np.abs(step[:2])) < EDGE_FIT_TOLERANCE:
+            break
+    nn = np.array([np.cos(angle), np.sin(angle)])
+    rms = float(np.sqrt(np.mean((values - _trilinear_edge(pix @ nn - offset, f)[0]) ** 2)))
+    if rms > EDGE_FIT_MAX_RMS:
+        return point, direction
+    return mid + offset * nn, np.array([-nn[1], nn[0]])
 
 
 def _bilinear(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -332,3 +435,15 @@ def _gray(image: object) -> np.ndarray:
     if gray.size == 0:
         raise InvalidImage(f"expected a non-empty image, got shape {image.shape}")
     return gray
+
+
+def _trilinear_edge(s: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray]:
+    """A step edge as trilinear texture filtering renders it at a level-of-detail
+    fraction ``f``: ramps ``2**-f`` and ``2**(1 - f)`` px wide, weights ``1 - f`` and
+    ``f``; (value, d value / d s) at signed distances ``s`` px."""
+    w = 2.0 ** (-f)
+    a = np.clip(0.5 + s / w, 0.0, 1.0)
+    b = np.clip(0.5 + s / (2.0 * w), 0.0, 1.0)
+    da = (np.abs(s) < 0.5 * w) / w
+    db = (np.abs(s) < w) / (2.0 * w)
+    return (1.0 - f) * a + f * b, (1.0 - f) * da + f * db
