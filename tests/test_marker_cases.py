@@ -47,11 +47,11 @@ def test_point_ibvs_on_the_textbook_case_is_nearly_exponential(textbook):
     assert records[-1].mae_px <= 0.1 and m["target_lost_steps"] == 0
 
 
-def test_the_textbook_final_pose_is_as_good_as_the_detector(textbook):
-    """Found: the camera ends 2.4 mm and 0.24 deg from the goal (the issue asked for
-    1 mm and 0.1 deg), while its corner error is 0.003 px: the detected corners sit
-    about 0.1 px off the exact ones at that pose (the detector's bias, see
-    qp_servo/marker_vision.py), and the law servos the detected ones."""
+def test_the_textbook_final_pose_is_within_1_mm_and_0_1_degree(textbook):
+    """The issue's "done when": the camera ends within 1 mm and 0.1 deg of the goal
+    (measured 0.056 mm and 0.018 deg, the exact corners 0.002 px off; before the edge
+    model fit of qp_servo/marker_vision.py 2.4 mm and 0.24 deg, because the detected
+    corners were biased ~0.1 px on the goal's pixel-aligned sides)."""
     from scipy.spatial.transform import Rotation
 
     loop, records, _ = textbook
@@ -60,8 +60,8 @@ def test_the_textbook_final_pose_is_as_good_as_the_detector(textbook):
     p_ct = rot.T @ (loop.data.mocap_pos[loop.target_mocap] - pos)
     translation_mm = 1000 * np.linalg.norm(p_ct - [0.0, 0.0, 0.8])
     rotation_deg = np.degrees(np.linalg.norm(Rotation.from_matrix(r_ct).as_rotvec()))
-    assert translation_mm < 3.0 and rotation_deg < 0.3
-    assert records[-1].center_error_px < 0.15  # The true corners: the detector's bias.
+    assert translation_mm < 1.0 and rotation_deg < 0.1
+    assert records[-1].center_error_px < 0.05  # The exact corners.
 
 
 def test_a_half_turn_makes_point_ibvs_retreat_and_lose_the_marker():

@@ -202,8 +202,31 @@ def test_corner_accuracy_over_random_poses(view):
         f"\ncorner error over {len(errors)} poses: median {np.median(errors):.3f} px, "
         f"max {errors.max():.3f} px; {1000 * seconds / len(errors):.2f} ms per frame"
     )
-    assert np.median(errors) < 0.05
+    # Measured: median 0.005 px, max 0.18 px (0.014 / 0.15 px with the crossing line
+    # alone, before the edge model fit).
+    assert np.median(errors) < 0.01
     assert errors.max() < 0.2
+
+
+def test_corner_accuracy_near_the_textbook_goal(view):
+    """Within 5 mm and 3 deg of the textbook goal (0.8 m ahead, facing, upright) the
+    sides are nearly aligned with the pixel grid, where the half-way crossing alone
+    was biased by up to 0.1 px (median 0.12, max 0.26 px over these views); with the
+    edge model fit measured median 0.009 px, max 0.042 px."""
+    rng = np.random.default_rng(3)
+    detector = MarkerDetector()
+    errors = []
+    for _ in range(20):
+        axis = [rng.normal(), rng.normal(), 0.0]
+        rot = _rotation([0, 0, 1], rng.uniform(-0.05, 0.05)) @ _rotation(axis, rng.uniform(0, 0.02))
+        pos = np.r_[rng.uniform(-0.005, 0.005, 2), 0.8 + rng.uniform(-0.01, 0.01)]
+        image, exact = view.place(rot, pos)
+        found = detector(image)
+        assert found is not None
+        errors.append(np.linalg.norm(found.corners - exact, axis=1))
+    errors = np.array(errors)
+    print(f"\nnear the goal: median {np.median(errors):.3f} px, max {errors.max():.3f} px")
+    assert np.median(errors) < 0.02 and errors.max() < 0.05
 
 
 @pytest.mark.parametrize("quarter_turns", [0, 1, 2, 3])
