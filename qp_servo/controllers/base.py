@@ -140,11 +140,13 @@ class Controller(abc.ABC):
         if self.previous.shape != (n,):
             raise InvalidController(f"previous command must have {n} values")
 
-    def feature_state(self, detection) -> FeatureState | None:
+    def feature_state(self, detection, interaction: bool = True) -> FeatureState | None:
         """Features, error and interaction matrix of a detection; None if unusable.
 
         A detection the descriptor cannot use (none, or cut by the image border: its
-        silhouette points and moments are not trustworthy) gives None.
+        silhouette points and moments are not trustworthy) gives None. With
+        ``interaction=False`` the state's matrix is left empty (0 x 6), for a law that
+        evaluates L elsewhere (the QP's world estimator, at the predicted features).
         """
         if detection is None:
             return None
@@ -155,7 +157,9 @@ class Controller(abc.ABC):
         if measured is None:
             return None
         s, depth = measured
-        if self.interaction == "desired":
+        if not interaction:
+            lmat = np.empty((0, 6))
+        elif self.interaction == "desired":
             lmat = self._l_star
         else:
             lmat = self.descriptor.interaction_matrix(s, depth, self.intrinsics)

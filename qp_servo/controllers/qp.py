@@ -233,15 +233,16 @@ class QPLaw(Controller):
 
     def _solve(self, index: int) -> np.ndarray | None:
         x = self._backends[index].solve(self.build_problem(index))
-        if x is None or not np.all(np.isfinite(x)):
+        if x is None or not np.isfinite(x).all():
             return None
         return x[self._dofs] / self.period
 
-    def _world_estimate(self, state, q, image_q, observation):
-        """The features of the world-filtered target seen from the camera now, and the
-        target's own feature velocity (:mod:`.target_estimator`)."""
+    def _world_estimate(self, state, image_q, observation, pose_now):
+        """The features of the world-filtered target seen from the camera now (pose
+        ``pose_now``), and the target's own feature velocity (:mod:`.target_estimator`)."""
         d = self.descriptor
-        rot, pos = self.kinematics.camera_pose(image_q)
+        rot_now, pos_now = pose_now
+        rot, pos = pose_now if image_q is observation.q else self.kinematics.camera_pose(image_q)
         measured = rot @ d.target_point(state.s) + pos
         cov_c = sphere_centre_covariance(
             state.depth, d.sphere_radius, self.intrinsics.f, self._filter_tuning[0]
@@ -249,7 +250,6 @@ class QPLaw(Controller):
         self.world_filter.update(measured, rot @ cov_c @ rot.T, observation.time_s)
         now = observation.time_s if observation.now_s is None else observation.now_s
         point, velocity = self.world_filter.predict(now)
-        rot_now, pos_now = self.kinematics.camera_pose(q)
         p0 = rot_now.T @ (point - pos_now)
         s = d.features_of_point(p0)
         depth = float(p0[2])
@@ -272,7 +272,7 @@ class QPLaw(Controller):
         if not observation.new_frame:
             self.previous = self._hold(q)
             return Command(self.previous.copy(), LawStatus.HELD)
-        state = self.feature_state(observation.detection)
+        state = self.feature_state(observation.detection, self.estimator != "world")
         if state is None:
             self.filter.reset()
             self.world_filter.reset()
@@ -284,12 +284,16 @@ class QPLaw(Controller):
         # The configuration limit reads only q; no task uses the configuration's
         # kinematics (J_c comes from the robot's), so they are not recomputed here.
         self.configuration.data.qpos[self.kinematics.qpos_indices] = np.clip(q, lo, hi)
-        camera_jacobian = self.camera_jacobian(q)  # J_c (6 x n), once per step.
-        image_q = q if observation.image_q is None else observation.image_q
+        image_q = observation.q if observation.image_q is None else observation.image_q
         if self.estimator == "world":
-            state, feedforward = self._world_estimate(state, q, image_q, observation)
+            # J_c and the camera pose from one forward-kinematics pass.
+            rot_now, pos_now, camera_jacobian = self.kinematics.camera_pose_and_jacobian(q)
+            state, feedforward = self._world_estimate(
+                state, image_q, observation, (rot_now, pos_now)
+            )
             task_jacobian = state.interaction @ camera_jacobian
         else:
+            camera_jacobian = self.camera_jacobian(q)  # J_c (6 x n), once per step.
             task_jacobian = state.interaction @ camera_jacobian  # L J_c (k x n).
             feedforward = self.filter.update(
                 state.error, task_jacobian, image_q, observation.time_s

@@ -79,6 +79,7 @@ class WorldTargetFilter:
         self.initial_speed = float(initial_speed)
         self.jump_gate = None if jump_gate is None else float(jump_gate)
         self.jumps = 0
+        self._cached: tuple[float, np.ndarray, np.ndarray] | None = None  # (dt, F, Q)
         self.reset()
 
     def reset(self) -> None:
@@ -95,6 +96,8 @@ class WorldTargetFilter:
     def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """F and Q of the discretised model: Q_ij = q dt^(2n+1-i-j) / ((n-i)!(n-j)!
         (2n+1-i-j)) for the n-th order integrator chain (per axis, times I_3)."""
+        if self._cached is not None and self._cached[0] == dt:
+            return self._cached[1], self._cached[2]  # The loop's period: every step.
         n = self.order
         i3 = np.eye(3)
         f = np.eye(3 * (n + 1))
@@ -107,6 +110,7 @@ class WorldTargetFilter:
                 power = 2 * n + 1 - r - c
                 scale = math.factorial(n - r) * math.factorial(n - c) * power
                 q[3 * r : 3 * r + 3, 3 * c : 3 * c + 3] = dt**power / scale * i3
+        self._cached = (dt, f, self.noise_psd * q)
         return f, self.noise_psd * q
 
     def update(self, point: np.ndarray, covariance: np.ndarray, time_s: float) -> None:
@@ -123,15 +127,15 @@ class WorldTargetFilter:
         f, q = self._transition(max(float(time_s) - self.time_s, 0.0))
         x = f @ self.x
         p = f @ self.p @ f.T + q
-        s = p[:3, :3] + covariance
+        s_inv = np.linalg.inv(p[:3, :3] + covariance)  # S^-1 (3 x 3), for NIS and K.
         innovation = point - x[:3]
-        self.nis = float(innovation @ np.linalg.solve(s, innovation))
+        self.nis = float(innovation @ s_inv @ innovation)
         if self.jump_gate is not None and self.nis > self.jump_gate:
             self.jumps += 1
             self.x = None
             self.update(point, covariance, time_s)
             return
-        gain = np.linalg.solve(s, p[:3, :]).T  # K = P H^T S^-1, H = [I 0 ...].
+        gain = p[:, :3] @ s_inv  # K = P H^T S^-1, H = [I 0 ...].
         self.x = x + gain @ innovation
         self.p = p - gain @ p[:3, :]
         self.p = 0.5 * (self.p + self.p.T)

@@ -108,7 +108,12 @@ class ArmKinematics(Kinematics):
         return rot.copy(), np.array(point)
 
     def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
+        return self.camera_pose_and_jacobian(q)[2]
+
+    def camera_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One forward-kinematics pass for both (the QP's world estimator needs both)."""
         rot, point = self._pose(q, com=True)
+        rot, point = rot.copy(), np.array(point)
         data = self.data
         jac = self._jac
         mujoco.mj_jac(self.model, data, jac[:3], jac[3:], point, self._camera_body)
@@ -116,7 +121,7 @@ class ArmKinematics(Kinematics):
         cols = jac[:, self._dofs]
         np.matmul(rot.T, cols[:3], out=out[:3])
         np.matmul(rot.T, cols[3:], out=out[3:])
-        return out
+        return rot, point, out
 
 
 class ArmRobot(SimulatedRobot):

@@ -48,6 +48,12 @@ class Kinematics(abc.ABC):
         the optical frame (x right, y down, z forward).
         """
 
+    def camera_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`camera_pose` and :meth:`camera_jacobian` at the same q (a robot may
+        compute both from one forward-kinematics pass)."""
+        rot, point = self.camera_pose(q)
+        return rot, point, self.camera_jacobian(q)
+
 
 class SimulatedRobot(abc.ABC):
     """The robot as the closed loop drives it, on the simulator's ``data``."""
