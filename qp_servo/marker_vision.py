@@ -19,7 +19,7 @@ Pipeline of :class:`MarkerDetector` (and :func:`detect_marker`):
    and pixel integration are, leaves that point on the edge), a total-least-squares
    line is fitted to those points, and adjacent lines are intersected. Two passes (the
    second re-centred on the first pass's lines); in the second, each side's line is
-   then re-fitted to the pixels themselves (:data:`EDGE_MODEL_FIT`, below). A side
+   then re-fitted to the pixels themselves (``edge_model``, below). A side
    with fewer than :data:`MIN_EDGE_POINTS` good profiles (contrast under
    :data:`MIN_EDGE_CONTRAST`, e.g. cut by the image border) keeps ArUco's corners for
    the whole marker.
@@ -105,9 +105,6 @@ PROFILE_STEP = 0.2
 #: 0.45, 0.6 and 0.75 give the same p99 error (0.15-0.18 px) with side-wide levels;
 #: with each profile's own end levels, 0.75 reached 2 px and 0.35 0.7 px.
 PROFILE_FRACTION = 0.6
-#: Last pass: fit the rendered edge's model (:func:`_trilinear_edge`) to the pixels
-#: of a band around each side's crossing line (module docstring, step 2).
-EDGE_MODEL_FIT = True
 #: Half-width of that band, px (at most the profiles' half-length): the ramps are at
 #: most 2 px wide, so 2 px holds the whole ramp and ~1 px of each plateau.
 EDGE_BAND_PX = 2.0
@@ -144,6 +141,10 @@ class MarkerDetector:
         border_px: Margin of the ``partial`` flag, px (>= 0).
         refine: Edge refinement (step 2 of the module docstring); ``False`` keeps
             ArUco's ``CORNER_REFINE_SUBPIX`` corners.
+        edge_model: In the refinement's last pass, fit the rendered edge's model
+            (:func:`_trilinear_edge`) to the pixels around each side; ``False`` keeps
+            the half-way crossing lines (the better choice on images not rendered
+            with trilinear texture filtering, and 1.5 ms faster).
 
     Raises:
         InvalidDescriptor: Unknown dictionary or id out of range.
@@ -157,6 +158,7 @@ class MarkerDetector:
         *,
         border_px: float = DEFAULT_BORDER_PX,
         refine: bool = True,
+        edge_model: bool = True,
     ) -> None:
         self.marker_id = check_marker_id(dictionary, marker_id)
         border = float(border_px)
@@ -165,6 +167,7 @@ class MarkerDetector:
         self.dictionary = dictionary
         self.border_px = border
         self.refine = bool(refine)
+        self.edge_model = bool(edge_model)
         self.cells = marker_cells(dictionary)
         params = cv2.aruco.DetectorParameters()
         params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
@@ -211,7 +214,7 @@ class MarkerDetector:
             return None
         quad = max(found, key=lambda q: cv2.arcLength(q.astype(np.float32), True))
         if self.refine:
-            refined = refine_corners(gray, quad, self.cells)
+            refined = refine_corners(gray, quad, self.cells, self.edge_model)
             if refined is not None:
                 quad = refined
         quad = quad + 0.5  # OpenCV's pixel centres are integers, ours at +0.5.
@@ -226,7 +229,7 @@ class MarkerDetector:
     def __repr__(self) -> str:
         return (
             f"MarkerDetector({self.dictionary!r}, {self.marker_id}, "
-            f"border_px={self.border_px:g}, refine={self.refine})"
+            f"border_px={self.border_px:g}, refine={self.refine}, edge_model={self.edge_model})"
         )
 
 
@@ -272,16 +275,19 @@ def marker_size_from_model(model: mujoco.MjModel) -> float:
     return size
 
 
-def refine_corners(gray: np.ndarray, corners: np.ndarray, cells: int) -> np.ndarray | None:
+def refine_corners(
+    gray: np.ndarray, corners: np.ndarray, cells: int, edge_model: bool = True
+) -> np.ndarray | None:
     """Corners (4, 2) refined by fitting lines to the four sides (module docstring,
-    step 2), in OpenCV's coordinates (pixel centres at integers); None if a side has
+    step 2; ``edge_model``: as :class:`MarkerDetector`'s), in OpenCV's coordinates
+    (pixel centres at integers); None if a side has
     too few good edge points or the result moved implausibly far (over a cell) from
     ``corners``."""
     g = gray.astype(np.float32)
     start = np.asarray(corners, dtype=float)
     quad = start
     for pass_ in range(REFINE_PASSES):
-        model = EDGE_MODEL_FIT and pass_ == REFINE_PASSES - 1
+        model = edge_model and pass_ == REFINE_PASSES - 1
         lines = []
         lengths = np.linalg.norm(np.roll(quad, -1, axis=0) - quad, axis=1)
         centre = quad.mean(axis=0)
