@@ -39,7 +39,7 @@ breakdown per limit is in ``bound_violation_by_limit``).
 Usage::
 
     python benchmarks/solve_time.py                 # full 20 s episode, 5 repeats
-    python benchmarks/solve_time.py --quick         # 2 s episode, < 1 minute
+    python benchmarks/solve_time.py --quick         # 1 repeat, 2 s stress episodes
     python benchmarks/solve_time.py --quick --duration 0.3 --no-stress   # smoke test
     python benchmarks/solve_time.py --json out.json --profile 25
 """
@@ -460,6 +460,7 @@ def run(
     law_repeats: int,
     scenario_name: str,
     stress_specs: list[str],
+    stress_duration_s: float | None = None,
 ) -> dict:
     if REFERENCE not in qpsolvers.available_solvers:
         raise SystemExit(f"reference solver {REFERENCE} is not installed")
@@ -495,7 +496,7 @@ def run(
         name, _, gain_text = spec.partition(":")
         options = {"gain": float(gain_text)} if gain_text else {}
         try:
-            stress_scenario = load_scenario(name).with_overrides(duration_s=duration_s)
+            stress_scenario = load_scenario(name).with_overrides(duration_s=stress_duration_s)
         except Exception as exc:  # e.g. a scenario that is not shipped (any more).
             stress[spec] = {"description": f"skipped: {exc}", "solvers": {}}
             continue
@@ -661,7 +662,11 @@ def main(argv: list[str] | None = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="Times in µs; dqdot errors and bound violations per second (see module doc).",
     )
-    parser.add_argument("--quick", action="store_true", help="2 s episode, 1 repeat (< 1 min)")
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="1 solve pass and 2 law replays of the same full episode, 2 s stress episodes",
+    )
     parser.add_argument("--duration", type=float, default=None, help="episode length in s")
     parser.add_argument("--repeats", type=int, default=None, help="solve passes per backend")
     parser.add_argument("--law-repeats", type=int, default=None, help="replays per law")
@@ -678,7 +683,11 @@ def main(argv: list[str] | None = None) -> int:
         "--profile", type=int, metavar="N", default=0, help="print a cProfile of the qp law (top N)"
     )
     args = parser.parse_args(argv)
-    duration = args.duration if args.duration is not None else (2.0 if args.quick else None)
+    # --quick keeps the reference episode whole: its first 2 s are the transient, whose
+    # steps cost more than the steady tracking's, so a 2 s episode gave another
+    # qp / pinv ratio (1.67 against 1.38). Only the stress episodes are cut.
+    duration = args.duration
+    stress_duration = duration if duration is not None else (2.0 if args.quick else None)
     repeats = args.repeats if args.repeats is not None else (1 if args.quick else 5)
     law_repeats = args.law_repeats if args.law_repeats is not None else (2 if args.quick else 5)
     if duration is not None and not duration > 0.0:
@@ -693,7 +702,7 @@ def main(argv: list[str] | None = None) -> int:
         # Clarabel's "AlmostSolved" notes: the accuracy columns measure what they mean.
         warnings.filterwarnings("ignore", message="Clarabel.rs terminated with status")
         warnings.filterwarnings("ignore", message="OSQP exited with status")
-        report = run(duration, repeats, law_repeats, args.scenario, stress_specs)
+        report = run(duration, repeats, law_repeats, args.scenario, stress_specs, stress_duration)
     loop, observations = report.pop("_loop"), report.pop("_observations")
     print(markdown(report))
     if args.profile:

@@ -131,9 +131,10 @@ def test_shipped_specs_load():
     sizes = {p.stem: len(load_spec(p).cells()) for p in sorted(folder.glob("*.toml"))}
     assert sizes == {
         "qp_pareto": 160,
-        "qp_pareto_reference": 20,
+        "qp_pareto_psd": 40,
+        "qp_pareto_reference": 30,
         "qp_weights": 480,
-        "qp_weights_jump": 24,
-        "robustness": 600,
-        "robustness_drop": 100,
+        "qp_weights_jump": 90,
+        "robustness": 720,
+        "robustness_drop": 120,
     }
