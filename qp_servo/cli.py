@@ -212,7 +212,12 @@ def _scene_spec(args):
 
 def _add_controller_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("controller overrides")
-    g.add_argument("--descriptor", help="centroid, line, triangle or sphere")
+    from .target import all_descriptor_names
+
+    g.add_argument(
+        "--descriptor",
+        help=f"{', '.join(all_descriptor_names())} (the target's kind decides which apply)",
+    )
     g.add_argument(
         "--gain",
         type=_number("--gain", 0.0),
