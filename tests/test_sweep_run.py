@@ -177,6 +177,20 @@ def test_ctrl_c_writes_runs_parquet_and_asks_for_resume(tmp_path, capsys):
     assert (out / "summary.md").is_file() and (out / "summary.json").is_file()
 
 
+def test_resume_refuses_rows_of_another_spec(tmp_path):
+    """A folder whose rows are not cells of the spec (it changed since) is refused
+    before any run: resuming would mix stale runs into the summary."""
+    from qp_servo.sweep.spec import InvalidSweep
+
+    out = tmp_path / "out"
+    first = _spec(tmp_path, 'controllers = ["paper-a"]\nseeds = 1\n', duration=0.2)
+    run_sweep(first, out, jobs=1, progress=False)
+    changed = _spec(tmp_path, 'controllers = ["paper-a"]\nseeds = 1\n', duration=0.3, name="b.toml")
+    with pytest.raises(InvalidSweep, match="1 rows that are not cells of this spec"):
+        run_sweep(changed, out, resume=True, jobs=1, progress=False)
+    assert len(read_rows(out)) == 1  # Nothing ran, nothing was removed.
+
+
 def _ppid(pid: int) -> int:
     return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
 

@@ -400,7 +400,8 @@ def run_sweep(
         client: An existing ``distributed.Client`` to use instead of ``cluster``.
 
     Raises:
-        InvalidSweep: Rows already in ``out_dir`` without ``resume``, a bad ``record``.
+        InvalidSweep: Rows already in ``out_dir`` without ``resume``, rows there that are
+            not cells of ``spec``, a bad ``record``.
         ClusterError: The cluster cannot be used; raised before any run starts.
     """
     import json
@@ -414,8 +415,16 @@ def run_sweep(
             f"{out} already holds {len(store.rows)} rows of a sweep: "
             "pass --resume to complete it, or choose another --out"
         )
-    finished = store.finished()
     cells = spec.cells()
+    foreign = set(store.rows) - {c.cell_id for c in cells}
+    if foreign:
+        # A changed spec, or scenario definitions that changed since the rows were
+        # written: mixing them would count stale runs in the summary.
+        raise InvalidSweep(
+            f"{out} holds {len(foreign)} rows that are not cells of this spec (the spec or "
+            "the scenarios changed since they ran): choose another --out"
+        )
+    finished = store.finished()
     todo = [c for c in cells if c.cell_id not in finished]
     tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
     (out / "spec.json").write_text(json.dumps(spec.to_dict(), indent=2, default=str) + "\n")
