@@ -94,3 +94,13 @@ def test_summary_pairs_on_seeds_and_skips_errors():
     assert diff["n"] == 4  # The seeds both have.
     assert (diff["mean"], diff["ci_low"], diff["ci_high"]) == (2.0, 2.0, 2.0)
     assert "pixel_noise_px" not in s["metrics"] and "seed" not in s["metrics"]
+
+
+def test_summary_conditions_follow_the_grid_values_not_the_finish_order():
+    rows = []
+    for noise in (2.0, 0.0, 10.0, 0.5):  # The order runs happened to finish in.
+        row = _row("a", 0)
+        row["pixel_noise_px"] = noise
+        rows.append(row)
+    s = summarise_rows(rows, ["a"], ["pixel_noise_px"])
+    assert [c["condition"]["pixel_noise_px"] for c in s["conditions"]] == [0.0, 0.5, 2.0, 10.0]

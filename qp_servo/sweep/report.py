@@ -60,7 +60,8 @@ def summarise_rows(
     controllers = [c for c in controllers if any(c in g for g in groups.values())]
     baseline = controllers[0] if controllers else None
     out_conditions = []
-    for ck, cond in conditions.items():
+    # In the grid's order of values (rows arrive in the order runs finish).
+    for ck, cond in sorted(conditions.items(), key=lambda item: _order(item[1])):
         by_ctrl = groups[ck]
         entry: dict[str, Any] = {"condition": cond, "controllers": {}, "paired": {}}
         ok_rows: dict[str, list] = {}
@@ -102,6 +103,13 @@ def summarise_rows(
         "metrics": metrics,
         "conditions": out_conditions,
     }
+
+
+def _order(condition: Mapping[str, Any]) -> tuple:
+    """A sort key of a condition: its values in order, numbers before text."""
+    return tuple(
+        (0, v, "") if isinstance(v, int | float) else (1, 0, str(v)) for v in condition.values()
+    )
 
 
 def _fmt(x, digits: int = 3) -> str:
