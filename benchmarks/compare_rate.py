@@ -8,7 +8,11 @@ for) and ``parallel_efficiency = T_serial / (T_parallel x cores used)``.
 
 Usage::
 
-    python benchmarks/compare_rate.py [--duration 20] [--json out.json] [--no-rrd]
+    python benchmarks/compare_rate.py [--duration 20] [--json out.json] [--no-rrd] [--jobs N]
+
+``--jobs N`` runs the parallel comparison in N worker processes (default: the core
+count); the cores used stay min(cores, controllers), so N above the core count
+measures what oversubscribing the cores gives.
 """
 
 from __future__ import annotations
@@ -41,13 +45,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="simulated s (20)")
     parser.add_argument("--no-rrd", action="store_true", help="without the recording")
     parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes (cores)")
     args = parser.parse_args(argv)
     cores = min(os.cpu_count() or 1, len(CONTROLLERS))
+    jobs = cores if args.jobs is None else args.jobs
+    if jobs < 1:
+        parser.error("--jobs must be >= 1")
     serial = timed(1, args.duration, not args.no_rrd)
-    parallel = timed(cores, args.duration, not args.no_rrd)
+    parallel = timed(jobs, args.duration, not args.no_rrd)
     result = {
         "controllers": list(CONTROLLERS),
         "cores": cores,
+        "jobs": jobs,
         "serial_wall_s": serial,
         "parallel_wall_s": parallel,
         "parallel_efficiency": serial / (parallel * cores),
@@ -55,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(
         f"5 controllers, recording {'on' if result['recording'] else 'off'}: serial "
-        f"{serial:.1f} s, {cores} jobs {parallel:.1f} s; parallel efficiency "
+        f"{serial:.1f} s, {jobs} jobs on {cores} cores {parallel:.1f} s; parallel efficiency "
         f"{result['parallel_efficiency']:.2f}"
     )
     if args.json:
