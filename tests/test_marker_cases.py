@@ -11,6 +11,7 @@ from qp_servo.cli import main
 from qp_servo.compare import ControllerSpec, SceneSpec, run_controller
 from qp_servo.controllers.presets import make_factory
 from qp_servo.scenario import load_scenario
+from qp_servo.scene import load_scene
 from qp_servo.scenes import scenes_dir
 from qp_servo.sim import ClosedLoop
 
@@ -75,6 +76,27 @@ def test_a_half_turn_makes_point_ibvs_retreat_and_lose_the_marker():
         _, _, m = _free_run(preset, "marker_rotation_180", 4.0)
         assert m["settling_time_s"] is not None and m["target_lost_steps"] == 0, preset
         assert m["retreat_m"] < 0.05, preset
+
+
+def test_the_qp_on_the_corners_ends_the_puma_half_turn_tilted():
+    """Found (docs/markers.md): on the Puma, qp-points keeps the half-turned marker in
+    view and brings the corners within 2 px of their goal (measured 1.1 px), but the
+    camera stops about 19 degrees of tilt from the goal pose: the corner error hardly
+    sees a tilt of a small marker."""
+    from scipy.spatial.transform import Rotation
+
+    scenario = load_scenario("marker_rotation_180")
+    loop = ClosedLoop(scenario, make_factory("qp-points"), load_scene("marker_tracking"))
+    records: list = []
+    with loop:
+        loop.run(observers=[records.append])
+        rot, _ = loop.robot.camera_pose(loop.data)
+        angle = np.degrees(
+            np.linalg.norm(Rotation.from_matrix(rot.T @ loop.target_rotation).as_rotvec())
+        )
+    assert records[-1].center_error_px < 2.0
+    assert angle > 10.0  # Measured 18.7.
+    assert not any(r.solver_status == "lost" for r in records)
 
 
 def test_the_tilt_case_converges_for_every_law_here():
