@@ -85,6 +85,7 @@ LAWS = (
     ("pinv", "pinv", {"descriptor": "sphere"}),
     ("resolved_rates", "resolved_rates", {"descriptor": "sphere"}),
     ("qp", "qp", {}),
+    ("qp-image", "qp-image", {}),  # The image-space filter: the world estimator's cost.
 )
 PACKAGES = (
     "numpy",
