@@ -73,7 +73,7 @@ def test_solve_time_json(tmp_path):
         assert entry["solve_us_median"] > 0.0
         assert entry["step_us_median"] >= entry["solve_us_median"]
     assert data["solvers"]["quadprog"]["max_abs_dqdot_error"] == 0.0  # The reference.
-    assert set(data["laws"]) == {"pinv", "resolved_rates", "qp"}
+    assert set(data["laws"]) == {"pinv", "resolved_rates", "qp", "qp-image"}
     for name, entry in data["laws"].items():
         _assert_number(entry.get("step_us_median"), f"laws.{name}.step_us_median")
         assert entry["step_us_median"] > 0.0
