@@ -72,3 +72,33 @@ def test_world_estimator_cuts_the_jitter_of_pixel_noise():
     assert world["center_error_px_steady"] < 1.0
     assert world["jitter_rad_s2"] < 0.6 * image["jitter_rad_s2"]
     assert world["velocity_limit_violations"] == 0 == world["joint_limit_violations"]
+
+
+def test_the_innovation_gate_restarts_the_filter_at_a_jump():
+    """A still point that jumps 0.3 m: with the gate the filter restarts there at rest
+    (one restart); without it the velocity state winds up and overshoots."""
+    cov = (1e-3) ** 2 * np.eye(3)
+    gated, plain = WorldTargetFilter(0.01, order=2, jump_gate=1000.0), WorldTargetFilter(0.01, 2)
+    for kf in (gated, plain):
+        for k in range(100):
+            kf.update(np.zeros(3), cov, k * T)
+        for k in range(100, 110):
+            kf.update(np.array([0.3, 0.0, 0.0]), cov, k * T)
+    assert gated.jumps == 1 and plain.jumps == 0
+    np.testing.assert_allclose(gated.predict(110 * T)[0], [0.3, 0.0, 0.0], atol=1e-3)
+    assert abs(gated.predict(110 * T)[1][0]) < 0.05  # At rest again.
+    assert abs(plain.predict(110 * T)[1][0]) > 1.0  # Wound up: m/s for a still point.
+
+
+def test_the_gate_keeps_qp_from_wandering_after_a_jump():
+    """Found (docs/qp.md): on a 0.5 m sideways jump the world filter without its gate
+    sends the arm 6.7 rad through its joints; with it 1.85 (qp-image: 2.33)."""
+    scenario = load_scenario("static").with_overrides(
+        trajectory="jump:offset=0.5,axis=-y,period=3", duration_s=5.9
+    )
+    gated = run_controller(ControllerSpec("qp"), scenario).metrics
+    plain = run_controller(
+        ControllerSpec("qp", options=(("target_jump_gate", None),)), scenario
+    ).metrics
+    assert gated["joint_travel_rad"] < 0.5 * plain["joint_travel_rad"]
+    assert gated["target_lost_steps"] == 0
