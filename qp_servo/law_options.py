@@ -2,7 +2,7 @@
 
 A law's options are the keyword-only parameters of its ``__init__`` (with their
 annotations and defaults, e.g. :class:`~qp_servo.controllers.qp.QPLaw`'s
-``smoothness: float = 200.0``) and the ``interaction`` choice every law has.
+``smoothness: float = 400.0``) and the ``interaction`` choice every law has.
 :func:`option_specs` lists them with a type name and default (for ``qp-servo list``),
 :func:`parse_option` turns the text of one value into that type, or raises
 :class:`InvalidLawOption` with one line naming the option and the expected type:

@@ -37,8 +37,8 @@ Pipeline of :class:`MarkerDetector` (and :func:`detect_marker`):
    the line fit averages the bias away; on a side aligned with the pixel grid every
    profile has the same bias, and the textbook goal's sides are all aligned. Fitting
    that ramp mix (``f`` free) to the band's pixels removes it: on the goal view
-   shifted by 0-1 px, errors +-0.04 px instead of +-0.10 px; 20 views within 5 mm and
-   3 deg of the goal median 0.009 / max 0.025 px instead of 0.12 / 0.25 px. (The area
+   shifted by 0-1 px, errors +-0.04 px instead of +-0.10 px; 20 views within 5 mm (10 mm in
+   depth) and 3 deg of the goal median 0.009 / max 0.042 px instead of 0.12 / 0.26 px. (The area
    under each profile, exact for pixel-integrated edges, leaves +-0.06 px at that
    ``f``; an error-function edge with a fitted width leaves +-0.17 px at ``f`` = 0.)
    The model is the renderer's: a camera's pixel-integrated edge is not a ramp mix,

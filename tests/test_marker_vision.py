@@ -209,7 +209,8 @@ def test_corner_accuracy_over_random_poses(view):
 
 
 def test_corner_accuracy_near_the_textbook_goal(view):
-    """Within 5 mm and 3 deg of the textbook goal (0.8 m ahead, facing, upright) the
+    """Within 5 mm sideways, 10 mm in depth and 3 deg of the textbook goal (0.8 m ahead,
+    facing, upright) the
     sides are nearly aligned with the pixel grid, where the half-way crossing alone
     was biased by up to 0.1 px (median 0.12, max 0.26 px over these views); with the
     edge model fit measured median 0.009 px, max 0.042 px."""

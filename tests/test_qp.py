@@ -273,3 +273,19 @@ def test_hinge_configuration_limit_equals_minks(model, kin):
         a, b = ours.compute_qp_inequalities(config, T), theirs.compute_qp_inequalities(config, T)
         np.testing.assert_array_equal(a.G, b.G)
         np.testing.assert_allclose(a.h, b.h, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("preset", ["qp", "qp-image"])
+def test_a_law_takes_joint_positions_as_a_list(model, kin, preset):
+    """Observation.q (and image_q) as plain lists, as a user's own loop may give them:
+    the same command as from arrays."""
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, -0.03, 0.8])
+    det = detection_of(sphere_in_camera(model, data, QN, target))
+    commands = []
+    for as_list in (False, True):
+        law = make_factory(preset)(kin, K, SphereTarget(R), T)
+        q = list(QN) if as_list else QN.copy()
+        image_q = list(QN) if as_list else QN.copy()
+        commands.append(law.compute(Observation(0.0, q, np.zeros(6), det, image_q=image_q)).qdot)
+    np.testing.assert_allclose(commands[0], commands[1], rtol=0, atol=1e-12)

@@ -21,6 +21,8 @@ on (one source of defaults). ``--gain`` overrides a gain. How the defaults were 
   error (0.50 px) with 3.0 mm of depth error instead of 6.9 and a third of its jitter
   (0.37 against 1.05 rad/s^2); the gate keeps a 0.5 m jump from winding the filter's
   velocity up (joint travel 1.85 rad; 6.7 without the gate, 2.33 for ``qp-image``).
+  Its null-space velocity decays with tau ~ T rho / mu ~ 0.9 s (0.2 s for
+  ``qp-image``); the jump sweep (docs/qp.md) shows it travels no further for that.
 - ``qp-image``: the former ``qp``: the image-space feed-forward filter
   (``feedforward.py``), smoothness 200, depth weight 4. Chosen from sweeps on the
   reference circle with and without 0.5 px noise and on a 0.5 m jump (docs/qp.md):
@@ -32,7 +34,8 @@ on (one source of defaults). ``--gain`` overrides a gain. How the defaults were 
   (2 /s), ``qp-image``'s smoothness (200), no feed-forward: it isolates what the
   optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
 - ``qp-points``: the QP on a marker's four corners (no 3-D point: the image filter),
-  ``qp-image``'s smoothness (200), lambda = 8 /s: what is left of the lag behind a
+  ``qp-image``'s smoothness (200) and depth weight (4, for ``--descriptor pose|2.5d``),
+  lambda = 8 /s: what is left of the lag behind a
   moving marker falls as 1/lambda. On the Puma's ``marker_circle`` the exact corners'
   mean error is 0.65 px at lambda = 4, 0.52 at 6 and 0.45 at 8 (issue 11 asks for
   <= 0.5), with 0.17, 0.27 and 0.47 rad/s^2 of jitter; ``marker_textbook`` settles in
@@ -118,7 +121,7 @@ PRESETS: dict[str, Preset] = {
             "points",
             "marker: the QP on the four corners, with limits",
             gain=8.0,
-            options=(("smoothness", 200.0),),
+            options=(("smoothness", 200.0), ("depth_weight", 4.0)),
         ),
         Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),
         Preset(

@@ -7,7 +7,7 @@ Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
     \min_{\dot q}\ & \| W (L J_c \dot q + \lambda e + \dot e_{target}) \|^2
         + \mu \|\dot q\|^2 + \rho \|\dot q - \dot q_{prev}\|^2 \\
     \text{s.t.}\ & q_{min} + m \le q + T \dot q \le q_{max} - m
-        \quad (\text{mink's ConfigurationLimit, with its gain}) \\
+        \quad (\text{mink's ConfigurationLimit, with its gain, and a braking bound}) \\
     & |\dot q| \le \dot q_{max} \quad (\text{VelocityLimit}) \\
     & |\dot q - \dot q_{prev}| \le a_{max} T \quad (\text{AccelerationLimit, optional}) \\
     & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
@@ -239,10 +239,11 @@ class QPLaw(Controller):
 
     def _world_estimate(self, state, image_q, observation, pose_now):
         """The features of the world-filtered target seen from the camera now (pose
-        ``pose_now``), and the target's own feature velocity (:mod:`.target_estimator`)."""
+        ``pose_now``), and the target's own feature velocity (:mod:`.target_estimator`).
+        ``image_q``: the joints when the image was taken, None if they are q's."""
         d = self.descriptor
         rot_now, pos_now = pose_now
-        rot, pos = pose_now if image_q is observation.q else self.kinematics.camera_pose(image_q)
+        rot, pos = pose_now if image_q is None else self.kinematics.camera_pose(image_q)
         measured = rot @ d.target_point(state.s) + pos
         cov_c = sphere_centre_covariance(
             state.depth, d.sphere_radius, self.intrinsics.f, self._filter_tuning[0]
@@ -284,12 +285,14 @@ class QPLaw(Controller):
         # The configuration limit reads only q; no task uses the configuration's
         # kinematics (J_c comes from the robot's), so they are not recomputed here.
         self.configuration.data.qpos[self.kinematics.qpos_indices] = np.clip(q, lo, hi)
-        image_q = observation.q if observation.image_q is None else observation.image_q
+        # The image was taken at q itself unless the loop says otherwise (latency).
+        same_q = observation.image_q is None or observation.image_q is observation.q
+        image_q = q if same_q else np.asarray(observation.image_q, dtype=float)
         if self.estimator == "world":
             # J_c and the camera pose from one forward-kinematics pass.
             rot_now, pos_now, camera_jacobian = self.kinematics.camera_pose_and_jacobian(q)
             state, feedforward = self._world_estimate(
-                state, image_q, observation, (rot_now, pos_now)
+                state, None if same_q else image_q, observation, (rot_now, pos_now)
             )
             task_jacobian = state.interaction @ camera_jacobian
         else:

@@ -96,6 +96,7 @@ class WorldTargetFilter:
     def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """F and Q of the discretised model: Q_ij = q dt^(2n+1-i-j) / ((n-i)!(n-j)!
         (2n+1-i-j)) for the n-th order integrator chain (per axis, times I_3)."""
+        dt = round(dt, 9)  # k T - (k - 1) T differs in its last bits from step to step.
         if self._cached is not None and self._cached[0] == dt:
             return self._cached[1], self._cached[2]  # The loop's period: every step.
         n = self.order

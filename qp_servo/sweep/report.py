@@ -60,7 +60,7 @@ def summarise_rows(
     controllers = [c for c in controllers if any(c in g for g in groups.values())]
     baseline = controllers[0] if controllers else None
     out_conditions = []
-    # In the grid's order of values (rows arrive in the order runs finish).
+    # Sorted by value (numbers ascending, then text), not the order runs finished in.
     for ck, cond in sorted(conditions.items(), key=lambda item: _order(item[1])):
         by_ctrl = groups[ck]
         entry: dict[str, Any] = {"condition": cond, "controllers": {}, "paired": {}}
