@@ -332,14 +332,14 @@ class ClosedLoop:
     def _descriptor_view(self, clean, frame, command):
         """MAE (px), overlay points and feature error of the law's descriptor, measured
         on the clean image (without added noise). The law's own features are reused
-        when it saw this very detection."""
+        when it measured them from this very detection (not when they are an estimate)."""
         descriptor = self.controller.descriptor
         if clean is None or not descriptor.usable(clean):
             return float("nan"), None, None
         try:
             mae = float(np.mean(np.abs(descriptor.pixel_error(clean, self.intrinsics))))
             state = command.features
-            if state is not None and frame is not None and frame[0] is clean:
+            if state is not None and state.measured and frame is not None and frame[0] is clean:
                 s = state.s
             else:
                 s = descriptor.features(clean, self.intrinsics)

@@ -102,3 +102,21 @@ def test_the_gate_keeps_qp_from_wandering_after_a_jump():
     ).metrics
     assert gated["joint_travel_rad"] < 0.5 * plain["joint_travel_rad"]
     assert gated["target_lost_steps"] == 0
+
+
+def test_the_recorded_features_are_measured_not_the_estimate():
+    """The loop records the features measured from the clean image; with the world
+    estimator the law's own features are its estimate (FeatureState.measured False),
+    which the record must not show as the measurement."""
+    from qp_servo.sim import ClosedLoop
+
+    scenario = load_scenario("circle").with_overrides(duration_s=1.0, kinematic=True)
+    loop = ClosedLoop(scenario, make_factory("qp"), load_scene("sphere_tracking"))
+    records: list = []
+    with loop:
+        loop.run(observers=[records.append])
+        law = loop.controller
+        for record in records[10:]:
+            detection = record.observation.detection
+            measured = law.descriptor.features(detection, law.intrinsics) - law.s_star
+            np.testing.assert_allclose(record.error, measured, rtol=0, atol=1e-12)

@@ -60,13 +60,16 @@ class Observation:
 
 @dataclass(frozen=True)
 class FeatureState:
-    """Features of one step: s, s*, e = s - s*, L (k x 6), and the depth Z (m)."""
+    """Features of one step: s, s*, e = s - s*, L (k x 6), and the depth Z (m).
+    ``measured``: s is this step's measurement (False: an estimate, e.g. the QP's
+    world-filtered target seen from the camera now)."""
 
     s: np.ndarray
     s_star: np.ndarray
     error: np.ndarray
     interaction: np.ndarray
     depth: float
+    measured: bool = True
 
 
 @dataclass(frozen=True)

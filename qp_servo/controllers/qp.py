@@ -259,7 +259,7 @@ class QPLaw(Controller):
             if self.interaction == "desired"
             else d.interaction_matrix(s, depth, self.intrinsics)
         )
-        estimate = FeatureState(s, self.s_star, s - self.s_star, lmat, depth)
+        estimate = FeatureState(s, self.s_star, s - self.s_star, lmat, depth, measured=False)
         return estimate, d.features_of_point(rot_now.T @ velocity)
 
     def _hold(self, q: np.ndarray) -> np.ndarray:
