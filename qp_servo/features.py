@@ -44,6 +44,7 @@ Silhouette points are not fixed 3-D points (design erratum 5), so for them
 from __future__ import annotations
 
 import abc
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,10 +126,9 @@ class Descriptor(FeatureDescriptor):
         return float(sphere_from_ellipse(ellipse, self.sphere_radius, intrinsics)[2])
 
     def desired_ellipse(self, intrinsics: CameraIntrinsics) -> Ellipse:
-        """Image of the sphere at the desired pose: centred on the optical axis at Z*."""
-        return sphere_image(
-            np.array([0.0, 0.0, self.desired_depth]), self.sphere_radius, intrinsics
-        )
+        """Image of the sphere at the desired pose: centred on the optical axis at Z*
+        (the same every step: computed once per Z*, R and camera)."""
+        return _desired_ellipse(self.desired_depth, self.sphere_radius, intrinsics)
 
     @abc.abstractmethod
     def features_from_ellipse(self, ellipse: Ellipse, intrinsics: CameraIntrinsics) -> np.ndarray:
@@ -283,6 +283,16 @@ class SphereDescriptor(Descriptor):
         lateral = intrinsics.f * self.sphere_radius / self.desired_depth
         depth = lateral * self.sphere_radius / self.desired_depth
         return np.array([lateral, lateral, depth])
+
+
+@functools.lru_cache(maxsize=32)
+def _desired_ellipse(depth: float, radius: float, intrinsics: CameraIntrinsics) -> Ellipse:
+    """:meth:`Descriptor.desired_ellipse`, memoised (a pure function of its arguments;
+    its arrays are read-only, since every caller shares them)."""
+    ellipse = sphere_image(np.array([0.0, 0.0, depth]), radius, intrinsics)
+    ellipse.center.setflags(write=False)
+    ellipse.shape.setflags(write=False)
+    return ellipse
 
 
 def make_descriptor(
