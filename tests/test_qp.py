@@ -289,3 +289,29 @@ def test_a_law_takes_joint_positions_as_a_list(model, kin, preset):
         image_q = list(QN) if as_list else QN.copy()
         commands.append(law.compute(Observation(0.0, q, np.zeros(6), det, image_q=image_q)).qdot)
     np.testing.assert_allclose(commands[0], commands[1], rtol=0, atol=1e-12)
+
+
+def test_an_infeasible_visibility_limit_is_dropped_before_the_acceleration_limit(model, kin):
+    """The sphere past the image's right margin while the arm already swings it further
+    right faster than the acceleration bound can stop in one step: visibility and
+    acceleration cannot both hold. The law drops the visibility limit first (status
+    relaxed) and keeps |qdot - qdot_prev| <= a_max T."""
+    from qp_servo.controllers.status import LawStatus
+
+    law = make_factory("qp")(kin, K, SphereTarget(R), T)
+    data = mujoco.MjData(model)
+    p_cam = sphere_in_camera(model, data, QN, target_ahead(model, QN, [0.55, 0.0, 0.8]))
+    det = detection_of(p_cam)
+    assert K.width - 20.0 < det.center[0] + det.radius < K.width  # Past the 20 px margin.
+    s = law.descriptor.features(det, K)
+    # d s_x / d q: s_x grows with the image u. The joint that moves it most, at 0.8 of
+    # its bound, in the direction that moves the sphere out.
+    rate = (law.descriptor.interaction_matrix(s, p_cam[2], K) @ law.camera_jacobian(QN))[0]
+    joint = int(np.argmax(np.abs(rate)))
+    previous = np.zeros(6)
+    previous[joint] = 0.8 * kin.limits.qdot_max[joint] * np.sign(rate[joint])
+    law.reset(previous=previous)
+    cmd = law.compute(Observation(0.0, QN.copy(), previous, det))
+    assert cmd.status == LawStatus.RELAXED
+    a_t = law.acceleration_limit.a_max * T
+    assert np.all(np.abs(cmd.qdot - previous) <= a_t * (1 + 1e-6) + 1e-9)
