@@ -57,3 +57,23 @@ class MarkerDetection:
     def center(self) -> np.ndarray:
         """Mean of the four corners (px): not the projection of the marker centre."""
         return np.asarray(self.corners, dtype=float).mean(axis=0)
+
+
+def with_corner_noise(
+    detection: MarkerDetection, sigma_px: float, rng: np.random.Generator
+) -> MarkerDetection:
+    """A copy of ``detection`` with N(0, sigma_px^2) added to each corner coordinate
+    (px), independently; ``partial`` is carried over. ``sigma_px = 0`` returns
+    ``detection`` itself, without drawing from ``rng``.
+
+    Raises:
+        ValueError: If ``sigma_px`` is negative or not finite.
+    """
+    sigma = float(sigma_px)
+    if not np.isfinite(sigma) or sigma < 0.0:
+        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
+    if sigma == 0.0:
+        return detection
+    corners = np.asarray(detection.corners, dtype=float) + rng.normal(0.0, sigma, size=(4, 2))
+    corners.setflags(write=False)
+    return MarkerDetection(detection.marker_id, corners, detection.partial)

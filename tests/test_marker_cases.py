@@ -182,3 +182,24 @@ def test_the_visibility_limit_does_not_bind_on_the_half_turn():
     ]
     keys = ("center_error_px_steady", "retreat_m", "target_lost_steps", "camera_path_m")
     assert [runs[0].metrics[k] for k in keys] == [runs[1].metrics[k] for k in keys]
+
+
+def test_pixel_noise_on_a_marker_perturbs_its_corners():
+    """--pixel-noise on a marker scenario adds noise to the corners (it used to raise:
+    the noise model only knew the sphere's ellipse); the QP still tracks within 1 px."""
+    circle = load_scenario("marker_circle").with_overrides(duration_s=4.0, pixel_noise_px=0.5)
+    m = run_controller(ControllerSpec("qp-points"), circle).metrics
+    assert m["center_error_px_steady"] < 1.0
+    assert m["joint_limit_violations"] == 0 and m["velocity_limit_violations"] == 0
+
+
+def test_corner_noise_has_the_stated_spread():
+    from qp_servo.marker import MarkerDetection, with_corner_noise
+
+    clean = MarkerDetection(0, np.array([[100.0, 100.0], [200, 100], [200, 200], [100, 200]]))
+    rng = np.random.default_rng(0)
+    draws = np.array(
+        [with_corner_noise(clean, 0.5, rng).corners - clean.corners for _ in range(2000)]
+    )
+    assert abs(draws.std() - 0.5) < 0.02 and abs(draws.mean()) < 0.02
+    assert with_corner_noise(clean, 0.0, rng) is clean
