@@ -129,6 +129,7 @@ class QPLaw(Controller):
             else np.broadcast_to(np.asarray(acceleration_limit, float), (nv,)).copy()
         )
         self._visibility_margin = visibility_margin_px
+        self._assumed_noise_px = float(assumed_pixel_noise_px)
         self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
         self.scale = self.descriptor.pixel_scale(self.intrinsics)
         if not depth_weight > 0.0:
@@ -154,7 +155,11 @@ class QPLaw(Controller):
                 f"target_jump_gate must be positive or none, got {target_jump_gate}"
             )
         self.estimator = estimator
-        self._world_tuning = (float(target_noise_psd), int(target_model), 0.5, target_jump_gate)
+        self._world_tuning = {
+            "noise_psd": float(target_noise_psd),
+            "order": int(target_model),
+            "jump_gate": target_jump_gate,
+        }
         self.weights = self.scale.copy()
         self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
         joint_velocities = dict(zip(kin.joint_names, self.limits.qdot_max, strict=True))
@@ -187,7 +192,7 @@ class QPLaw(Controller):
         self.filter = TargetMotionFilter(
             self.descriptor.size, self.period, self.scale, *self._filter_tuning
         )
-        self.world_filter = WorldTargetFilter(*self._world_tuning)
+        self.world_filter = WorldTargetFilter(**self._world_tuning)
         base = [self.velocity_limit]
         if self.configuration_limit.active:
             base.insert(0, self.configuration_limit)
@@ -246,7 +251,7 @@ class QPLaw(Controller):
         rot, pos = pose_now if image_q is None else self.kinematics.camera_pose(image_q)
         measured = rot @ d.target_point(state.s) + pos
         cov_c = sphere_centre_covariance(
-            state.depth, d.sphere_radius, self.intrinsics.f, self._filter_tuning[0]
+            state.depth, d.sphere_radius, self.intrinsics.f, self._assumed_noise_px
         )
         self.world_filter.update(measured, rot @ cov_c @ rot.T, observation.time_s)
         now = observation.time_s if observation.now_s is None else observation.now_s
@@ -301,11 +306,11 @@ class QPLaw(Controller):
             feedforward = self.filter.update(
                 state.error, task_jacobian, image_q, observation.time_s
             )
-        if self.estimator == "image" and observation.now_s is not None:
-            # A late frame: extrapolate the target's feature velocity to now with the
-            # filter's rate state (measured: 2 steps of latency, 0.90 -> 0.47 px). A
-            # prediction of the error itself over the delay made tracking worse.
-            feedforward = self.filter.predict(observation.now_s - observation.time_s)
+            if observation.now_s is not None:
+                # A late frame: extrapolate the target's feature velocity to now with
+                # the filter's rate state (measured: 2 steps of latency, 0.90 -> 0.47
+                # px). A prediction of the error itself over the delay made it worse.
+                feedforward = self.filter.predict(observation.now_s - observation.time_s)
         if self._all_dofs:  # n = nv: the task's and the model's columns are the same.
             full_jacobian, full_task = camera_jacobian, task_jacobian
         else:

@@ -89,10 +89,6 @@ class WorldTargetFilter:
         self.time_s = 0.0
         self.nis = 0.0
 
-    @property
-    def initialised(self) -> bool:
-        return self.x is not None
-
     def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """F and Q of the discretised model: Q_ij = q dt^(2n+1-i-j) / ((n-i)!(n-j)!
         (2n+1-i-j)) for the n-th order integrator chain (per axis, times I_3)."""
@@ -111,8 +107,9 @@ class WorldTargetFilter:
                 power = 2 * n + 1 - r - c
                 scale = math.factorial(n - r) * math.factorial(n - c) * power
                 q[3 * r : 3 * r + 3, 3 * c : 3 * c + 3] = dt**power / scale * i3
-        self._cached = (dt, f, self.noise_psd * q)
-        return f, self.noise_psd * q
+        q *= self.noise_psd
+        self._cached = (dt, f, q)
+        return f, q
 
     def update(self, point: np.ndarray, covariance: np.ndarray, time_s: float) -> None:
         """Fold in a measurement of the point (world, m) with its covariance (3, 3)."""
