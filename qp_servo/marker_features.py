@@ -72,6 +72,7 @@ corners.
 from __future__ import annotations
 
 import abc
+import functools
 from dataclasses import dataclass
 
 import cv2
@@ -194,8 +195,23 @@ def estimate_marker_pose(
 
     Raises:
         GeometryError: If OpenCV finds no pose or the marker is not in front.
+
+    A control step asks for the pose of the same corners several times (the features'
+    depth, the ``points`` matrix's corner depths, the recording): the last few
+    results are kept, keyed on the corners' values, and copies are returned.
     """
     image = np.ascontiguousarray(np.asarray(corners, dtype=float).reshape(4, 2))
+    rotation, translation = _marker_pose(image.tobytes(), float(marker_size), intrinsics)
+    return rotation.copy(), translation.copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _marker_pose(
+    corner_bytes: bytes, marker_size: float, intrinsics: CameraIntrinsics
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`estimate_marker_pose` of corners given as the bytes of a (4, 2) float
+    array (a pure function of its arguments; a raised GeometryError is not kept)."""
+    image = np.frombuffer(corner_bytes, dtype=float).reshape(4, 2)
     objects = marker_corners(marker_size) @ _OPENCV_FROM_MARKER
     ok, rvec, tvec = cv2.solvePnP(
         objects, image, intrinsics.matrix, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
