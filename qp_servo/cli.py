@@ -355,7 +355,7 @@ def _scenario(args):
 
 def _specs(names: list[str], args, scenario):
     from .compare import ControllerSpec
-    from .controllers.presets import PRESETS
+    from .controllers.presets import check_preset_name
     from .controllers.qp import available_solvers
     from .target import check_descriptor_name
 
@@ -367,17 +367,11 @@ def _specs(names: list[str], args, scenario):
             f"(choose from: {', '.join(available_solvers())})"
         )
     from .controllers.presets import LAWS
-    from .exceptions import hint
     from .law_options import parse_options
 
     specs = []
     for name in names:
-        if name not in PRESETS:
-            raise UsageError(
-                f"unknown controller {name!r} (choose from: {', '.join(PRESETS)})"
-                + hint(name, PRESETS)
-            )
-        law = PRESETS[name].law
+        law = check_preset_name(name).law
         options = {}
         for flag, given, value in (
             ("--solver", args.solver is not None, ("solver", args.solver)),
@@ -554,7 +548,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .compare import DEFAULT_CONTROLLERS, compare, print_table
+    from .compare import DEFAULT_CONTROLLERS, OUTPUTS, compare, print_table
 
     scenario = _scenario(args)
     names = (
@@ -579,7 +573,7 @@ def _cmd_compare(args) -> int:
         scene=_scene_spec(args),
     )
     print_table([r.metrics for r in runs], args.format)
-    written = ["metrics.json", "comparison.png"] + ([] if args.no_rrd else ["comparison.rrd"])
+    written = [n for n in OUTPUTS if not (args.no_rrd and n.endswith(".rrd"))]
     print("wrote " + ", ".join(str(out / w) for w in written))
     return 0
 

@@ -13,7 +13,8 @@ annotations and defaults, e.g. :class:`~qp_servo.controllers.qp.QPLaw`'s
 - ``str``: any word, or one of the option's choices when it has some (``interaction``);
 - optional ones (``float | None``) also take ``none``.
 
-An unknown key is an error that proposes the nearest name (:func:`did_you_mean`).
+An unknown key is an error that proposes the nearest name
+(:func:`qp_servo.exceptions.did_you_mean`).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from dataclasses import dataclass
 from .controllers.base import INTERACTION_CHOICES
 from .controllers.qp import ESTIMATORS
 from .controllers.resolved_rates import READINGS
-from .exceptions import InvalidController, did_you_mean
+from .exceptions import InvalidController, hint
 
 #: Words a boolean option accepts, and their value.
 BOOL_WORDS = {
@@ -156,11 +157,9 @@ def spec_for(law_cls: type, key: str, law_name: str | None = None) -> OptionSpec
     if key in specs:
         return specs[key]
     law = law_name or getattr(law_cls, "law", law_cls.__name__)
-    hint = did_you_mean(key, specs)
     raise InvalidLawOption(
-        f"--law-option {key}: {law} has no such option"
-        + (f"; {hint}" if hint else "")
-        + f" (options: {', '.join(specs)})"
+        f"--law-option {key}: {law} has no such option{hint(key, specs)}"
+        f" (options: {', '.join(specs)})"
     )
 
 

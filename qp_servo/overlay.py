@@ -11,11 +11,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .palette import DESIRED_COLOR, DETECTED_COLOR
 from .vision import SphereDetection
 
-#: RGB colours, as in the recordings.
-DETECTED_COLOR = (40, 220, 60)
-DESIRED_COLOR = (255, 200, 0)
+#: RGB colours (the detected and desired ones are the recordings', from the palette).
 CENTROID_COLOR = (255, 255, 255)
 CAPTION_COLOR = (255, 255, 255)
 

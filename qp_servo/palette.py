@@ -30,6 +30,9 @@ PALETTE: tuple[RGB, ...] = (
 
 #: Limits and other lines that belong to no controller.
 NEUTRAL: RGB = (150, 150, 150)
+#: Detected and desired image features, in the recordings and the demo's overlay.
+DETECTED_COLOR: RGB = (40, 220, 60)
+DESIRED_COLOR: RGB = (255, 200, 0)
 
 
 def color_at(index: int) -> RGB:

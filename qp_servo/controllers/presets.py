@@ -140,6 +140,19 @@ LAWS: dict[str, type[Controller]] = {
 }
 
 
+def check_preset_name(name: str) -> Preset:
+    """The preset called ``name``.
+
+    Raises:
+        InvalidController: For an unknown name (with the nearest one, and the list).
+    """
+    if name not in PRESETS:
+        raise InvalidController(
+            f"unknown controller {name!r} (choose from: {', '.join(PRESETS)}){hint(name, PRESETS)}"
+        )
+    return PRESETS[name]
+
+
 def make_factory(
     name: str,
     descriptor: str | None = None,
@@ -157,11 +170,7 @@ def make_factory(
         InvalidController: For an unknown preset, option or invalid gain.
         InvalidDescriptor: For an unknown descriptor.
     """
-    if name not in PRESETS:
-        raise InvalidController(
-            f"unknown controller {name!r} (choose from: {', '.join(PRESETS)}){hint(name, PRESETS)}"
-        )
-    preset = PRESETS[name]
+    preset = check_preset_name(name)
     descriptor_name = descriptor or preset.descriptor
     check_descriptor_name(descriptor_name)  # Before any work.
     law_gain = preset.gain if gain is None else gain

@@ -29,7 +29,7 @@ import rerun as rr
 
 from .. import recording as _package
 from ..controllers.status import LawStatus
-from ..palette import NEUTRAL, color_at
+from ..palette import DESIRED_COLOR, DETECTED_COLOR, NEUTRAL, color_at
 from ..step_record import RunInfo, StepRecord
 from .blueprints import blueprint
 from .paths import entity_root
@@ -73,8 +73,6 @@ _STATUS_LEVELS = {
     "fallback": rr.TextLogLevel.ERROR,
 }
 
-_DETECTED_COLOR = (40, 220, 60)
-_DESIRED_COLOR = (255, 200, 0)
 _LIMIT_COLOR = NEUTRAL
 #: Image points are drawn this many UI points across whatever the zoom (negative radii
 #: are UI points in Rerun).
@@ -272,14 +270,14 @@ class Recorder:
         log(
             f"{self.image}/detected",
             rr.Points2D.from_fields(
-                colors=[_DETECTED_COLOR], radii=[_DETECTED_RADIUS], draw_order=[20.0]
+                colors=[DETECTED_COLOR], radii=[_DETECTED_RADIUS], draw_order=[20.0]
             ),
             static=True,
         )
         log(
             f"{self.image}/desired",
             rr.Points2D.from_fields(
-                colors=[_DESIRED_COLOR], radii=[_DESIRED_RADIUS], draw_order=[10.0]
+                colors=[DESIRED_COLOR], radii=[_DESIRED_RADIUS], draw_order=[10.0]
             ),
             static=True,
         )
