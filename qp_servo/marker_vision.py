@@ -283,7 +283,7 @@ def refine_corners(
     (pixel centres at integers); None if a side has
     too few good edge points or the result moved implausibly far (over a cell) from
     ``corners``."""
-    g = gray.astype(np.float32)
+    g = gray  # uint8: every use mixes it with float64 (no copy of the frame per call).
     start = np.asarray(corners, dtype=float)
     quad = start
     for pass_ in range(REFINE_PASSES):
