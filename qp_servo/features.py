@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import abc
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -324,10 +325,10 @@ def make_descriptor(
 DESCRIPTOR_NAMES = ("centroid", "line", "triangle", "sphere")
 
 
-def check_descriptor_name(name: str) -> None:
-    """Raise :class:`InvalidDescriptor` unless ``name`` is in :data:`DESCRIPTOR_NAMES`."""
-    if name not in DESCRIPTOR_NAMES:
+def check_descriptor_name(name: str, names: Sequence[str] = DESCRIPTOR_NAMES) -> None:
+    """Raise :class:`InvalidDescriptor` (with a hint) unless ``name`` is in ``names``
+    (default :data:`DESCRIPTOR_NAMES`, the sphere's)."""
+    if name not in names:
         raise InvalidDescriptor(
-            f"unknown descriptor {name!r} (choose from: {', '.join(DESCRIPTOR_NAMES)})"
-            + hint(name, DESCRIPTOR_NAMES)
+            f"unknown descriptor {name!r} (choose from: {', '.join(names)}){hint(name, names)}"
         )

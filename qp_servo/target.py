@@ -147,13 +147,9 @@ def all_descriptor_names() -> tuple[str, ...]:
 def check_descriptor_name(name: str) -> None:
     """Raise :class:`InvalidDescriptor` (with a hint) unless ``name`` is a descriptor
     of some target kind."""
-    from .exceptions import InvalidDescriptor, hint
+    from .features import check_descriptor_name as check
 
-    names = all_descriptor_names()
-    if name not in names:
-        raise InvalidDescriptor(
-            f"unknown descriptor {name!r} (choose from: {', '.join(names)}){hint(name, names)}"
-        )
+    check(name, all_descriptor_names())
 
 
 def check_kind(name: str, target: Target) -> None:
