@@ -798,3 +798,16 @@ def test_rerun_cli_reads_the_recording(run) -> None:
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "/world/camera/image" in proc.stdout
+
+
+def test_feature_units_cover_every_descriptor():
+    from qp_servo.recording.styles import feature_unit
+
+    assert [feature_unit(f) for f in ("c.u", "p90.v", "s.x", "t.z", "tu.y", "log_z")] == [
+        "px",
+        "px",
+        "sphere radii",
+        "m",
+        "rad",
+        "1",
+    ]

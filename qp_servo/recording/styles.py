@@ -40,6 +40,16 @@ def series_colors(subpath: str, n: int, base: Sequence[int]) -> list[RGB]:
 
 
 def feature_unit(feature: str) -> str:
-    """Unit of a feature error: px for image coordinates (``c.u``, ``p90.v``), none for
-    the sphere features (``s.x`` = X / R: sphere radii)."""
-    return "px" if feature.endswith((".u", ".v")) else "sphere radii"
+    """Unit of a feature error: px for image coordinates (``c.u``, ``p90.v``), m for
+    a marker's translation (``t.x``), rad for its angle-axis (``tu.x``), none for the
+    2.5-D log depth ratio (``log_z``), sphere radii for the sphere features
+    (``s.x`` = X / R)."""
+    if feature.endswith((".u", ".v")):
+        return "px"
+    if feature.startswith("tu."):
+        return "rad"
+    if feature.startswith("t."):
+        return "m"
+    if feature == "log_z":
+        return "1"
+    return "sphere radii"
