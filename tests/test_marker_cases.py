@@ -61,6 +61,7 @@ def test_the_textbook_final_pose_is_within_1_mm_and_0_1_degree(textbook):
     p_ct = rot.T @ (loop.data.mocap_pos[loop.target_mocap] - pos)
     translation_mm = 1000 * np.linalg.norm(p_ct - [0.0, 0.0, 0.8])
     rotation_deg = np.degrees(np.linalg.norm(Rotation.from_matrix(r_ct).as_rotvec()))
+    print(f"\ntextbook final pose: {translation_mm:.3f} mm, {rotation_deg:.3f} deg")
     assert translation_mm < 1.0 and rotation_deg < 0.1
     assert records[-1].center_error_px < 0.05  # The exact corners.
 
