@@ -28,12 +28,10 @@ from pathlib import Path
 from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, compare
 from qp_servo.scenario import load_scenario
 
-CONTROLLERS = DEFAULT_CONTROLLERS
-
 
 def timed(jobs: int, duration: float | None, record: bool) -> float:
     scenario = load_scenario("circle").with_overrides(duration_s=duration)
-    specs = [ControllerSpec(name) for name in CONTROLLERS]
+    specs = [ControllerSpec(name) for name in DEFAULT_CONTROLLERS]
     with tempfile.TemporaryDirectory(prefix="compare_rate_") as tmp:
         t0 = time.perf_counter()
         compare(specs, scenario, Path(tmp), record=record, jobs=jobs, show_progress=False)
@@ -47,14 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes (cores)")
     args = parser.parse_args(argv)
-    cores = min(os.cpu_count() or 1, len(CONTROLLERS))
+    cores = min(os.cpu_count() or 1, len(DEFAULT_CONTROLLERS))
     jobs = cores if args.jobs is None else args.jobs
     if jobs < 1:
         parser.error("--jobs must be >= 1")
     serial = timed(1, args.duration, not args.no_rrd)
     parallel = timed(jobs, args.duration, not args.no_rrd)
     result = {
-        "controllers": list(CONTROLLERS),
+        "controllers": list(DEFAULT_CONTROLLERS),
         "cores": cores,
         "jobs": jobs,
         "serial_wall_s": serial,
@@ -63,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
         "recording": not args.no_rrd,
     }
     print(
-        f"5 controllers, recording {'on' if result['recording'] else 'off'}: serial "
+        f"{len(DEFAULT_CONTROLLERS)} controllers, recording "
+        f"{'on' if result['recording'] else 'off'}: serial "
         f"{serial:.1f} s, {jobs} jobs on {cores} cores {parallel:.1f} s; parallel efficiency "
         f"{result['parallel_efficiency']:.2f}"
     )

@@ -165,7 +165,7 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
     )
     axes = axes[:, 0]
     n = max(len(runs), 1)
-    rate = float(getattr(scenario, "rate_hz", 50.0) or 50.0)
+    rate = float(scenario.rate_hz)
     for ax, (key, title, label, unit, scale), letter in zip(axes, panels, "abcdefgh", strict=False):
         floor = FLOORS[unit]
         drawn = []

@@ -97,12 +97,6 @@ _OPENCV_FROM_MARKER = np.diag([1.0, -1.0, -1.0])
 _SMALL_ANGLE = 1e-2
 
 
-def sinc(x: float) -> float:
-    r"""The unnormalised :math:`\operatorname{sinc} x = \sin x / x` (1 at 0); not
-    :func:`numpy.sinc`, which is :math:`\sin(\pi x)/(\pi x)`."""
-    return 1.0 - x * x / 6.0 if abs(x) < 1e-4 else float(np.sin(x) / x)
-
-
 def rotation_exp(theta_u: np.ndarray) -> np.ndarray:
     r"""The rotation matrix :math:`\exp([\theta u]_\times)` (Rodrigues), rad in."""
     w = np.asarray(theta_u, dtype=float)

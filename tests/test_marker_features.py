@@ -23,7 +23,6 @@ from qp_servo.marker_features import (
     make_marker_descriptor,
     rotation_exp,
     rotation_log,
-    sinc,
     theta_u_interaction,
 )
 
@@ -367,8 +366,14 @@ def test_each_descriptor_servos_a_free_camera_to_the_desired_pose(name, options)
     np.testing.assert_allclose(rotation, np.eye(3), atol=1e-5)
 
 
+def sinc(x: float) -> float:
+    """The unnormalised sinc x = sin x / x (1 at 0) of the module docstring's L_theta_u."""
+    return 1.0 - x * x / 6.0 if abs(x) < 1e-4 else float(np.sin(x) / x)
+
+
 @pytest.mark.parametrize("theta", [1e-6, 0.3, 2.0, np.pi - 1e-6])
 def test_sinc_is_unnormalised_and_gives_the_cotangent_form(theta):
+    """The docstring's sinc form of L_theta_u equals the cotangent form the code uses."""
     assert sinc(theta) == pytest.approx(np.sin(theta) / theta, rel=1e-12)
     assert sinc(0.0) == 1.0
     ratio = sinc(theta) / sinc(theta / 2) ** 2
