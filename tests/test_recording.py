@@ -811,3 +811,23 @@ def test_feature_units_cover_every_descriptor():
         "rad",
         "1",
     ]
+
+
+def test_a_merged_marker_comparison_is_framed_on_its_camera_and_target(tmp_path):
+    """The merge frames the 3-D views on the first run's camera and target; a marker is
+    recorded as a box, not an ellipsoid, and must be found too (it fell back to the
+    default frame)."""
+    from qp_servo.compare import ControllerSpec, _worker
+    from qp_servo.recording.merge import _first_frame, _recorded_prefixes
+    from qp_servo.scenario import load_scenario
+
+    scenario = load_scenario("marker_textbook").with_overrides(
+        duration_s=0.1, kinematic=True, width=160, height=120
+    )
+    part = str(tmp_path / "part.rrd")
+    _worker(ControllerSpec("ibvs-points"), scenario, part, 1)
+    reader = RrdReader(part)
+    frame = _first_frame([reader], list(_recorded_prefixes(reader)))
+    assert frame is not None
+    camera, target = np.array(frame[0]), np.array(frame[1])
+    assert 0.3 < np.linalg.norm(target - camera) < 2.0  # The marker ahead of the camera.

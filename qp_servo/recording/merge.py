@@ -130,20 +130,21 @@ def _first_frame(readers: Sequence[RrdReader], prefixes: Sequence[str]):
     root = entity_root(prefixes[0])
     found = {}
     wanted = {
-        f"{root}/world/camera": "Transform3D:translation",
-        f"{root}/world/target": "Ellipsoids3D:centers",
+        f"{root}/world/camera": ("Transform3D:translation",),
+        # A sphere is logged as an ellipsoid, a marker as a box (recording/paths.py).
+        f"{root}/world/target": ("Ellipsoids3D:centers", "Boxes3D:centers"),
     }
-    for path, component in wanted.items():
-        for chunk in (
-            readers[0].stream().filter(content=path, is_static=False, components=component)
-        ):
-            batch = chunk.to_record_batch()
-            if component in batch.schema.names and "step" in batch.schema.names:
-                steps = batch.column("step").to_pylist()
-                values = batch.column(component).to_pylist()
-                i = int(np.argmin(steps))
-                if values[i] and (path not in found or steps[i] < found[path][0]):
-                    found[path] = (steps[i], values[i][0])
+    for path, components in wanted.items():
+        for component in components:
+            chunks = readers[0].stream().filter(content=path, is_static=False, components=component)
+            for chunk in chunks:
+                batch = chunk.to_record_batch()
+                if component in batch.schema.names and "step" in batch.schema.names:
+                    steps = batch.column("step").to_pylist()
+                    values = batch.column(component).to_pylist()
+                    i = int(np.argmin(steps))
+                    if values[i] and (path not in found or steps[i] < found[path][0]):
+                        found[path] = (steps[i], values[i][0])
     if len(found) < 2:
         return None
     return tuple(tuple(float(v) for v in found[p][1]) for p in wanted)

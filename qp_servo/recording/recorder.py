@@ -291,7 +291,9 @@ class Recorder:
             log(
                 f"{self.target}_estimate",
                 rr.Boxes3D.from_fields(
-                    half_sizes=[[half, half, 0.003]], colors=[(0, 114, 178)], fill_mode="line"
+                    half_sizes=[[half, half, 0.003]],
+                    colors=[(0, 114, 178)],
+                    fill_mode=rr.components.FillMode.MajorWireframe,
                 ),
                 static=True,
             )
