@@ -274,3 +274,15 @@ def sphere_from_ellipse(
         raise GeometryError("the ellipse is not the image of a sphere in front of the camera")
     direction = eigvec[:, 0] * np.sign(eigvec[2, 0])
     return direction * radius * np.sqrt(1.0 + lam_pos / -lam_neg)
+
+
+def pixel_noise_sigma(sigma_px: float) -> float:
+    """A detection noise's standard deviation (px) as a float, checked.
+
+    Raises:
+        ValueError: If ``sigma_px`` is negative or not finite.
+    """
+    sigma = float(sigma_px)
+    if not np.isfinite(sigma) or sigma < 0.0:
+        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
+    return sigma

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .camera import pixel_noise_sigma
 from .exceptions import InvalidDescriptor
 
 #: Corner names in the fixed order.
@@ -69,9 +70,7 @@ def with_corner_noise(
     Raises:
         ValueError: If ``sigma_px`` is negative or not finite.
     """
-    sigma = float(sigma_px)
-    if not np.isfinite(sigma) or sigma < 0.0:
-        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
+    sigma = pixel_noise_sigma(sigma_px)
     if sigma == 0.0:
         return detection
     corners = np.asarray(detection.corners, dtype=float) + rng.normal(0.0, sigma, size=(4, 2))

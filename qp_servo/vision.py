@@ -55,7 +55,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from .camera import Ellipse
+from .camera import Ellipse, pixel_noise_sigma
 from .exceptions import InvalidImage
 
 #: Red hue band around 0, in OpenCV units (degrees / 2): hue <= 10 or hue >= 170,
@@ -174,9 +174,7 @@ def with_pixel_noise(
     Raises:
         ValueError: If ``sigma_px`` is negative or not finite.
     """
-    sigma = float(sigma_px)
-    if not np.isfinite(sigma) or sigma < 0.0:
-        raise ValueError(f"sigma_px must be a finite number >= 0, got {sigma_px!r}")
+    sigma = pixel_noise_sigma(sigma_px)
     if sigma == 0.0:
         return detection
     noise = rng.normal(0.0, sigma, size=4)
