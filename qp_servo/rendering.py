@@ -31,7 +31,8 @@ import warnings
 import mujoco
 import numpy as np
 
-from .camera import EYE_CAMERA, CameraIntrinsics
+from .camera import EYE_CAMERA, CameraIntrinsics, optical_pose
+from .culling import cull_geoms, culling_is_exact
 from .exceptions import RenderingError, SceneError
 
 
@@ -116,6 +117,9 @@ class EyeRenderer:
         width: Image width in pixels (default: the camera's resolution).
         height: Image height in pixels (default: the camera's resolution).
         camera: Name of the camera to render.
+        cull: Skip the geoms wholly outside the view (:mod:`qp_servo.culling`): the
+            same image, without the vertex work of geoms that draw nothing. It is
+            off by itself for a scene with shadows or reflections.
 
     Raises:
         SceneError: If the camera is not in the model.
@@ -129,8 +133,13 @@ class EyeRenderer:
         width: int | None = None,
         height: int | None = None,
         camera: str = EYE_CAMERA,
+        *,
+        cull: bool = True,
     ) -> None:
         self._renderer: mujoco.Renderer | None = None
+        self.cull = bool(cull)
+        #: Geoms culled in the last rendered frame.
+        self.culled = 0
         self.model = model
         self.camera = camera
         self._camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
@@ -190,8 +199,13 @@ class EyeRenderer:
             )
         if camlight:
             mujoco.mj_camlight(self.model, data)
-        self._renderer.update_scene(data, camera=self._camera_id)
-        return self._renderer.render(out=out)
+        renderer = self._renderer
+        renderer.update_scene(data, camera=self._camera_id)
+        self.culled = 0
+        if self.cull and culling_is_exact(self.model, renderer.scene):
+            rotation, position = optical_pose(self.model, data, self._camera_id)
+            self.culled = cull_geoms(renderer.scene, rotation, position, self.intrinsics)
+        return renderer.render(out=out)
 
     def close(self) -> None:
         """Free the OpenGL context. Safe to call more than once."""

@@ -1,0 +1,154 @@
+r"""View-frustum culling of a MuJoCo scene before it is rendered.
+
+``mjr_render`` transforms and lights every vertex of every geom in the scene, in view
+or not; on a software renderer (Mesa llvmpipe) that is about 0.1 ms per primitive geom
+at ``numslices=64``, whatever the image size. An eye-in-hand camera sees few of the
+arm's geoms (none of the Puma's at ``home``), so most of that work draws nothing.
+:func:`cull_geoms` marks the geoms that cannot reach the image as ``mjGEOM_NONE``,
+which ``mjr_render`` skips; the image is unchanged (tested bit for bit on closed-loop
+frames of every built-in arm).
+
+A geom is culled when its bounding sphere (centre :math:`p`, radius :math:`r`, world
+frame) lies wholly outside one side plane of the camera's view pyramid, grown by a
+margin of :math:`m` pixels on each side of the image. In the optical frame
+(:math:`+z` forward) the side planes pass through the optical centre :math:`c`; with
+focal length :math:`f` and principal point :math:`(c_x, c_y)` their inward normals are
+
+.. math::
+
+    n_{u_{min}} = (f, 0, c_x - u_{min}),\quad n_{u_{max}} = (-f, 0, u_{max} - c_x),\quad
+    n_{v_{min}} = (0, f, c_y - v_{min}),\quad n_{v_{max}} = (0, -f, v_{max} - c_y)
+
+with :math:`u_{min} = v_{min} = -m`, :math:`u_{max} = W + m`, :math:`v_{max} = H + m`,
+and the geom is outside when :math:`\hat n^T R^T (p - c) < -r` for one of them
+(:math:`R` world-from-optical). The four half-spaces meet in the forward pyramid only,
+so a geom behind the camera is culled too; the near and far clipping planes are not
+used (not culling is always safe).
+
+Culling is exact only when nothing outside the view can change a pixel in it: it is
+skipped for a scene that draws shadows or reflections (a geom out of view can cast a
+shadow, or be mirrored, into it). Geoms whose extent is not known from their type
+(planes without size, height fields and meshes without a bounding radius, lines,
+labels, flexes, skins) are never culled.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .camera import CameraIntrinsics
+
+#: Default margin (pixels) by which the culling pyramid exceeds the image on each side.
+DEFAULT_MARGIN_PX = 16.0
+
+_NONE = int(mujoco.mjtGeom.mjGEOM_NONE)
+
+
+def bounding_radius(geom: mujoco.MjvGeom) -> float | None:
+    """Radius (m) of a sphere about ``geom.pos`` that contains the drawn geom, or None
+    when its type does not tell (the geom is then never culled)."""
+    size = geom.size
+    kind = geom.type
+    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+        return float(size[0])
+    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+        return float(size[0] + size[2])
+    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+        return float(max(size))
+    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+        return float(np.hypot(size[0], size[2]))
+    if kind == mujoco.mjtGeom.mjGEOM_BOX:
+        return float(np.linalg.norm(size))
+    if kind == mujoco.mjtGeom.mjGEOM_PLANE:  # Size 0 along an axis: infinite.
+        return float(np.hypot(size[0], size[1])) if size[0] > 0 and size[1] > 0 else None
+    if kind in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF):
+        return float(geom.modelrbound) if geom.modelrbound > 0 else None
+    return None
+
+
+def culling_is_exact(model: mujoco.MjModel, scene: mujoco.MjvScene) -> bool:
+    """Whether removing out-of-view geoms leaves the image unchanged: no shadow map
+    and no reflective geom is drawn."""
+    flags = scene.flags
+    shadows = (
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW]
+        and model.vis.quality.shadowsize > 0
+        and any(scene.lights[i].castshadow for i in range(scene.nlight))
+    )
+    if shadows:
+        return False
+    if flags[mujoco.mjtRndFlag.mjRND_REFLECTION]:
+        return not any(scene.geoms[i].reflectance > 0 for i in range(scene.ngeom))
+    return True
+
+
+def frustum_planes(
+    rotation: np.ndarray,
+    position: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    margin_px: float = DEFAULT_MARGIN_PX,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The view pyramid's four side planes in the world frame.
+
+    Args:
+        rotation: World-from-optical rotation (3, 3) of the camera.
+        position: Optical centre (m, world frame).
+        intrinsics: The rendered image's intrinsics.
+        margin_px: How far (pixels) the pyramid reaches beyond each image edge.
+
+    Returns:
+        ``(normals, offsets)``: unit inward normals (4, 3) and offsets (4,) such that a
+        world point ``p`` is inside the pyramid when ``normals @ p - offsets >= 0``
+        (the signed distance, in metres, to each plane).
+    """
+    f, cx, cy = intrinsics.f, intrinsics.cx, intrinsics.cy
+    u_min, v_min = -margin_px, -margin_px
+    u_max, v_max = intrinsics.width + margin_px, intrinsics.height + margin_px
+    optical = np.array(
+        [
+            [f, 0.0, cx - u_min],
+            [-f, 0.0, u_max - cx],
+            [0.0, f, cy - v_min],
+            [0.0, -f, v_max - cy],
+        ]
+    )
+    optical /= np.linalg.norm(optical, axis=1, keepdims=True)
+    normals = optical @ np.asarray(rotation).T
+    return normals, normals @ np.asarray(position)
+
+
+def cull_geoms(
+    scene: mujoco.MjvScene,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    margin_px: float = DEFAULT_MARGIN_PX,
+) -> int:
+    """Mark the scene's geoms wholly outside the view as ``mjGEOM_NONE``, in place.
+
+    Call after ``mjv_updateScene`` and before ``mjr_render`` (the next update rebuilds
+    the geoms). The caller checks :func:`culling_is_exact` first.
+
+    Args:
+        scene: The updated scene.
+        rotation: World-from-optical rotation (3, 3) of the rendering camera.
+        position: Its optical centre (m, world frame).
+        intrinsics: The rendered image's intrinsics.
+        margin_px: How far (pixels) the kept region reaches beyond each image edge.
+
+    Returns:
+        The number of geoms culled.
+    """
+    normals, offsets = frustum_planes(rotation, position, intrinsics, margin_px)
+    culled = 0
+    for i in range(scene.ngeom):
+        geom = scene.geoms[i]
+        radius = bounding_radius(geom)
+        if radius is None:
+            continue
+        # A small relative and absolute slack: the test must never cull a visible geom.
+        if np.min(normals @ geom.pos - offsets) < -(1.01 * radius + 1e-3):
+            geom.type = _NONE
+            culled += 1
+    return culled

@@ -1,0 +1,162 @@
+"""View-frustum culling (qp_servo.culling) leaves every rendered image unchanged, and
+really removes geoms."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from qp_servo.camera import CameraIntrinsics, optical_pose
+from qp_servo.controllers.presets import make_factory
+from qp_servo.culling import bounding_radius, culling_is_exact, frustum_planes
+from qp_servo.rendering import EyeRenderer
+from qp_servo.scenario import load_scenario
+from qp_servo.scene import load_scene
+from qp_servo.sim import ClosedLoop
+from qp_servo.vision import red_mask
+
+CASES = [
+    ("circle", "sphere_tracking", "arm", "pinv"),
+    ("lost_and_found", None, "arm", "pinv"),  # The sphere leaves and cuts the image.
+    ("visibility", None, "arm", "qp"),
+    ("circle", "panda_sphere", "arm", "pinv"),
+    ("circle", "ur5e_sphere", "arm", "pinv"),
+    ("marker_circle", None, "arm", "ibvs-points"),
+]
+
+
+@pytest.mark.parametrize(("scenario", "scene", "robot", "preset"), CASES)
+def test_closed_loop_frames_are_bit_identical(scenario, scene, robot, preset):
+    sc = load_scenario(scenario).with_overrides(duration_s=2.0)
+    loop = ClosedLoop(sc, make_factory(preset), scene, robot=robot)
+    plain = EyeRenderer(loop.model, sc.width, sc.height, camera=loop.scene.camera, cull=False)
+    differing, culled = [], []
+
+    def compare(record):  # Called before the physics step: data is the frame's state.
+        differing.append(not np.array_equal(plain.render(loop.data), record.image))
+        culled.append(loop.renderer.culled)
+
+    try:
+        loop.run(observers=[compare], keep_images=True)
+    finally:
+        plain.close()
+        loop.close()
+    assert len(differing) == sc.n_steps
+    assert not any(differing)
+    assert min(culled) > 0  # Every frame drew fewer geoms.
+
+
+@pytest.fixture(scope="module")
+def tracking():
+    scene = load_scene("sphere_tracking")
+    model, data = scene.model, mujoco.MjData(scene.model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    culled = EyeRenderer(model, camera=scene.camera)
+    plain = EyeRenderer(model, camera=scene.camera, cull=False)
+    culled.render(data)
+    at_home = culled.culled  # The arm's own geoms, all out of view; the sphere in view.
+    yield scene, model, data, culled, plain, at_home
+    culled.close()
+    plain.close()
+
+
+@pytest.mark.parametrize(
+    ("offset", "visible", "sphere_culled"),
+    [
+        (-0.9, True, False),
+        (0.0, True, False),
+        (0.9, True, False),
+        (1.1, True, False),  # A sliver: the edge ray is oblique, the image wider.
+        (1.6, False, False),  # Out of the image, within the margin and the slack.
+        (3.0, False, True),
+    ],
+)
+def test_a_sphere_across_the_image_edge(tracking, offset, visible, sphere_culled):
+    """The target sphere with its centre ``offset`` image radii (f R / Z) left of the
+    image's left edge, on the middle row: the image is the same with culling."""
+    scene, model, data, culled, plain, at_home = tracking
+    rotation, position = optical_pose(model, data, scene.camera)
+    K = culled.intrinsics
+    depth, radius = 0.8, 0.05
+    u = -offset * K.f * radius / depth
+    p_optical = np.array([(u - K.cx) * depth / K.f, 0.0, depth])
+    mocap = model.body(scene.target_body).mocapid[0]
+    saved = data.mocap_pos[mocap].copy()
+    data.mocap_pos[mocap] = position + rotation @ p_optical
+    try:
+        mujoco.mj_kinematics(model, data)
+        image, reference = culled.render(data), plain.render(data)
+        count = culled.culled
+    finally:
+        data.mocap_pos[mocap] = saved
+        mujoco.mj_forward(model, data)
+    assert np.array_equal(image, reference)
+    assert (np.count_nonzero(red_mask(reference)) > 0) == visible
+    assert count == at_home + sphere_culled
+
+
+def test_the_pyramid_planes_pass_through_the_image_corners():
+    K = CameraIntrinsics.from_fovy(640, 480, 60.0)
+    rotation = np.linalg.qr(np.random.default_rng(3).normal(size=(3, 3)))[0]
+    rotation *= np.sign(np.linalg.det(rotation))
+    position = np.array([0.3, -0.2, 1.1])
+    normals, offsets = frustum_planes(rotation, position, K, margin_px=0.0)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0)
+    for u, v in [(0, 0), (640, 0), (0, 480), (640, 480), (320, 240)]:
+        ray = np.array([(u - K.cx) / K.f, (v - K.cy) / K.f, 1.0])
+        distance = normals @ (position + 2.0 * rotation @ ray) - offsets
+        assert np.all(distance >= -1e-12)  # On or inside every plane.
+        assert np.sum(np.abs(distance) < 1e-12) == (0 if (u, v) == (320, 240) else 2)
+    behind = normals @ (position - rotation[:, 2]) - offsets
+    assert np.any(behind < 0)  # The pyramid is forward only.
+
+
+def test_bounding_radius_per_type():
+    geom = mujoco.MjvGeom()
+    size = np.array([0.1, 0.2, 0.3])
+    expected = {
+        mujoco.mjtGeom.mjGEOM_SPHERE: 0.1,
+        mujoco.mjtGeom.mjGEOM_CAPSULE: 0.4,
+        mujoco.mjtGeom.mjGEOM_ELLIPSOID: 0.3,
+        mujoco.mjtGeom.mjGEOM_CYLINDER: np.hypot(0.1, 0.3),
+        mujoco.mjtGeom.mjGEOM_BOX: np.linalg.norm(size),
+        mujoco.mjtGeom.mjGEOM_PLANE: np.hypot(0.1, 0.2),
+    }
+    for kind, radius in expected.items():
+        mujoco.mjv_initGeom(geom, kind, size, np.zeros(3), np.eye(3).ravel(), np.ones(4))
+        geom.size[:] = size  # The scene's convention: a capsule's is (r, r, half-length).
+        assert bounding_radius(geom) == pytest.approx(radius, rel=1e-6)
+    for kind in (mujoco.mjtGeom.mjGEOM_LINE, mujoco.mjtGeom.mjGEOM_MESH):
+        mujoco.mjv_initGeom(geom, kind, size, np.zeros(3), np.eye(3).ravel(), np.ones(4))
+        assert bounding_radius(geom) is None  # Unknown extent: never culled.
+    infinite = np.array([0.0, 0.0, 0.05])
+    mujoco.mjv_initGeom(geom, 0, infinite, np.zeros(3), np.eye(3).ravel(), np.ones(4))
+    assert bounding_radius(geom) is None
+
+
+SHADOWS_OR_MIRROR = """
+<mujoco>
+  <visual><quality shadowsize="{shadow}"/></visual>
+  <asset><material name="floor" reflectance="{reflect}"/></asset>
+  <worldbody>
+    <light pos="0 0 3" castshadow="true"/>
+    <geom type="plane" size="2 2 0.1" material="floor"/>
+    <geom type="sphere" size="0.1" pos="0 0 0.5"/>
+    <geom type="box" size="0.1 0.1 0.1" pos="0 0 5"/>
+    <camera name="eye" pos="0 0 2" resolution="64 48"/>
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize(
+    ("shadow", "reflect", "exact"), [(0, 0, True), (1024, 0, False), (0, 0.5, False)]
+)
+def test_culling_stops_where_it_would_change_the_image(shadow, reflect, exact):
+    model = mujoco.MjModel.from_xml_string(SHADOWS_OR_MIRROR.format(shadow=shadow, reflect=reflect))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with EyeRenderer(model) as eye:
+        eye.render(data)
+        assert culling_is_exact(model, eye._renderer.scene) == exact
+        assert eye.culled == (1 if exact else 0)  # The box above is behind the camera.
