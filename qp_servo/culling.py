@@ -34,6 +34,8 @@ labels, flexes, skins) are never culled.
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -43,27 +45,39 @@ from .camera import CameraIntrinsics
 DEFAULT_MARGIN_PX = 16.0
 
 _NONE = int(mujoco.mjtGeom.mjGEOM_NONE)
+_SPHERE = int(mujoco.mjtGeom.mjGEOM_SPHERE)
+_CAPSULE = int(mujoco.mjtGeom.mjGEOM_CAPSULE)
+_ELLIPSOID = int(mujoco.mjtGeom.mjGEOM_ELLIPSOID)
+_CYLINDER = int(mujoco.mjtGeom.mjGEOM_CYLINDER)
+_BOX = int(mujoco.mjtGeom.mjGEOM_BOX)
+_PLANE = int(mujoco.mjtGeom.mjGEOM_PLANE)
+_BY_MODEL = (int(mujoco.mjtGeom.mjGEOM_MESH), int(mujoco.mjtGeom.mjGEOM_SDF))
 
 
 def bounding_radius(geom: mujoco.MjvGeom) -> float | None:
     """Radius (m) of a sphere about ``geom.pos`` that contains the drawn geom, or None
-    when its type does not tell (the geom is then never culled)."""
-    size = geom.size
+    when its type does not tell (the geom is then never culled).
+
+    ``geom.size`` is the scene's: (r, r, half-length) for a capsule or a cylinder,
+    half-sizes for a box, semi-axes for an ellipsoid, half-extents for a plane.
+    """
     kind = geom.type
-    if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
-        return float(size[0])
-    if kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
-        return float(size[0] + size[2])
-    if kind == mujoco.mjtGeom.mjGEOM_ELLIPSOID:
-        return float(max(size))
-    if kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
-        return float(np.hypot(size[0], size[2]))
-    if kind == mujoco.mjtGeom.mjGEOM_BOX:
-        return float(np.linalg.norm(size))
-    if kind == mujoco.mjtGeom.mjGEOM_PLANE:  # Size 0 along an axis: infinite.
-        return float(np.hypot(size[0], size[1])) if size[0] > 0 and size[1] > 0 else None
-    if kind in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF):
-        return float(geom.modelrbound) if geom.modelrbound > 0 else None
+    sx, sy, sz = (float(v) for v in geom.size)
+    if kind == _SPHERE:
+        return sx
+    if kind == _CAPSULE:
+        return sx + sz
+    if kind == _ELLIPSOID:
+        return max(sx, sy, sz)
+    if kind == _CYLINDER:
+        return math.hypot(sx, sz)
+    if kind == _BOX:
+        return math.sqrt(sx * sx + sy * sy + sz * sz)
+    if kind == _PLANE:  # Size 0 along an axis: infinite.
+        return math.hypot(sx, sy) if sx > 0 and sy > 0 else None
+    if kind in _BY_MODEL:
+        rbound = float(geom.modelrbound)
+        return rbound if rbound > 0 else None
     return None
 
 
@@ -141,14 +155,18 @@ def cull_geoms(
         The number of geoms culled.
     """
     normals, offsets = frustum_planes(rotation, position, intrinsics, margin_px)
-    culled = 0
-    for i in range(scene.ngeom):
-        geom = scene.geoms[i]
+    geoms, count = scene.geoms, scene.ngeom
+    centres = np.zeros((count, 3))
+    radii = np.full(count, np.inf)  # Unknown extent: never outside.
+    for i in range(count):
+        geom = geoms[i]
         radius = bounding_radius(geom)
-        if radius is None:
-            continue
-        # A small relative and absolute slack: the test must never cull a visible geom.
-        if np.min(normals @ geom.pos - offsets) < -(1.01 * radius + 1e-3):
-            geom.type = _NONE
-            culled += 1
-    return culled
+        if radius is not None:
+            centres[i] = geom.pos
+            radii[i] = radius
+    # A small relative and absolute slack: the test must never cull a visible geom.
+    outside = (centres @ normals.T - offsets).min(axis=1) < -(1.01 * radii + 1e-3)
+    culled = np.flatnonzero(outside)
+    for i in culled:
+        geoms[i].type = _NONE
+    return int(culled.size)
