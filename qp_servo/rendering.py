@@ -103,9 +103,10 @@ class EyeRenderer:
     """Renders RGB images from a named camera of a model (by default the eye camera).
 
     Wraps :class:`mujoco.Renderer`. The image size defaults to the camera's own
-    ``resolution`` in the MJCF (640x480 for ``eye``); the model's offscreen buffer
-    (``model.vis.global_.offwidth``/``offheight``) is enlarged in place if the
-    requested size needs it.
+    ``resolution`` in the MJCF (640x480 for ``eye``). The renderer's offscreen buffer
+    is exactly the image size, whatever the model's ``offwidth``/``offheight`` (which
+    are left as they were): a larger buffer costs time on every frame (on llvmpipe
+    about 0.35 ms at 640x480 in a 1280x960 buffer) for the same image.
 
     Use as a context manager, or call :meth:`close` to free the OpenGL context::
 
@@ -150,10 +151,14 @@ class EyeRenderer:
         self.width = self.intrinsics.width
         self.height = self.intrinsics.height
 
+        # MuJoCo sizes the context's buffer from the model when it creates it.
         vis = model.vis.global_
-        vis.offwidth = max(int(vis.offwidth), self.width)
-        vis.offheight = max(int(vis.offheight), self.height)
-        self._renderer = _create_renderer(model, self.width, self.height)
+        saved = int(vis.offwidth), int(vis.offheight)
+        vis.offwidth, vis.offheight = self.width, self.height
+        try:
+            self._renderer = _create_renderer(model, self.width, self.height)
+        finally:
+            vis.offwidth, vis.offheight = saved
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -226,20 +226,22 @@ def detect_sphere(
     Raises:
         InvalidImage: If ``image`` is not an RGB uint8 array of shape (H, W, 3)
             with H, W > 0.
-        ValueError: If ``min_area_px`` is not a positive integer.
+        ValueError: If ``min_area_px`` is not a positive integer, or ``region`` is not
+            a non-empty part of the image.
     """
     if isinstance(min_area_px, bool) or not isinstance(min_area_px, int | np.integer):
         raise ValueError(f"min_area_px must be a positive integer, got {min_area_px!r}")
     if min_area_px < 1:
         raise ValueError(f"min_area_px must be a positive integer, got {min_area_px}")
+    image = _check_image(image)
+    height, width = image.shape[:2]
     if region is None:
-        mask = red_mask(image)
-    else:
-        image = _check_image(image)
-        x, y, w, h = region
-        mask = np.zeros(image.shape[:2], dtype=np.uint8)
-        mask[y : y + h, x : x + w] = red_mask(np.ascontiguousarray(image[y : y + h, x : x + w]))
-    height, width = mask.shape
+        mask, ox, oy = red_mask(image), 0, 0
+    else:  # The mask of the region only; (ox, oy) is its image position.
+        ox, oy, w, h = (int(v) for v in region)
+        if ox < 0 or oy < 0 or w < 1 or h < 1 or ox + w > width or oy + h > height:
+            raise ValueError(f"region {region} is not inside the {width}x{height} image")
+        mask = red_mask(image[oy : oy + h, ox : ox + w])
 
     # Work on the bounding box of all red pixels only: the sphere is usually small.
     x0, y0, bw, bh = cv2.boundingRect(mask)
@@ -258,7 +260,7 @@ def detect_sphere(
     blob = np.zeros((bh + 2, bw + 2), dtype=np.uint8)
     blob[1:-1, 1:-1] = labels[by : by + bh, bx : bx + bw] == best
     _fill_holes(blob)
-    x0, y0 = x0 + bx - 1, y0 + by - 1  # Image position of blob[0, 0].
+    x0, y0 = ox + x0 + bx - 1, oy + y0 + by - 1  # Image position of blob[0, 0].
 
     m = cv2.moments(blob, binaryImage=True)
     area = int(round(m["m00"]))

@@ -57,13 +57,26 @@ def test_custom_size_scales_the_intrinsics(model):
     assert small.radius == pytest.approx(big.radius / 2.0, abs=0.15)
 
 
-def test_large_size_raises_the_offscreen_buffer(model):
+def test_the_buffer_is_the_image_size_and_the_model_is_left_alone(model):
     model.vis.global_.offwidth, model.vis.global_.offheight = 640, 480
-    with EyeRenderer(model, width=800, height=600) as eye:
+    with EyeRenderer(model, width=800, height=600) as eye:  # Larger than the model's.
         assert eye.render(keyframe_data(model)).shape == (600, 800, 3)
-    assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (800, 600)
-    with EyeRenderer(model, width=320, height=240):  # Never shrunk.
-        assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (800, 600)
+    assert (model.vis.global_.offwidth, model.vis.global_.offheight) == (640, 480)
+
+
+def test_a_fitted_buffer_renders_the_same_image(model):
+    """The image of a buffer of the image's size equals mujoco.Renderer's in the
+    scene's larger buffer (1280x960), bit for bit."""
+    data = keyframe_data(model)
+    model.vis.global_.offwidth, model.vis.global_.offheight = 1280, 960
+    plain = mujoco.Renderer(model, height=480, width=640)
+    try:
+        plain.update_scene(data, camera="eye")
+        reference = plain.render()
+    finally:
+        plain.close()
+    with EyeRenderer(model, width=640, height=480, cull=False) as eye:
+        np.testing.assert_array_equal(eye.render(data), reference)
 
 
 def test_render_returns_new_arrays_or_fills_out(model):
