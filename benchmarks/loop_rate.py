@@ -302,12 +302,16 @@ def markdown(report: dict) -> str:
     return "\n".join(lines)
 
 
-def bare_render_us(width: int, height: int, frames: int = 300) -> float:
-    """Median time (µs) of a bare ``mujoco.Renderer`` update and render of the eye
-    camera on the reference scene at home, in this process: the floor of the loop's
-    render stage."""
+def bare_render_us(width: int, height: int, frames: int = 300) -> tuple[float, float]:
+    """Median times (µs) of a bare render of the eye camera on the reference scene at
+    home, in this process, without the loop: ``mujoco.Renderer``'s ``update_scene`` and
+    ``render`` (in the scene's own 1280x960 buffer, every geom drawn: the floor of the
+    loop's render stage named by issue 14), and :class:`qp_servo.rendering.EyeRenderer`
+    (the loop's own renderer: a buffer of the image's size, out-of-view geoms culled),
+    interleaved frame by frame so that both see the same machine."""
     import mujoco
 
+    from qp_servo.rendering import EyeRenderer
     from qp_servo.scene import load_scene
 
     scene = load_scene("sphere_tracking")
@@ -317,16 +321,23 @@ def bare_render_us(width: int, height: int, frames: int = 300) -> float:
     model.vis.global_.offwidth = max(model.vis.global_.offwidth, width)
     model.vis.global_.offheight = max(model.vis.global_.offheight, height)
     renderer = mujoco.Renderer(model, height=height, width=width)
-    times = []
+    eye = EyeRenderer(model, width, height, camera=scene.camera)
+    buffer = np.empty(eye.shape, dtype=np.uint8)
+    plain, ours = [], []
     try:
         for _ in range(frames):
             t0 = time.perf_counter()
             renderer.update_scene(data, camera=scene.camera)
             renderer.render()
-            times.append(time.perf_counter() - t0)
+            t1 = time.perf_counter()
+            eye.render(data, out=buffer)
+            t2 = time.perf_counter()
+            plain.append(t1 - t0)
+            ours.append(t2 - t1)
     finally:
         renderer.close()
-    return float(np.median(times[1:]) * 1e6)
+        eye.close()
+    return float(np.median(plain[1:]) * 1e6), float(np.median(ours[1:]) * 1e6)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -360,15 +371,19 @@ def main(argv: list[str] | None = None) -> int:
         },
         "machine": machine,
     }
-    bare = bare_render_us(args.width, args.height)
+    bare, eye = bare_render_us(args.width, args.height)
     report["render_only_us_median"] = bare
+    report["eye_render_only_us_median"] = eye
     for mode in report["modes"].values():
         mode["step_over_render_only"] = mode["step_us_median"] / bare
+        mode["step_over_eye_render_only"] = mode["step_us_median"] / eye
     print(markdown(report))
     print(
-        f"\nBare renderer (update_scene + render, same process): {bare:.1f} µs median; "
-        + ", ".join(
-            f"{mode} step / bare render = {r['step_over_render_only']:.2f}"
+        f"\nBare renders (same process, at home): mujoco.Renderer {bare:.1f} µs, "
+        f"EyeRenderer {eye:.1f} µs (median). "
+        + "; ".join(
+            f"{mode} step / mujoco.Renderer = {r['step_over_render_only']:.2f}, "
+            f"step / EyeRenderer = {r['step_over_eye_render_only']:.2f}"
             for mode, r in report["modes"].items()
         )
     )

@@ -111,6 +111,10 @@ def test_loop_rate_json(tmp_path):
             for key in ("median_us", "mean_us", "p99_us", "share"):
                 _assert_number(stats.get(key), f"{mode}.{stage}.{key}")
         assert stages["render"]["median_us"] > 0.0
+        for key in ("step_over_render_only", "step_over_eye_render_only"):
+            assert entry[key] > 0.0
+    for key in ("render_only_us_median", "eye_render_only_us_median"):
+        _assert_number(data[key], key)
     assert data["machine"]["cpu"]
 
 
