@@ -3,16 +3,18 @@ parallel efficiency (issue 14).
 
 Runs ``qp_servo.compare`` (the function ``qp-servo compare`` calls, recording on, into a
 temporary folder) with ``jobs=1`` and with ``jobs`` = the core count, and reports both
-wall times (worker start-up and the merge of recordings included: what a user waits
-for) and ``parallel_efficiency = T_serial / (T_parallel x cores used)``.
+wall times (worker start-up, the figure and the merge of recordings included: what a
+user waits for) and ``parallel_efficiency = T_serial / (T_parallel x cores used)``.
+The two alternate ``--repeats`` times (3) and the medians are reported, with every
+time: on a shared machine one pair can differ from the next by a second.
 
 Usage::
 
-    python benchmarks/compare_rate.py [--duration 20] [--json out.json] [--no-rrd] [--jobs N]
+    python benchmarks/compare_rate.py [--duration 20] [--json out.json] [--no-rrd]
+                                      [--jobs N] [--repeats 3]
 
-``--jobs N`` runs the parallel comparison in N worker processes (default: the core
-count); the cores used stay min(cores, controllers), so N above the core count
-measures what oversubscribing the cores gives.
+``--jobs N`` gives the parallel comparison N cores (default: all); it runs in
+:func:`qp_servo.compare.balanced_workers` worker processes (5 runs on 2 cores: 3).
 """
 
 from __future__ import annotations
@@ -20,12 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, compare
+from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, balanced_workers, compare
 from qp_servo.scenario import load_scenario
 
 
@@ -43,27 +46,44 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=float, default=None, help="simulated s (20)")
     parser.add_argument("--no-rrd", action="store_true", help="without the recording")
     parser.add_argument("--json", help="write the results here")
-    parser.add_argument("--jobs", type=int, default=None, help="worker processes (cores)")
+    parser.add_argument("--jobs", type=int, default=None, help="cores of the parallel run")
+    parser.add_argument("--repeats", type=int, default=3, help="serial/parallel pairs (3)")
     args = parser.parse_args(argv)
-    cores = min(os.cpu_count() or 1, len(DEFAULT_CONTROLLERS))
-    jobs = cores if args.jobs is None else args.jobs
+    available = os.cpu_count() or 1
+    jobs = available if args.jobs is None else args.jobs
     if jobs < 1:
         parser.error("--jobs must be >= 1")
-    serial = timed(1, args.duration, not args.no_rrd)
-    parallel = timed(jobs, args.duration, not args.no_rrd)
+    if args.repeats < 1:
+        parser.error("--repeats must be >= 1")
+    n = len(DEFAULT_CONTROLLERS)
+    cores = min(jobs, available, n)
+    serial, parallel = [], []
+    for i in range(args.repeats):
+        serial.append(timed(1, args.duration, not args.no_rrd))
+        parallel.append(timed(jobs, args.duration, not args.no_rrd))
+        print(
+            f"pair {i + 1}/{args.repeats}: serial {serial[-1]:.1f} s, parallel "
+            f"{parallel[-1]:.1f} s",
+            file=sys.stderr,
+        )
+    t_serial, t_parallel = statistics.median(serial), statistics.median(parallel)
     result = {
         "controllers": list(DEFAULT_CONTROLLERS),
         "cores": cores,
         "jobs": jobs,
-        "serial_wall_s": serial,
-        "parallel_wall_s": parallel,
-        "parallel_efficiency": serial / (parallel * cores),
+        "workers": balanced_workers(n, jobs),
+        "repeats": args.repeats,
+        "serial_wall_s": t_serial,
+        "parallel_wall_s": t_parallel,
+        "serial_walls_s": serial,
+        "parallel_walls_s": parallel,
+        "parallel_efficiency": t_serial / (t_parallel * cores),
         "recording": not args.no_rrd,
     }
     print(
-        f"{len(DEFAULT_CONTROLLERS)} controllers, recording "
-        f"{'on' if result['recording'] else 'off'}: serial "
-        f"{serial:.1f} s, {jobs} jobs on {cores} cores {parallel:.1f} s; parallel efficiency "
+        f"{n} controllers, recording {'on' if result['recording'] else 'off'}, median of "
+        f"{args.repeats}: serial {t_serial:.1f} s, {cores} cores ({result['workers']} "
+        f"workers) {t_parallel:.1f} s; parallel efficiency "
         f"{result['parallel_efficiency']:.2f}"
     )
     if args.json:

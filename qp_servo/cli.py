@@ -320,7 +320,12 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--out", required=True, help="output directory")
     cmp_.add_argument("--no-rrd", action="store_true", help="do not write comparison.rrd")
     _add_format(cmp_)
-    cmp_.add_argument("--jobs", type=_integer("--jobs", 1), help="parallel processes")
+    cmp_.add_argument(
+        "--jobs",
+        type=_integer("--jobs", 1),
+        help="cores to use (default: all); the runs go to as many worker processes as "
+        "balance them (5 runs on 2 cores: 3)",
+    )
     _add_image_every(cmp_)
     cmp_.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_controller_flags(cmp_)

@@ -178,6 +178,28 @@ def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
     return build
 
 
+def balanced_workers(tasks: int, cores: int) -> int:
+    r"""Worker processes that finish ``tasks`` runs of equal length soonest on ``cores``.
+
+    With :math:`w` workers the runs go in waves of :math:`w`; a wave of :math:`k`
+    runs takes :math:`\max(1, k / C)` run-times on :math:`C` cores (more runs than
+    cores share them). The makespan
+    :math:`(\lceil n/w \rceil - 1)\max(1, w/C) + \max(1, k_{last}/C)` is minimised
+    over :math:`C \le w \le n` (the fewest workers on a tie). Five runs on two cores:
+    three workers (waves of 3 and 2: 2.5 run-times), not two (2, 2, 1: 3 run-times).
+    """
+    tasks, cores = max(1, int(tasks)), max(1, int(cores))
+    if tasks <= cores:
+        return tasks
+
+    def makespan(w: int) -> float:
+        waves = -(-tasks // w)
+        last = tasks - w * (waves - 1)
+        return (waves - 1) * max(1.0, w / cores) + max(1.0, last / cores)
+
+    return min(range(cores, tasks + 1), key=lambda w: (makespan(w), w))
+
+
 def _worker(
     spec: ControllerSpec,
     scenario: Scenario,
@@ -212,6 +234,19 @@ def compare(
 ) -> list[RunResult]:
     """Run controllers on one scenario; write metrics.json, comparison.png, .rrd.
 
+    Args:
+        specs: The controllers.
+        scenario: The scenario they all run.
+        out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed).
+        record: Write ``comparison.rrd`` (every controller side by side).
+        jobs: Cores to use (default: all). The runs go to as many spawned worker
+            processes as balance them over those cores (:func:`balanced_workers`:
+            five runs on two cores take three workers); ``jobs=1`` runs them one
+            after the other, in one worker.
+        image_every: Record the camera image every this many steps.
+        show_progress: Print a progress line per finished run.
+        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+
     Returns the runs in the order of ``specs``.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -219,12 +254,13 @@ def compare(
         (out_dir / name).unlink(missing_ok=True)
     for stale in out_dir.glob(".part-*.rrd"):
         stale.unlink()
-    jobs = max(1, min(len(specs), jobs or os.cpu_count() or 1))
+    cores = max(1, jobs or os.cpu_count() or 1)
+    workers = balanced_workers(len(specs), cores)
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
     results: dict[int, RunResult] = {}
     bar = Progress(len(specs), "controllers", enabled=show_progress)
     bar(0)  # A line at once: the first controller takes a while.
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
         futures = {
             pool.submit(_worker, spec, scenario, part, image_every, scene): i
             for i, (spec, part) in enumerate(zip(specs, parts, strict=True))
@@ -234,23 +270,26 @@ def compare(
             metrics, series = future.result()
             results[index] = RunResult(metrics, series)
             bar.advance(f"{specs[index].name} done")
-    bar.close()
-    runs = [results[i] for i in range(len(specs))]
-    payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
-    (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
-    plot_comparison(runs, out_dir / "comparison.png", scenario)
-    if record:
-        from .recording import merge_recordings
+        bar.close()
+        runs = [results[i] for i in range(len(specs))]
+        payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
+        (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
+        # A worker draws the figure while this process merges the recordings: they
+        # take about as long each (0.4 to 0.8 s), so they overlap.
+        figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)
+        if record:
+            from .recording import merge_recordings
 
-        merge_recordings(
-            [p for p in parts if p],
-            str(out_dir / "comparison.rrd"),
-            "qp_servo",
-            joint_names=(scene or SceneSpec()).load(scenario).joints,
-        )
-        for part in parts:
-            if part:
-                Path(part).unlink(missing_ok=True)
+            merge_recordings(
+                [p for p in parts if p],
+                str(out_dir / "comparison.rrd"),
+                "qp_servo",
+                joint_names=(scene or SceneSpec()).load(scenario).joints,
+            )
+            for part in parts:
+                if part:
+                    Path(part).unlink(missing_ok=True)
+        figure.result()
     return runs
 
 

@@ -138,6 +138,8 @@ def test_compare_rate_json(tmp_path):
         "--duration",
         "0.2",
         "--no-rrd",
+        "--repeats",
+        "1",
         "--json",
         str(out),
     ]
@@ -148,3 +150,4 @@ def test_compare_rate_json(tmp_path):
     cores = data["cores"]
     expected = data["serial_wall_s"] / (data["parallel_wall_s"] * cores)
     assert data["parallel_efficiency"] == pytest.approx(expected)
+    assert data["workers"] >= cores and len(data["serial_walls_s"]) == 1

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from qp_servo.compare import ControllerSpec, compare, run_controller
+from qp_servo.compare import ControllerSpec, balanced_workers, compare, run_controller
 from qp_servo.scenario import load_scenario
 
 STATIC = load_scenario("static").with_overrides(kinematic=True, duration_s=6.0)
@@ -172,3 +172,19 @@ def test_qp_tracks_a_late_camera():
     metrics = run_controller(ControllerSpec("qp"), scenario).metrics
     assert metrics["center_error_px_steady"] < 1.0
     assert _no_violations(metrics) and metrics["target_lost_steps"] == 0
+
+
+def test_balanced_workers_minimise_the_makespan_of_equal_runs():
+    """Brute force over every split of n equal runs into waves, against the rule."""
+
+    def makespan(n, w, cores):
+        waves = [min(w, n - i) for i in range(0, n, w)]
+        return sum(max(1.0, k / cores) for k in waves)
+
+    for cores in (1, 2, 3, 4):
+        for n in range(1, 13):
+            w = balanced_workers(n, cores)
+            best = min(makespan(n, v, cores) for v in range(1, n + 1))
+            assert makespan(n, w, cores) == pytest.approx(best)
+            assert w == min(v for v in range(1, n + 1) if makespan(n, v, cores) == best)
+    assert balanced_workers(5, 2) == 3  # The reference comparison on this machine.
