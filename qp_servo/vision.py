@@ -50,7 +50,8 @@ Pipeline of :func:`detect_sphere`:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+import functools
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -83,6 +84,36 @@ _UPPER_B = np.array([179, 255, 255], dtype=np.uint8)
 
 
 @dataclass(frozen=True, eq=False)
+class Boundary:
+    """A blob's pixels and where they are: its boundary points are computed from them
+    when first asked for (most frames never need them: 0.05 ms each).
+
+    Attributes:
+        blob: Read-only boolean mask of the blob, padded by a one-pixel empty frame.
+        x0: Image column of ``blob[0, 0]``.
+        y0: Image row of ``blob[0, 0]``.
+        centre: The point (u, v) about which the points are sorted by angle.
+    """
+
+    blob: np.ndarray
+    x0: int
+    y0: int
+    centre: np.ndarray
+
+    @functools.cached_property
+    def crack_points(self) -> np.ndarray:
+        """The crack points (n, 2) px, edge by edge (top, bottom, left, right)."""
+        return _crack_points(self.blob, self.x0, self.y0)
+
+    @functools.cached_property
+    def points(self) -> np.ndarray:
+        """The crack points (n, 2) px, sorted by angle about ``centre``, read-only."""
+        points = self.crack_points
+        angles = np.arctan2(points[:, 1] - self.centre[1], points[:, 0] - self.centre[0])
+        return _frozen(points[np.argsort(angles, kind="stable")])
+
+
+@dataclass(frozen=True, eq=False)
 class SphereDetection:
     r"""The red sphere found in an image. All quantities in pixels.
 
@@ -98,14 +129,12 @@ class SphereDetection:
             off the image border when truncated (see ``ellipse_method``).
         truncated: The blob touches the image border (a blob pixel in the first or
             last row or column), so part of the silhouette may be outside the image.
-        contour: Boundary points of the blob, shape (n, 2): midpoints of the pixel
-            edges between blob and non-blob pixels (the image border included, where
-            points have u = 0, u = W, v = 0 or v = H), sorted by angle about
-            ``center`` (a proper polygon order for convex blobs such as a disc).
         bbox: Bounding box ``(x, y, w, h)`` of the blob in pixels (column, row of the
             top-left pixel; width, height).
         image_size: ``(width, height)`` of the image it was found in.
         ellipse_method: ``"moments"`` or ``"contour-fit"``.
+        boundary: The blob's pixels, from which :attr:`contour` is computed (None:
+            no contour).
     """
 
     center: np.ndarray
@@ -113,10 +142,21 @@ class SphereDetection:
     area_px: int
     ellipse: Ellipse
     truncated: bool
-    contour: np.ndarray
     bbox: tuple[int, int, int, int]
     image_size: tuple[int, int]
     ellipse_method: str = "moments"
+    boundary: Boundary | None = field(default=None, repr=False)
+
+    @property
+    def contour(self) -> np.ndarray:
+        """Boundary points of the blob, shape (n, 2): midpoints of the pixel edges
+        between blob and non-blob pixels (the image border included, where points have
+        u = 0, u = W, v = 0 or v = H), sorted by angle about the blob's centroid (a
+        proper polygon order for convex blobs such as a disc). Computed on first use;
+        (0, 2) without a :attr:`boundary`."""
+        if self.boundary is None:
+            return _frozen(np.zeros((0, 2)))
+        return self.boundary.points
 
     @property
     def visible_fraction(self) -> float:
@@ -271,11 +311,14 @@ def detect_sphere(
         cov = cov + np.eye(2) / 12.0
     ellipse = Ellipse.from_moments(centroid, cov)
 
-    contour = _crack_points(blob.view(bool), x0, y0)
+    blob = blob.view(bool)
+    blob.setflags(write=False)
+    boundary = Boundary(blob, x0, y0, _frozen(centroid))
     bbox = (x0 + 1, y0 + 1, bw, bh)
     truncated = bbox[0] == 0 or bbox[1] == 0 or bbox[0] + bw == width or bbox[1] + bh == height
     method = "moments"
     if truncated:
+        contour = boundary.crack_points
         inner = contour[
             (contour[:, 0] > 0.0)
             & (contour[:, 0] < width)
@@ -286,15 +329,13 @@ def detect_sphere(
         if fitted is not None:
             ellipse, method = fitted, "contour-fit"
 
-    angles = np.arctan2(contour[:, 1] - centroid[1], contour[:, 0] - centroid[0])
-    contour = contour[np.argsort(angles, kind="stable")]
     return SphereDetection(
         center=_frozen(centroid),
         radius=float(np.sqrt(area / np.pi)),
         area_px=area,
         ellipse=ellipse,
         truncated=bool(truncated),
-        contour=_frozen(contour),
+        boundary=boundary,
         bbox=bbox,
         image_size=(width, height),
         ellipse_method=method,

@@ -155,6 +155,14 @@ def test_contour_lies_on_the_silhouette(scene):
     level = np.sqrt(np.einsum("ni,ij,nj->n", offset, truth.shape, offset))
     # Pixel-edge midpoints: within half a pixel (plus mesh facets) of the boundary.
     assert np.all(np.abs(level - 1.0) * truth.radius < 1.0)
+    # In polygon order about the centroid, and one crack point per boundary edge.
+    angles = np.arctan2(*(det.contour - det.center).T[::-1])
+    assert np.all(np.diff(angles) >= 0.0)
+    assert len(det.contour) == len(det.boundary.crack_points)
+    # A noisy copy keeps the pixels' contour (computed from the same blob).
+    noisy = det.with_pixel_noise(0.5, np.random.default_rng(0))
+    np.testing.assert_array_equal(noisy.contour, det.contour)
+    assert not det.contour.flags.writeable
 
 
 @pytest.mark.parametrize(
