@@ -308,7 +308,8 @@ def bare_render_us(width: int, height: int, frames: int = 300) -> tuple[float, f
     ``render`` (in the scene's own 1280x960 buffer, every geom drawn: the floor of the
     loop's render stage named by issue 14), and :class:`qp_servo.rendering.EyeRenderer`
     (the loop's own renderer: a buffer of the image's size, out-of-view geoms culled),
-    interleaved frame by frame so that both see the same machine."""
+    in alternating blocks of 25 frames so that both see the same machine (frame by
+    frame, the switch between their GL contexts costs each of them about 0.3 ms)."""
     import mujoco
 
     from qp_servo.rendering import EyeRenderer
@@ -324,20 +325,24 @@ def bare_render_us(width: int, height: int, frames: int = 300) -> tuple[float, f
     eye = EyeRenderer(model, width, height, camera=scene.camera)
     buffer = np.empty(eye.shape, dtype=np.uint8)
     plain, ours = [], []
+    block = 25
     try:
-        for _ in range(frames):
-            t0 = time.perf_counter()
-            renderer.update_scene(data, camera=scene.camera)
-            renderer.render()
-            t1 = time.perf_counter()
-            eye.render(data, out=buffer)
-            t2 = time.perf_counter()
-            plain.append(t1 - t0)
-            ours.append(t2 - t1)
+        for _ in range(max(1, frames // block)):
+            for k in range(block + 1):  # The first frame of a block switches contexts.
+                t0 = time.perf_counter()
+                renderer.update_scene(data, camera=scene.camera)
+                renderer.render()
+                if k:
+                    plain.append(time.perf_counter() - t0)
+            for k in range(block + 1):
+                t0 = time.perf_counter()
+                eye.render(data, out=buffer)
+                if k:
+                    ours.append(time.perf_counter() - t0)
     finally:
         renderer.close()
         eye.close()
-    return float(np.median(plain[1:]) * 1e6), float(np.median(ours[1:]) * 1e6)
+    return float(np.median(plain) * 1e6), float(np.median(ours) * 1e6)
 
 
 def main(argv: list[str] | None = None) -> int:

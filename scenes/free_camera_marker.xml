@@ -33,7 +33,8 @@
   <worldbody>
     <light name="key" pos="1.0 -1.0 2.5" dir="-0.2 0.3 -1" diffuse="0.6 0.6 0.6" castshadow="false"/>
     <light name="fill" pos="-1.0 1.0 2.0" dir="0.4 -0.3 -1" diffuse="0.3 0.3 0.3" castshadow="false"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
+    <!-- Quads of 0.25 m, as in sphere_world.xml (which says why). -->
+    <geom name="floor" type="plane" size="3 3 0.25" material="floor"/>
     <body name="camera_rig" mocap="true" pos="0 0 1.0">
       <geom name="camera_body" type="box" size="0.02 0.02 0.02" rgba="0.1 0.1 0.1 1"
             contype="0" conaffinity="0"/>

@@ -4,7 +4,11 @@
   unchanged from sphere_tracking.xml (which compiles to a byte-identical model with
   this include). Rendering is set up for fast headless rendering: no shadows
   (shadowsize 0), no multisampling (offsamples 0); the offscreen buffer is 1280x960
-  so that the eye camera can render up to that size.
+  so that the eye camera can render up to that size. The floor's third size, 0.25 m,
+  is the spacing of the quads MuJoCo draws the plane with (its lighting is computed
+  at their corners): at 0.05 m it drew 120 x 120 quads, 0.7 ms of vertex work a
+  640x480 frame on llvmpipe; at 0.25 m the floor's pixels differ by at most 2 grey
+  levels, and no metric of any built-in scenario changes (issue 14).
 
   The red target sphere is not in this file: its mocap body `target` sits at a
   different place for each arm (0.8 m along the eye's optical axis at `home`), and an
@@ -27,6 +31,6 @@
   <worldbody>
     <light name="key" pos="1.0 -1.0 2.5" dir="-0.2 0.3 -1" diffuse="0.6 0.6 0.6" castshadow="false"/>
     <light name="fill" pos="-1.0 1.0 2.0" dir="0.4 -0.3 -1" diffuse="0.3 0.3 0.3" castshadow="false"/>
-    <geom name="floor" type="plane" size="3 3 0.05" material="floor"/>
+    <geom name="floor" type="plane" size="3 3 0.25" material="floor"/>
   </worldbody>
 </mujoco>
