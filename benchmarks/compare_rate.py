@@ -11,10 +11,11 @@ time: on a shared machine one pair can differ from the next by a second.
 Usage::
 
     python benchmarks/compare_rate.py [--duration 20] [--json out.json] [--no-rrd]
-                                      [--jobs N] [--repeats 3]
+                                      [--jobs N] [--workers W] [--repeats 3]
 
 ``--jobs N`` gives the parallel comparison N cores (default: all); it runs in
-:func:`qp_servo.compare.balanced_workers` worker processes (5 runs on 2 cores: 3).
+:func:`qp_servo.compare.balanced_workers` worker processes (5 runs on 2 cores: 3), or
+``--workers W`` of them.
 """
 
 from __future__ import annotations
@@ -32,12 +33,20 @@ from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, balanced_worke
 from qp_servo.scenario import load_scenario
 
 
-def timed(jobs: int, duration: float | None, record: bool) -> float:
+def timed(jobs: int, duration: float | None, record: bool, workers: int | None = None) -> float:
     scenario = load_scenario("circle").with_overrides(duration_s=duration)
     specs = [ControllerSpec(name) for name in DEFAULT_CONTROLLERS]
     with tempfile.TemporaryDirectory(prefix="compare_rate_") as tmp:
         t0 = time.perf_counter()
-        compare(specs, scenario, Path(tmp), record=record, jobs=jobs, show_progress=False)
+        compare(
+            specs,
+            scenario,
+            Path(tmp),
+            record=record,
+            jobs=jobs,
+            show_progress=False,
+            workers=workers,
+        )
         return time.perf_counter() - t0
 
 
@@ -48,6 +57,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--jobs", type=int, default=None, help="cores of the parallel run")
     parser.add_argument("--repeats", type=int, default=3, help="serial/parallel pairs (3)")
+    parser.add_argument(
+        "--workers", type=int, default=None, help="parallel worker processes (default: balanced)"
+    )
     args = parser.parse_args(argv)
     available = os.cpu_count() or 1
     jobs = available if args.jobs is None else args.jobs
@@ -55,12 +67,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--jobs must be >= 1")
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
+    if args.workers is not None and args.workers < 1:
+        parser.error("--workers must be >= 1")
     n = len(DEFAULT_CONTROLLERS)
     cores = min(jobs, available, n)
     serial, parallel = [], []
     for i in range(args.repeats):
         serial.append(timed(1, args.duration, not args.no_rrd))
-        parallel.append(timed(jobs, args.duration, not args.no_rrd))
+        parallel.append(timed(jobs, args.duration, not args.no_rrd, args.workers))
         print(
             f"pair {i + 1}/{args.repeats}: serial {serial[-1]:.1f} s, parallel "
             f"{parallel[-1]:.1f} s",
@@ -71,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "controllers": list(DEFAULT_CONTROLLERS),
         "cores": cores,
         "jobs": jobs,
-        "workers": balanced_workers(n, jobs),
+        "workers": args.workers or balanced_workers(n, jobs),
         "repeats": args.repeats,
         "serial_wall_s": t_serial,
         "parallel_wall_s": t_parallel,

@@ -231,6 +231,7 @@ def compare(
     image_every: int = 1,
     show_progress: bool = True,
     scene: SceneSpec | None = None,
+    workers: int | None = None,
 ) -> list[RunResult]:
     """Run controllers on one scenario; write metrics.json, comparison.png, .rrd.
 
@@ -246,6 +247,7 @@ def compare(
         image_every: Record the camera image every this many steps.
         show_progress: Print a progress line per finished run.
         scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        workers: Worker processes, instead of :func:`balanced_workers` of ``jobs``.
 
     Returns the runs in the order of ``specs``.
     """
@@ -255,7 +257,9 @@ def compare(
     for stale in out_dir.glob(".part-*.rrd"):
         stale.unlink()
     cores = max(1, jobs or os.cpu_count() or 1)
-    workers = balanced_workers(len(specs), cores)
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    workers = min(len(specs), workers) if workers else balanced_workers(len(specs), cores)
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
     results: dict[int, RunResult] = {}
     bar = Progress(len(specs), "controllers", enabled=show_progress)
