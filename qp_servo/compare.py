@@ -251,15 +251,15 @@ def compare(
 
     Returns the runs in the order of ``specs``.
     """
+    if workers is not None and workers < 1:  # Before anything in out_dir is removed.
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    cores = max(1, jobs or os.cpu_count() or 1)
+    workers = min(len(specs), workers) if workers else balanced_workers(len(specs), cores)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:
         (out_dir / name).unlink(missing_ok=True)
     for stale in out_dir.glob(".part-*.rrd"):
         stale.unlink()
-    cores = max(1, jobs or os.cpu_count() or 1)
-    if workers is not None and workers < 1:
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    workers = min(len(specs), workers) if workers else balanced_workers(len(specs), cores)
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
     results: dict[int, RunResult] = {}
     bar = Progress(len(specs), "controllers", enabled=show_progress)

@@ -188,3 +188,11 @@ def test_balanced_workers_minimise_the_makespan_of_equal_runs():
             assert makespan(n, w, cores) == pytest.approx(best)
             assert w == min(v for v in range(1, n + 1) if makespan(n, v, cores) == best)
     assert balanced_workers(5, 2) == 3  # The reference comparison on this machine.
+
+
+def test_compare_refuses_no_workers_and_keeps_the_old_outputs(tmp_path):
+    scenario = load_scenario("circle").with_overrides(duration_s=0.1)
+    (tmp_path / "metrics.json").write_text("{}")
+    with pytest.raises(ValueError, match="workers"):
+        compare([ControllerSpec("pinv")], scenario, tmp_path, record=False, workers=0)
+    assert (tmp_path / "metrics.json").read_text() == "{}"
