@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "controllers": list(DEFAULT_CONTROLLERS),
         "cores": cores,
         "jobs": jobs,
-        "workers": args.workers or balanced_workers(n, jobs),
+        "workers": min(n, args.workers) if args.workers else balanced_workers(n, jobs),
         "repeats": args.repeats,
         "serial_wall_s": t_serial,
         "parallel_wall_s": t_parallel,

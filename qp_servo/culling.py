@@ -27,9 +27,10 @@ used (not culling is always safe).
 
 Culling is exact only when nothing outside the view can change a pixel in it: it is
 skipped for a scene that draws shadows or reflections (a geom out of view can cast a
-shadow, or be mirrored, into it). Geoms whose extent is not known from their type
-(planes without size, height fields and meshes without a bounding radius, lines,
-labels, flexes, skins) are never culled.
+shadow, or be mirrored, into it), and for a camera that is no such pinhole (an
+orthographic one, or one with a ``sensorsize``: :func:`camera_is_pinhole`). Geoms
+whose extent is not known from their type (planes without size, height fields and
+meshes without a bounding radius, lines, labels, flexes, skins) are never culled.
 """
 
 from __future__ import annotations
@@ -79,6 +80,19 @@ def bounding_radius(geom: mujoco.MjvGeom) -> float | None:
         rbound = float(geom.modelrbound)
         return rbound if rbound > 0 else None
     return None
+
+
+def camera_is_pinhole(model: mujoco.MjModel, camera_id: int) -> bool:
+    """Whether MuJoCo draws the camera with the pinhole of
+    :meth:`~qp_servo.camera.CameraIntrinsics.from_model` (perspective, ``fovy``,
+    principal point at the image centre): not an orthographic camera, nor one with a
+    ``sensorsize`` (whose focal length, principal point and aspect are its own). The
+    culling pyramid is that pinhole's, so other cameras are not culled."""
+    projection = getattr(model, "cam_projection", None)
+    if projection is not None and int(projection[camera_id]) != 0:
+        return False
+    sensor = getattr(model, "cam_sensorsize", None)
+    return sensor is None or not np.any(sensor[camera_id])
 
 
 def culling_is_exact(model: mujoco.MjModel, scene: mujoco.MjvScene) -> bool:

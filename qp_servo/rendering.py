@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 
 from .camera import EYE_CAMERA, CameraIntrinsics, optical_pose
-from .culling import cull_geoms, culling_is_exact
+from .culling import camera_is_pinhole, cull_geoms, culling_is_exact
 from .exceptions import RenderingError, SceneError
 
 
@@ -120,7 +120,8 @@ class EyeRenderer:
         camera: Name of the camera to render.
         cull: Skip the geoms wholly outside the view (:mod:`qp_servo.culling`): the
             same image, without the vertex work of geoms that draw nothing. It is
-            off by itself for a scene with shadows or reflections.
+            off by itself for a scene with shadows or reflections, and for an
+            orthographic camera or one with a ``sensorsize``.
 
     Raises:
         SceneError: If the camera is not in the model.
@@ -146,12 +147,15 @@ class EyeRenderer:
         self._camera_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if self._camera_id < 0:
             raise SceneError(f"camera {camera!r} not found in the model")
+        self.cull = self.cull and camera_is_pinhole(model, self._camera_id)
         #: Pinhole intrinsics of the rendered images (pixels).
         self.intrinsics = CameraIntrinsics.from_model(model, camera, width, height)
         self.width = self.intrinsics.width
         self.height = self.intrinsics.height
 
-        # MuJoCo sizes the context's buffer from the model when it creates it.
+        # MuJoCo sizes the context's buffer from the model when it creates it (so this
+        # constructor must not run while another thread creates a renderer of the
+        # same model).
         vis = model.vis.global_
         saved = int(vis.offwidth), int(vis.offheight)
         vis.offwidth, vis.offheight = self.width, self.height

@@ -102,8 +102,9 @@ class Boundary:
 
     @functools.cached_property
     def crack_points(self) -> np.ndarray:
-        """The crack points (n, 2) px, edge by edge (top, bottom, left, right)."""
-        return _crack_points(self.blob, self.x0, self.y0)
+        """The crack points (n, 2) px, edge by edge (top, bottom, left, right),
+        read-only."""
+        return _frozen(_crack_points(self.blob, self.x0, self.y0))
 
     @functools.cached_property
     def points(self) -> np.ndarray:
@@ -435,6 +436,8 @@ class SphereDetector:
 
     def __call__(self, image: np.ndarray) -> SphereDetection | None:
         detection = None
+        if self.region is not None and not self._fits(image.shape):
+            self.region = None  # The image size changed: start from the full frame.
         if self.region is not None:
             detection = detect_sphere(image, min_area_px=self.min_area_px, region=self.region)
             if detection is None or self._clipped(detection, image.shape):
@@ -450,6 +453,10 @@ class SphereDetector:
         x0, y0 = max(0, x - pad), max(0, y - pad)
         x1, y1 = min(shape[1], x + w + pad), min(shape[0], y + h + pad)
         return x0, y0, x1 - x0, y1 - y0
+
+    def _fits(self, shape) -> bool:
+        x, y, w, h = self.region
+        return len(shape) == 3 and x + w <= shape[1] and y + h <= shape[0]
 
     def _clipped(self, detection: SphereDetection, shape) -> bool:
         """Whether the blob touches an edge of the region that is not the image's."""

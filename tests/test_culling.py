@@ -21,6 +21,7 @@ CASES = [
     ("circle", "panda_sphere", "arm", "pinv"),
     ("circle", "ur5e_sphere", "arm", "pinv"),
     ("marker_circle", None, "arm", "ibvs-points"),
+    ("circle", "free_camera_sphere", "free-camera", "pinv"),  # Nothing to cull.
 ]
 
 
@@ -42,7 +43,10 @@ def test_closed_loop_frames_are_bit_identical(scenario, scene, robot, preset):
         loop.close()
     assert len(differing) == sc.n_steps
     assert not any(differing)
-    assert min(culled) > 0  # Every frame drew fewer geoms.
+    if robot == "arm":
+        assert min(culled) > 0  # Every frame drew fewer geoms: the arm's own.
+    else:
+        assert max(culled) == 0  # The free camera's scene: the floor and the target.
 
 
 @pytest.fixture(scope="module")
@@ -71,15 +75,22 @@ def tracking():
         (3.0, False, True),
     ],
 )
-def test_a_sphere_across_the_image_edge(tracking, offset, visible, sphere_culled):
-    """The target sphere with its centre ``offset`` image radii (f R / Z) left of the
-    image's left edge, on the middle row: the image is the same with culling."""
+@pytest.mark.parametrize("edge", ["left", "right", "top", "bottom"])
+def test_a_sphere_across_the_image_edge(tracking, offset, visible, sphere_culled, edge):
+    """The target sphere with its centre ``offset`` image radii (f R / Z) beyond an
+    image edge, midway along it: the image is the same with culling."""
     scene, model, data, culled, plain, at_home = tracking
     rotation, position = optical_pose(model, data, scene.camera)
     K = culled.intrinsics
     depth, radius = 0.8, 0.05
-    u = -offset * K.f * radius / depth
-    p_optical = np.array([(u - K.cx) * depth / K.f, 0.0, depth])
+    beyond = offset * K.f * radius / depth  # px past the edge.
+    u, v = {
+        "left": (-beyond, K.cy),
+        "right": (K.width + beyond, K.cy),
+        "top": (K.cx, -beyond),
+        "bottom": (K.cx, K.height + beyond),
+    }[edge]
+    p_optical = np.array([(u - K.cx) * depth / K.f, (v - K.cy) * depth / K.f, depth])
     mocap = model.body(scene.target_body).mocapid[0]
     saved = data.mocap_pos[mocap].copy()
     data.mocap_pos[mocap] = position + rotation @ p_optical
@@ -160,3 +171,42 @@ def test_culling_stops_where_it_would_change_the_image(shadow, reflect, exact):
         eye.render(data)
         assert culling_is_exact(model, eye._renderer.scene) == exact
         assert eye.culled == (1 if exact else 0)  # The box above is behind the camera.
+
+
+CAMERAS = """
+<mujoco>
+  <visual><global offwidth="640" offheight="480"/></visual>
+  <worldbody>
+    <light pos="0 0 3" dir="0 0 -1" castshadow="false"/>
+    <camera name="ortho" pos="0 0 2" projection="orthographic" fovy="2" resolution="640 480"/>
+    <camera name="sensor" pos="0 0 2" sensorsize="0.03 0.015" focal="0.02 0.02"
+            resolution="640 480"/>
+    <camera name="shifted" pos="0 0 2" sensorsize="0.024 0.018" focal="0.02 0.02"
+            principal="0.004 0.002" resolution="640 480"/>
+    {spheres}
+  </worldbody>
+</mujoco>
+"""
+
+
+@pytest.mark.parametrize("camera", ["ortho", "sensor", "shifted"])
+def test_cameras_that_are_no_plain_pinhole_are_not_culled(camera):
+    """An orthographic camera and cameras with a sensor size draw a frustum that is
+    not CameraIntrinsics' pinhole: culled with that pinhole's pyramid, spheres near
+    the image's sides vanished (found by review). They are drawn whole."""
+    spheres = "\n".join(
+        f'<geom type="sphere" size="0.08" pos="{x:.2f} {y:.2f} 0" rgba="1 0 0 1"/>'
+        for x in np.linspace(-1.6, 1.6, 17)
+        for y in np.linspace(-1.2, 1.2, 13)
+    )
+    model = mujoco.MjModel.from_xml_string(CAMERAS.format(spheres=spheres))
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    with (
+        EyeRenderer(model, camera=camera) as culled,
+        EyeRenderer(model, camera=camera, cull=False) as plain,
+    ):
+        assert not culled.cull
+        image = culled.render(data)
+        assert culled.culled == 0
+        np.testing.assert_array_equal(image, plain.render(data))

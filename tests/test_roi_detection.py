@@ -51,3 +51,18 @@ def test_the_region_gives_the_full_frame_result(case):
     assert both.missing == 0
     assert both.worst <= 0.01
     assert both.regions > 0.5 * both.frames  # The region is really used.
+
+
+def test_a_smaller_image_after_a_larger_one_starts_from_the_full_frame():
+    """The last region may not fit a frame of another size: the detector then segments
+    the whole frame (it raised ValueError once the region was checked)."""
+    image = np.zeros((480, 640, 3), dtype=np.uint8)
+    image[400:440, 560:600] = (220, 10, 10)  # A red square near the bottom right.
+    small = np.zeros((240, 320, 3), dtype=np.uint8)
+    small[100:120, 150:170] = (220, 10, 10)
+    tracker = SphereDetector()
+    assert tracker(image) is not None and tracker.region is not None
+    found = tracker(small)
+    expected = detect_sphere(small)
+    assert found is not None and found.area_px == expected.area_px
+    np.testing.assert_allclose(found.center, expected.center)
