@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import sys
@@ -40,7 +39,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from machine import code_state, machine_info, package_versions
+from machine import code_state, machine_info, package_versions, write_json
 
 from qp_servo.controllers.presets import make_factory
 from qp_servo.scenario import load_scenario
@@ -393,9 +392,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     )
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(report, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, report)
     return 0
 
 

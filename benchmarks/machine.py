@@ -7,6 +7,7 @@ The scripts are run as ``python benchmarks/NAME.py``, which puts ``benchmarks/``
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import platform
 import subprocess
@@ -70,3 +71,10 @@ def machine_info(**extra) -> dict:
         "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         **extra,
     }
+
+
+def write_json(path: str | os.PathLike, report: dict) -> None:
+    """Write a benchmark's report as indented JSON (the scripts' ``--json``)."""
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(report, fh, indent=2)
+        fh.write("\n")

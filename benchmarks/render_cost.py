@@ -23,13 +23,12 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 
 import numpy as np
-from machine import code_state, machine_info
+from machine import code_state, machine_info, write_json
 
 from qp_servo.camera import optical_pose
 from qp_servo.culling import cull_geoms
@@ -178,9 +177,7 @@ def main(argv: list[str] | None = None) -> int:
     ]
     print("\n".join(lines))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(report, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, report)
     return 0
 
 

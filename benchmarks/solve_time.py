@@ -51,7 +51,6 @@ import contextlib
 import cProfile
 import gc
 import io
-import json
 import math
 import os
 import platform
@@ -63,7 +62,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import qpsolvers
-from machine import code_state, machine_info, package_versions
+from machine import code_state, machine_info, package_versions, write_json
 
 from qp_servo.controllers.backends import make_backend
 from qp_servo.controllers.osqp_persistent import PersistentOSQP
@@ -710,9 +709,7 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(profile_qp(loop, observations, args.profile))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(report, fh, indent=2)
-            fh.write("\n")
+        write_json(args.json, report)
     return 0
 
 
