@@ -106,7 +106,8 @@ class EyeRenderer:
     ``resolution`` in the MJCF (640x480 for ``eye``). The renderer's offscreen buffer
     is exactly the image size, whatever the model's ``offwidth``/``offheight`` (which
     are left as they were): a larger buffer costs time on every frame (on llvmpipe
-    about 0.35 ms at 640x480 in a 1280x960 buffer) for the same image.
+    about 0.2 ms at 640x480 in a 1280x960 buffer: ``benchmarks/render_cost.py``) for the
+    same image.
 
     Use as a context manager, or call :meth:`close` to free the OpenGL context::
 

@@ -6,10 +6,10 @@
   (shadowsize 0), no multisampling (offsamples 0); the offscreen buffer is 1280x960
   so that the eye camera can render up to that size. The floor's third size, 0.25 m,
   is the spacing of the quads MuJoCo draws the plane with (its lighting is computed
-  at their corners): at 0.05 m it drew 120 x 120 quads, 0.7 ms of vertex work a
-  640x480 frame on llvmpipe; at 0.25 m the floor's pixels differ by at most 2 grey
-  levels, and no metric changes in the 10 built-in cases checked (issue 14,
-  docs/performance.md).
+  at their corners): at 0.05 m it drew 120 x 120 quads, 0.4 ms of a 640x480 frame
+  on llvmpipe (benchmarks/render_cost.py); at 0.25 m the floor's pixels differ by at
+  most 2 grey levels, and no metric changes in the 10 built-in cases checked (issue
+  14, docs/performance.md).
 
   The red target sphere is not in this file: its mocap body `target` sits at a
   different place for each arm (0.8 m along the eye's optical axis at `home`), and an
