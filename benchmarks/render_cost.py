@@ -97,7 +97,6 @@ def main(argv: list[str] | None = None) -> int:
     if frames < 1:
         parser.error("--frames must be >= 1")
     variants, (model, data, scene) = _variants(640, 480)
-    ngeom = model.ngeom
     wall = {name: [] for name, _, _ in variants}
     cpu = {name: [] for name, _, _ in variants}
     images = {}
@@ -121,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             culled = cull_geoms(renderer.scene, rotation, position, eye.intrinsics)
             cull_s.append(time.perf_counter() - t0)
+        drawn = renderer.scene.ngeom  # The scene's geoms: the model's and its sites.
         frame = eye.render(data)
         eye.close()
         detector = SphereDetector()
@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
             for name in names
         },
         "culled_geoms": int(culled),
-        "scene_geoms": int(ngeom),
+        "scene_geoms": int(drawn),
         "cull_test_us_median": float(np.median(cull_s) * 1e6),
         "detector_roi_us_median": float(np.median(detect_s) * 1e6),
         "former_floor_pixel_diff_max": int(floor_diff.max()),
@@ -168,7 +168,8 @@ def main(argv: list[str] | None = None) -> int:
         lines.append(f"| {name} | {r['wall_us_median']:.0f} | {r['cpu_us_mean']:.0f} |")
     lines += [
         "",
-        f"Culled {report['culled_geoms']} of the scene's geoms; the culling test "
+        f"Culled {report['culled_geoms']} of the scene's {report['scene_geoms']} geoms "
+        "(the model's and its sites); the culling test "
         f"{report['cull_test_us_median']:.1f} µs; the detector (region of interest) "
         f"{report['detector_roi_us_median']:.1f} µs. Former floor against today's: "
         f"max {report['former_floor_pixel_diff_max']} grey levels, mean "
