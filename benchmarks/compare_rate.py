@@ -29,7 +29,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, balanced_workers, compare
+from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, compare, worker_count
 from qp_servo.scenario import load_scenario
 
 
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "controllers": list(DEFAULT_CONTROLLERS),
         "cores": cores,
         "jobs": jobs,
-        "workers": min(n, args.workers) if args.workers else balanced_workers(n, jobs),
+        "workers": worker_count(n, jobs, args.workers),
         "repeats": args.repeats,
         "serial_wall_s": t_serial,
         "parallel_wall_s": t_parallel,

@@ -30,7 +30,7 @@ import time
 import numpy as np
 from machine import code_state, machine_info, write_json
 
-from qp_servo.camera import optical_pose
+from qp_servo.camera import CameraIntrinsics, optical_pose
 from qp_servo.culling import cull_geoms
 from qp_servo.rendering import EyeRenderer
 from qp_servo.scene import load_scene
@@ -96,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     frames = 50 if args.quick and args.frames == 300 else args.frames
     if frames < 1:
         parser.error("--frames must be >= 1")
+    import mujoco
+
     variants, (model, data, scene) = _variants(640, 480)
     wall = {name: [] for name, _, _ in variants}
     cpu = {name: [] for name, _, _ in variants}
@@ -112,17 +114,21 @@ def main(argv: list[str] | None = None) -> int:
                 cpu[name].append((time.process_time() - c0) / BLOCK)
         # The culling test alone, and the detector on the frame.
         eye = EyeRenderer(model, 640, 480, camera=scene.camera)
-        renderer = eye._renderer
-        rotation, position = optical_pose(model, data, scene.camera)
-        cull_s = []
-        for _ in range(200):
-            renderer.update_scene(data, camera=scene.camera)
-            t0 = time.perf_counter()
-            culled = cull_geoms(renderer.scene, rotation, position, eye.intrinsics)
-            cull_s.append(time.perf_counter() - t0)
-        drawn = renderer.scene.ngeom  # The scene's geoms: the model's and its sites.
         frame = eye.render(data)
         eye.close()
+        updater = mujoco.Renderer(model, height=480, width=640)  # Its public ``scene``.
+        rotation, position = optical_pose(model, data, scene.camera)
+        intrinsics = CameraIntrinsics.from_model(model, scene.camera, 640, 480)
+        cull_s = []
+        try:
+            for _ in range(200):
+                updater.update_scene(data, camera=scene.camera)
+                t0 = time.perf_counter()
+                culled = cull_geoms(updater.scene, rotation, position, intrinsics)
+                cull_s.append(time.perf_counter() - t0)
+            drawn = updater.scene.ngeom  # The scene's geoms: the model's and its sites.
+        finally:
+            updater.close()
         detector = SphereDetector()
         detector(frame)  # The first frame is segmented whole.
         detect_s = []

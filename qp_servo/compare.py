@@ -200,6 +200,20 @@ def balanced_workers(tasks: int, cores: int) -> int:
     return min(range(cores, tasks + 1), key=lambda w: (makespan(w), w))
 
 
+def worker_count(tasks: int, cores: int, workers: int | None = None) -> int:
+    """The worker processes of ``tasks`` runs on ``cores``: ``workers`` if given (at
+    most one per run), else :func:`balanced_workers`.
+
+    Raises:
+        ValueError: If ``workers`` is given and below 1.
+    """
+    if workers is None:
+        return balanced_workers(tasks, cores)
+    if workers < 1:
+        raise ValueError(f"workers must be >= 1, got {workers}")
+    return min(max(1, int(tasks)), int(workers))
+
+
 def _worker(
     spec: ControllerSpec,
     scenario: Scenario,
@@ -251,10 +265,8 @@ def compare(
 
     Returns the runs in the order of ``specs``.
     """
-    if workers is not None and workers < 1:  # Before anything in out_dir is removed.
-        raise ValueError(f"workers must be >= 1, got {workers}")
-    cores = max(1, jobs or os.cpu_count() or 1)
-    workers = min(len(specs), workers) if workers else balanced_workers(len(specs), cores)
+    # Checked before anything in out_dir is removed.
+    workers = worker_count(len(specs), max(1, jobs or os.cpu_count() or 1), workers)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:
         (out_dir / name).unlink(missing_ok=True)

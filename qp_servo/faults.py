@@ -16,8 +16,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .exceptions import InvalidScenario
-from .marker import MarkerDetection, with_corner_noise
-from .vision import with_pixel_noise
 
 Frame = tuple[object | None, np.ndarray, float]
 
@@ -27,7 +25,8 @@ class CameraFaults:
     """Noise, drops and latency of the camera.
 
     Attributes:
-        pixel_noise_px: Std of the Gaussian noise, px: on a sphere's ellipse centre and
+        pixel_noise_px: Std of the Gaussian noise, px, added by the detection's own
+            ``with_pixel_noise(sigma_px, rng)``: on a sphere's ellipse centre and
             semi-axes (:func:`~qp_servo.vision.with_pixel_noise`), on each coordinate of
             a marker's corners (:func:`~qp_servo.marker.with_corner_noise`).
         drop_frames: Probability in [0, 1) that a frame is lost.
@@ -59,8 +58,7 @@ class CameraFaults:
         assert self._drop_rng is not None, "reset() first"
         dropped = self.drop_frames > 0.0 and self._drop_rng.random() < self.drop_frames
         seen = detection
-        if seen is not None and self.pixel_noise_px > 0.0:
-            noisy = with_corner_noise if isinstance(seen, MarkerDetection) else with_pixel_noise
-            seen = noisy(seen, self.pixel_noise_px, self._noise_rng)
+        if seen is not None and self.pixel_noise_px > 0.0:  # Each detection's own model.
+            seen = seen.with_pixel_noise(self.pixel_noise_px, self._noise_rng)
         self._pending.append(None if dropped else (seen, q, time_s))
         return self._pending.popleft() if len(self._pending) > self.latency_steps else None

@@ -59,6 +59,11 @@ class MarkerDetection:
         """Mean of the four corners (px): not the projection of the marker centre."""
         return np.asarray(self.corners, dtype=float).mean(axis=0)
 
+    def with_pixel_noise(self, sigma_px: float, rng: np.random.Generator) -> MarkerDetection:
+        """This detection with Gaussian noise on its corners; see :func:`with_corner_noise`
+        (every detection type has this method: the camera fault model calls it)."""
+        return with_corner_noise(self, sigma_px, rng)
+
 
 def with_corner_noise(
     detection: MarkerDetection, sigma_px: float, rng: np.random.Generator

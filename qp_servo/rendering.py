@@ -171,6 +171,14 @@ class EyeRenderer:
         return (self.height, self.width, 3)
 
     @property
+    def scene(self) -> mujoco.MjvScene:
+        """The scene of the last rendered frame (its geoms as drawn: culled ones are
+        ``mjGEOM_NONE``)."""
+        if self._renderer is None:
+            raise RuntimeError("EyeRenderer.scene read after close()")
+        return self._renderer.scene
+
+    @property
     def closed(self) -> bool:
         return self._renderer is None
 

@@ -169,7 +169,7 @@ def test_culling_stops_where_it_would_change_the_image(shadow, reflect, exact):
     mujoco.mj_forward(model, data)
     with EyeRenderer(model) as eye:
         eye.render(data)
-        assert culling_is_exact(model, eye._renderer.scene) == exact
+        assert culling_is_exact(model, eye.scene) == exact
         assert eye.culled == (1 if exact else 0)  # The box above is behind the camera.
 
 
