@@ -29,7 +29,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, compare, worker_count
+from qp_servo.runs.compare import DEFAULT_CONTROLLERS, compare
+from qp_servo.runs.episode import ControllerSpec
+from qp_servo.runs.pool import worker_count
 from qp_servo.scenario import load_scenario
 
 

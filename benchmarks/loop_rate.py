@@ -41,9 +41,9 @@ from pathlib import Path
 import numpy as np
 from machine import code_state, machine_info, package_versions, write_json
 
-from qp_servo.controllers.presets import make_factory
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop
 from qp_servo.scenario import load_scenario
-from qp_servo.sim import ClosedLoop
 
 STAGES = ("scene", "render", "detect", "law", "observe", "recording", "physics", "other")
 MODES = ("dynamic", "kinematic")
@@ -311,8 +311,8 @@ def bare_render_us(width: int, height: int, frames: int = 300) -> tuple[float, f
     frame, the switch between their GL contexts costs each of them about 0.3 ms)."""
     import mujoco
 
-    from qp_servo.rendering import EyeRenderer
-    from qp_servo.scene import load_scene
+    from qp_servo.rendering.renderer import EyeRenderer
+    from qp_servo.scene.contract import load_scene
 
     scene = load_scene("sphere_tracking")
     model, data = scene.model, mujoco.MjData(scene.model)

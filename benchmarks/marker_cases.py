@@ -23,7 +23,7 @@ import sys
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
-from qp_servo.compare import ControllerSpec, SceneSpec, run_controller
+from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
 from qp_servo.scenario import load_scenario
 
 CASES = ("marker_textbook", "marker_rotation_180", "marker_tilt", "marker_circle")

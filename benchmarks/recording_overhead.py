@@ -32,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from qp_servo.controllers.presets import make_factory
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop
 from qp_servo.recording import Recorder, close_stream, open_stream
 from qp_servo.scenario import load_scenario
-from qp_servo.sim import ClosedLoop
 
 PRESET = "qp"
 

@@ -24,7 +24,8 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from qp_servo.compare import DEFAULT_CONTROLLERS, ControllerSpec, run_controller
+from qp_servo.runs.compare import DEFAULT_CONTROLLERS
+from qp_servo.runs.episode import ControllerSpec, run_controller
 from qp_servo.scenario import load_scenario
 
 PRESETS = (*DEFAULT_CONTROLLERS, "qp-image")

@@ -31,10 +31,10 @@ import numpy as np
 from machine import code_state, machine_info, write_json
 
 from qp_servo.camera import CameraIntrinsics, optical_pose
-from qp_servo.culling import cull_geoms
-from qp_servo.rendering import EyeRenderer
-from qp_servo.scene import load_scene
-from qp_servo.vision import SphereDetector
+from qp_servo.rendering.culling import cull_geoms
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene.contract import load_scene
+from qp_servo.targets.sphere.detection import SphereDetector
 
 BLOCK = 25
 FORMER_FLOOR_QUAD_M = 0.05

@@ -55,10 +55,10 @@ from pathlib import Path
 
 import numpy as np
 
-from qp_servo.compare import ControllerSpec, run_controller
+from qp_servo.loop.step_record import StepRecord
 from qp_servo.metrics import MetricsAccumulator
+from qp_servo.runs.episode import ControllerSpec, run_controller
 from qp_servo.scenario import load_scenario
-from qp_servo.step_record import StepRecord
 
 try:
     from machine import code_state, machine_info

@@ -8,7 +8,7 @@ What it does:
    the captured problems are exactly the law's, in episode order).
 2. Solves every captured problem with every installed qpsolvers backend (their
    qpsolvers defaults, as :class:`~qp_servo.controllers.qp.QPLaw` calls them) and
-   with ``osqp-persistent`` (one warm-started :class:`PersistentOSQP` problem per
+   with ``osqp-persistent`` (one warm-started :class:`OsqpPersistentBackend` problem per
    limit set, fed the problems in episode order, as the law uses it).
 3. Reference solution: ``quadprog`` (Goldfarb-Idnani dual active set: exact up to
    round-off on these strictly convex QPs), cross-checked against ProxQP and
@@ -64,12 +64,11 @@ import numpy as np
 import qpsolvers
 from machine import code_state, machine_info, package_versions, write_json
 
-from qp_servo.controllers.backends import make_backend
-from qp_servo.controllers.osqp_persistent import PersistentOSQP
-from qp_servo.controllers.presets import make_factory
-from qp_servo.controllers.qp import PERSISTENT_OSQP
+from qp_servo.laws.presets import make_factory
+from qp_servo.laws.qp.backends import PERSISTENT_OSQP, make_backend
+from qp_servo.laws.qp.backends.osqp_persistent_backend import OsqpPersistentBackend
+from qp_servo.loop.closed_loop import ClosedLoop
 from qp_servo.scenario import load_scenario
-from qp_servo.sim import ClosedLoop
 
 REFERENCE = "quadprog"
 #: Stress episodes (scenario[:gain]) whose limits bind at the optimum.
@@ -245,16 +244,16 @@ def _solve(problem, solver, **settings) -> tuple[np.ndarray | None, float]:
 def solve_pass(captured: list[Captured], solver: str):
     """One pass over the problems in episode order: solutions and solve times (us).
 
-    ``osqp-persistent`` uses one fresh :class:`PersistentOSQP` per limit set for the
+    ``osqp-persistent`` uses one fresh :class:`OsqpPersistentBackend` per limit set for the
     pass (set up on its first problem, then updated and warm-started), as the law.
     """
     times = np.empty(len(captured))
     solutions: list[np.ndarray | None] = [None] * len(captured)
     gc.collect()
     if solver == PERSISTENT_OSQP:
-        persistent: dict[int, PersistentOSQP] = {}
+        persistent: dict[int, OsqpPersistentBackend] = {}
         for i, item in enumerate(captured):
-            osqp_problem = persistent.setdefault(item.index, PersistentOSQP())
+            osqp_problem = persistent.setdefault(item.index, OsqpPersistentBackend())
             t0 = time.perf_counter_ns()
             try:
                 x = osqp_problem.solve(item.problem)

@@ -39,10 +39,11 @@ import cv2  # noqa: E402
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from qp_servo.camera import optical_pose, sphere_image  # noqa: E402
-from qp_servo.rendering import EyeRenderer, _backend_in_use  # noqa: E402
-from qp_servo.scenes import load_model  # noqa: E402
-from qp_servo.vision import detect_sphere  # noqa: E402
+from qp_servo.camera import optical_pose
+from qp_servo.rendering.renderer import EyeRenderer, _backend_in_use  # noqa: E402
+from qp_servo.scene.files import load_model  # noqa: E402
+from qp_servo.targets.sphere.detection import detect_sphere  # noqa: E402
+from qp_servo.targets.sphere.geometry import sphere_image  # noqa: E402
 
 RADIUS = 0.05  # m, the target sphere.
 WARMUP = 5  # Untimed frames before each measurement.

@@ -25,8 +25,8 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .camera import CameraIntrinsics  # noqa: E402
-from .compare import ControllerSpec, SceneSpec, compare, run_controller, run_episode  # noqa: E402
-from .controllers import (  # noqa: E402
+from .exceptions import QpServoError, SceneError  # noqa: E402
+from .laws import (
     PRESETS,
     Command,
     Controller,
@@ -37,22 +37,24 @@ from .controllers import (  # noqa: E402
     ResolvedRatesLaw,
     make_factory,
 )
-from .controllers.backends import QPBackend, available_solvers  # noqa: E402
-from .controllers.status import LawStatus  # noqa: E402
-from .exceptions import QpServoError, SceneError  # noqa: E402
-from .faults import CameraFaults  # noqa: E402
-from .features import DESCRIPTOR_NAMES, make_descriptor  # noqa: E402
-from .marker import MarkerDetection  # noqa: E402
-from .marker_features import make_marker_descriptor  # noqa: E402
-from .marker_vision import MarkerDetector  # noqa: E402
+from .laws.qp.backends import QPBackend, available_solvers  # noqa: E402
+from .laws.status import LawStatus  # noqa: E402
+from .loop.closed_loop import ClosedLoop, RunResult  # noqa: E402
+from .loop.faults import CameraFaults  # noqa: E402
 from .metrics import MetricsAccumulator  # noqa: E402
-from .rendering import EyeRenderer  # noqa: E402
+from .rendering.renderer import EyeRenderer  # noqa: E402
 from .robots import ArmKinematics, ArmLimits, FreeCameraKinematics, Kinematics  # noqa: E402
+from .runs.compare import compare  # noqa: E402
+from .runs.episode import ControllerSpec, SceneSpec, run_controller, run_episode
 from .scenario import Scenario, load_scenario  # noqa: E402
-from .scene import Scene, load_scene  # noqa: E402
-from .sim import ClosedLoop, RunResult  # noqa: E402
-from .target import MarkerTarget, SphereTarget  # noqa: E402
-from .vision import SphereDetection, detect_sphere  # noqa: E402
+from .scene.contract import Scene, load_scene  # noqa: E402
+from .targets.marker.descriptors import make_marker_descriptor  # noqa: E402
+from .targets.marker.detection import MarkerDetection  # noqa: E402
+from .targets.marker.detector import MarkerDetector  # noqa: E402
+from .targets.marker.target import MarkerTarget
+from .targets.sphere.descriptors import DESCRIPTOR_NAMES, make_descriptor  # noqa: E402
+from .targets.sphere.detection import SphereDetection, detect_sphere  # noqa: E402
+from .targets.sphere.target import SphereTarget  # noqa: E402
 
 __version__ = "0.2.0"
 

@@ -43,8 +43,8 @@ import math
 
 import numpy as np
 
+from .loop.step_record import StepRecord
 from .robots import ArmLimits
-from .step_record import StepRecord
 
 SETTLING_THRESHOLD_PX = 2.0
 _SIGN_EPS = 1e-9
@@ -161,3 +161,32 @@ class MetricsAccumulator:
         first_inside = 0 if last_outside.size == 0 else int(last_outside[-1]) + 1
         value = self.time[first_inside]
         return None if math.isnan(value) else float(value)
+
+
+#: Metric keys of a run's JSON, in order (others read them by these names).
+METRIC_KEYS = (
+    "controller",
+    "descriptor",
+    "law",
+    "trajectory",
+    "seed",
+    "duration_s",
+    "rate_hz",
+    "steps",
+    "mae_px",
+    "mae_px_steady",
+    "center_error_px",
+    "center_error_px_steady",
+    "depth_error_m",
+    "depth_error_m_steady",
+    "jitter_rad_s2",
+    "chatter_hz",
+    "settling_time_s",
+    "joint_limit_violations",
+    "velocity_limit_violations",
+    "target_lost_steps",
+    "solver_failures",
+    "step_time_us_median",
+    "step_time_us_p99",
+    "wall_time_s",
+)

@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from .exceptions import InvalidScenario, InvalidTrajectory, hint
-from .scenes import scenes_dir
-from .targets import Trajectory, parse_trajectory
+from .scene.files import scenes_dir
+from .targets.registry import target_kinds
 from .toml_files import read_toml
+from .trajectories import Trajectory, parse_trajectory
 
 _FLOAT_FIELDS = ("duration_s", "rate_hz", "pixel_noise_px", "drop_frames")
 _INT_FIELDS = ("latency_steps", "seed", "width", "height")
@@ -48,14 +49,15 @@ class Scenario:
         q0: Start configuration of the controlled joints (rad or m), or None: the
             scene's ``home`` keyframe (else qpos0). Its length is checked against the
             scene when the run starts.
-        target: The kind of target the scenario is for, ``sphere`` or ``marker``: it
-            picks the default scene (:data:`qp_servo.scene.DEFAULT_SCENES`).
+        target: The kind of target the scenario is for (a registered kind:
+            ``sphere``, ``marker``): it picks the default scene (the kind's
+            ``default_scenes``).
         target_rotation: The target's rotation from its home orientation at the start,
             a rotation vector (rad) in the camera's optical frame at the start pose
             (x right, y down, z forward): ``[0, 0, 3.14159]`` turns a marker upside
             down about the optical axis. Constant over the run.
-        trajectory: Spec string of the target's trajectory (see :mod:`qp_servo.targets`);
-            checked with :func:`~qp_servo.targets.parse_trajectory`. Without a centre it
+        trajectory: Spec string of the target's trajectory (see :mod:`qp_servo.trajectories`);
+            checked with :func:`~qp_servo.trajectories.parse_trajectory`. Without a centre it
             is placed on the camera's optical axis at the start pose.
         duration_s: Length of the run in s, > 0.
         rate_hz: Control (and camera) rate in Hz, > 0.
@@ -109,8 +111,10 @@ class Scenario:
             raise InvalidScenario(f"scene must be a scene name or path (got {self.scene!r})")
         if self.q0 is not None:
             set_(self, "q0", _as_q0(self.q0))
-        if self.target not in ("sphere", "marker"):
-            raise InvalidScenario(f"target must be sphere or marker (got {self.target!r})")
+        if not isinstance(self.target, str) or self.target not in target_kinds():
+            raise InvalidScenario(
+                f"target must be one of {', '.join(target_kinds())} (got {self.target!r})"
+            )
         rot = self.target_rotation
         if isinstance(rot, str | bytes) or not hasattr(rot, "__len__") or len(rot) != 3:
             raise InvalidScenario(f"target_rotation must be 3 numbers in rad (got {rot!r})")

@@ -7,12 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qp_servo.cli import main
-from qp_servo.compare import ControllerSpec, SceneSpec, run_controller
-from qp_servo.controllers.presets import make_factory
+from qp_servo.cli.main import main
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop, physics_steps
+from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
 from qp_servo.scenario import load_scenario
-from qp_servo.scenes import scenes_dir
-from qp_servo.sim import ClosedLoop, physics_steps
+from qp_servo.scene.files import scenes_dir
 
 SEVEN_JOINTS = ("a1", "a2", "a3", "a4", "a5", "a6", "a7")
 

@@ -12,10 +12,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from qp_servo.camera import CameraIntrinsics, sphere_image
-from qp_servo.rendering import EyeRenderer
-from qp_servo.scenes import scene_path
-from qp_servo.vision import detect_sphere
+from qp_servo.camera import CameraIntrinsics
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene.files import scene_path
+from qp_servo.targets.sphere.detection import detect_sphere
+from qp_servo.targets.sphere.geometry import sphere_image
 
 # Franka Control Interface documentation, "Robot and interface specifications",
 # Denavit-Hartenberg parameters of the Panda (FER), modified (Craig) convention:

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from qp_servo.cli import main
+from qp_servo.cli.main import main
 
 COMMANDS = ["list", "demo", "run", "compare"]
 

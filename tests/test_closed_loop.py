@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from qp_servo.compare import ControllerSpec, balanced_workers, compare, run_controller
+from qp_servo.runs.compare import compare
+from qp_servo.runs.episode import ControllerSpec, run_controller
+from qp_servo.runs.pool import balanced_workers
 from qp_servo.scenario import load_scenario
 
 STATIC = load_scenario("static").with_overrides(kinematic=True, duration_s=6.0)

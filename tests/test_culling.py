@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from qp_servo.camera import CameraIntrinsics, optical_pose
-from qp_servo.controllers.presets import make_factory
-from qp_servo.culling import bounding_radius, culling_is_exact, frustum_planes
-from qp_servo.rendering import EyeRenderer
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop
+from qp_servo.rendering.culling import bounding_radius, culling_is_exact, frustum_planes
+from qp_servo.rendering.renderer import EyeRenderer
 from qp_servo.scenario import load_scenario
-from qp_servo.scene import load_scene
-from qp_servo.sim import ClosedLoop
-from qp_servo.vision import red_mask
+from qp_servo.scene.contract import load_scene
+from qp_servo.targets.sphere.detection import red_mask
 
 CASES = [
     ("circle", "sphere_tracking", "arm", "pinv"),

@@ -5,13 +5,11 @@ import numpy as np
 import pytest
 from mink import SE3
 
-from qp_servo.camera import CameraIntrinsics, sphere_from_ellipse, sphere_image
+from qp_servo.camera import CameraIntrinsics
 from qp_servo.exceptions import InvalidDescriptor
-from qp_servo.features import (
-    DESCRIPTOR_NAMES,
-    make_descriptor,
-    point_interaction_matrix,
-)
+from qp_servo.targets.points import point_interaction_matrix
+from qp_servo.targets.sphere.descriptors import DESCRIPTOR_NAMES, make_descriptor
+from qp_servo.targets.sphere.geometry import sphere_from_ellipse, sphere_image
 
 K = CameraIntrinsics.from_fovy(640, 480, 60.0)
 R = 0.05

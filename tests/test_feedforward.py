@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from qp_servo.controllers.feedforward import TargetMotionFilter
+from qp_servo.laws.qp.estimators.image_filter import TargetMotionFilter
 
 T = 0.02
 

@@ -10,11 +10,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from qp_servo import figure
-from qp_servo.figure import describe_scenario, plot_comparison, sliding_rms
-from qp_servo.palette import controller_colors, hex_color
+from qp_servo.loop.closed_loop import RunResult
+from qp_servo.outputs import figure
+from qp_servo.outputs.figure import describe_scenario, plot_comparison, sliding_rms
+from qp_servo.outputs.palette import controller_colors, hex_color
 from qp_servo.scenario import load_scenario
-from qp_servo.sim import RunResult
 
 NAMES = ["paper-a", "paper-b", "qp", "qp-triangle"]
 

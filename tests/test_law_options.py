@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from qp_servo.controllers.presets import LAWS
-from qp_servo.controllers.qp import QPLaw
-from qp_servo.controllers.resolved_rates import ResolvedRatesLaw
 from qp_servo.exceptions import InvalidController, QpServoError, did_you_mean
-from qp_servo.law_options import (
+from qp_servo.laws.options import (
     InvalidLawOption,
     OptionSpec,
     option_specs,
@@ -16,6 +13,9 @@ from qp_servo.law_options import (
     parse_options,
     split_option,
 )
+from qp_servo.laws.presets import LAWS
+from qp_servo.laws.qp.law import QPLaw
+from qp_servo.laws.resolved_rates import ResolvedRatesLaw
 
 
 def _specs(cls) -> dict[str, OptionSpec]:

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qp_servo.cli import main
-from qp_servo.compare import ControllerSpec, SceneSpec, run_controller
-from qp_servo.controllers.presets import make_factory
+from qp_servo.cli.main import main
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop
+from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
 from qp_servo.scenario import load_scenario
-from qp_servo.scene import load_scene
-from qp_servo.scenes import scenes_dir
-from qp_servo.sim import ClosedLoop
+from qp_servo.scene.contract import load_scene
+from qp_servo.scene.files import scenes_dir
 
 FREE = SceneSpec(None, "free-camera")
 
@@ -195,7 +195,7 @@ def test_pixel_noise_on_a_marker_perturbs_its_corners():
 
 
 def test_corner_noise_has_the_stated_spread():
-    from qp_servo.marker import MarkerDetection, with_corner_noise
+    from qp_servo.targets.marker.detection import MarkerDetection, with_corner_noise
 
     clean = MarkerDetection(0, np.array([[100.0, 100.0], [200, 100], [200, 200], [100, 200]]))
     rng = np.random.default_rng(0)

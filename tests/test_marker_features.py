@@ -10,21 +10,24 @@ import pytest
 
 from qp_servo.camera import CameraIntrinsics
 from qp_servo.exceptions import InvalidDescriptor
-from qp_servo.features import point_interaction_matrix, skew
-from qp_servo.marker import MarkerDetection, marker_corners
-from qp_servo.marker_features import (
+from qp_servo.targets.marker.descriptors import (
     DEPTH_FROM_CHOICES,
     MARKER_DESCRIPTOR_NAMES,
     Marker25DDescriptor,
     MarkerPointsDescriptor,
     MarkerPoseDescriptor,
+    make_marker_descriptor,
+)
+from qp_servo.targets.marker.detection import MarkerDetection
+from qp_servo.targets.marker.geometry import marker_corners
+from qp_servo.targets.marker.pose import (
     diagonal_intersection,
     estimate_marker_pose,
-    make_marker_descriptor,
     rotation_exp,
     rotation_log,
     theta_u_interaction,
 )
+from qp_servo.targets.points import point_interaction_matrix, skew
 
 K = CameraIntrinsics.from_fovy(640, 480, 60.0)
 SIZE = 0.1

@@ -10,8 +10,16 @@ import pytest
 
 from qp_servo.camera import optical_pose, world_to_camera
 from qp_servo.exceptions import InvalidDescriptor, InvalidImage, SceneError
-from qp_servo.marker import marker_corners
-from qp_servo.marker_texture import (
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene.files import scenes_dir
+from qp_servo.targets.marker.detector import (
+    DEFAULT_BORDER_PX,
+    MarkerDetector,
+    detect_marker,
+    marker_size_from_model,
+)
+from qp_servo.targets.marker.geometry import marker_corners
+from qp_servo.targets.marker.texture import (
     DEFAULT_DICTIONARY,
     QUIET_ZONE_CELLS,
     SCENE_MARKER_SIZE,
@@ -21,14 +29,6 @@ from qp_servo.marker_texture import (
     write_marker_texture,
     write_scene_texture,
 )
-from qp_servo.marker_vision import (
-    DEFAULT_BORDER_PX,
-    MarkerDetector,
-    detect_marker,
-    marker_size_from_model,
-)
-from qp_servo.rendering import EyeRenderer
-from qp_servo.scenes import scenes_dir
 
 SIZE = 0.10
 

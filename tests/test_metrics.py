@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from qp_servo.loop.step_record import StepRecord
 from qp_servo.metrics import MetricsAccumulator
 from qp_servo.robots import ArmLimits
-from qp_servo.step_record import StepRecord
 
 LIMITS = ArmLimits(np.full(6, -1.0), np.full(6, 1.0), np.full(6, 0.5))
 RATE = 50.0

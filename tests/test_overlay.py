@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from qp_servo.overlay import DESIRED_COLOR, DETECTED_COLOR, draw_detection
-from qp_servo.vision import detect_sphere
+from qp_servo.outputs.overlay import DESIRED_COLOR, DETECTED_COLOR, draw_detection
+from qp_servo.targets.sphere.detection import detect_sphere
 
 W, H = 320, 240
 CENTER, RADIUS = (200, 100), 30

@@ -5,8 +5,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from qp_servo.scene import load_scene
-from qp_servo.scenes import load_model
+from qp_servo.scene.contract import load_scene
+from qp_servo.scene.files import load_model
 
 CONFIGS = {
     "qz": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],

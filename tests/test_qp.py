@@ -6,13 +6,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from qp_servo.camera import CameraIntrinsics, optical_pose, sphere_image, world_to_camera
-from qp_servo.controllers.base import Observation
-from qp_servo.controllers.presets import make_factory
-from qp_servo.controllers.qp import available_solvers
-from qp_servo.features import make_descriptor
-from qp_servo.scene import load_scene
-from qp_servo.target import SphereTarget
+from qp_servo.camera import CameraIntrinsics, optical_pose, world_to_camera
+from qp_servo.laws.base import Observation
+from qp_servo.laws.presets import make_factory
+from qp_servo.laws.qp.backends import available_solvers
+from qp_servo.scene.contract import load_scene
+from qp_servo.targets.sphere.descriptors import make_descriptor
+from qp_servo.targets.sphere.geometry import sphere_image
+from qp_servo.targets.sphere.target import SphereTarget
 
 K = CameraIntrinsics.from_fovy(640, 480, 60.0)
 R = 0.05
@@ -205,8 +206,8 @@ def test_visibility_limit_rows_are_the_point_law_of_the_extreme_points(model, ki
     """G rows = -/+ the u (left/right) and v (top/bottom) rows of L_p J_c at each of the
     blob's four extreme points; h = gain x the distances to the margin lines (clipped
     at 0)."""
-    from qp_servo.controllers.visibility_limit import VisibilityLimit
-    from qp_servo.features import point_interaction_matrix
+    from qp_servo.laws.qp.limits.visibility_limit import VisibilityLimit
+    from qp_servo.targets.points import point_interaction_matrix
 
     limit = VisibilityLimit(K, margin_px=20.0, gain=0.5)
     config = __import__("mink").Configuration(model)
@@ -237,7 +238,7 @@ def test_the_braking_bound_stops_a_joint_at_its_margin_within_the_acceleration(k
     the acceleration limit (recursive feasibility), and the joint stops at the margin."""
     import mink
 
-    from qp_servo.controllers.hinge_configuration_limit import HingeConfigurationLimit
+    from qp_servo.laws.qp.limits.hinge_configuration_limit import HingeConfigurationLimit
 
     a, margin, joint = 20.0, 0.05, 2
     limit = HingeConfigurationLimit(kin, min_distance_from_limits=margin, acceleration=a)
@@ -261,7 +262,7 @@ def test_the_braking_bound_stops_a_joint_at_its_margin_within_the_acceleration(k
 def test_hinge_configuration_limit_equals_minks(model, kin):
     import mink
 
-    from qp_servo.controllers.hinge_configuration_limit import HingeConfigurationLimit
+    from qp_servo.laws.qp.limits.hinge_configuration_limit import HingeConfigurationLimit
 
     ours = HingeConfigurationLimit(kin, min_distance_from_limits=0.05)
     theirs = mink.ConfigurationLimit(model, min_distance_from_limits=0.05)
@@ -296,7 +297,7 @@ def test_an_infeasible_visibility_limit_is_dropped_before_the_acceleration_limit
     right faster than the acceleration bound can stop in one step: visibility and
     acceleration cannot both hold. The law drops the visibility limit first (status
     relaxed) and keeps |qdot - qdot_prev| <= a_max T."""
-    from qp_servo.controllers.status import LawStatus
+    from qp_servo.laws.status import LawStatus
 
     law = make_factory("qp")(kin, K, SphereTarget(R), T)
     data = mujoco.MjData(model)

@@ -27,10 +27,11 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from qp_servo import recording
-from qp_servo.controllers.presets import make_factory
-from qp_servo.controllers.status import LawStatus
 from qp_servo.exceptions import QpServoError
-from qp_servo.palette import color_at, controller_colors, tint
+from qp_servo.laws.presets import make_factory
+from qp_servo.laws.status import LawStatus
+from qp_servo.loop.closed_loop import ClosedLoop
+from qp_servo.outputs.palette import color_at, controller_colors, tint
 from qp_servo.recording import (
     STATUS_CODES,
     Recorder,
@@ -42,8 +43,7 @@ from qp_servo.recording import (
     open_stream,
 )
 from qp_servo.scenario import load_scenario
-from qp_servo.scene import load_scene
-from qp_servo.sim import ClosedLoop
+from qp_servo.scene.contract import load_scene
 
 APP = "qp_servo_test"
 WIDTH, HEIGHT = 320, 240
@@ -397,13 +397,13 @@ def test_transforms_are_the_records(tmp_path, records) -> None:
 
 
 @pytest.mark.parametrize("batch_steps", [1, 7, 100])
-def test_batches_keep_every_step(tmp_path, records, monkeypatch, batch_steps) -> None:
+def test_batches_keep_every_step(tmp_path, records, batch_steps) -> None:
     """Rows sent in batches of any size (and the partial last one): no step lost or doubled."""
     kept, info, model, bodies = records
-    monkeypatch.setattr(recording, "BATCH_STEPS", batch_steps)
     path = tmp_path / "batches.rrd"
     stream = open_stream(APP, rrd=str(path))
-    _replay(stream, kept, info, model, bodies)  # Not closed: close_stream does it.
+    # Not closed: close_stream does it.
+    _replay(stream, kept, info, model, bodies, batch_steps=batch_steps)
     close_stream(stream)
     rec = Recording(path)
     _check_complete(rec, kept)
@@ -419,14 +419,13 @@ def test_batches_keep_every_step(tmp_path, records, monkeypatch, batch_steps) ->
     _verify(path)
 
 
-def test_live_stream_batches_by_time(tmp_path, records, monkeypatch) -> None:
-    """A stream with a viewer (not only a file) gets its rows at least every BATCH_SECONDS."""
+def test_live_stream_batches_by_time(tmp_path, records) -> None:
+    """A stream with a viewer (not only a file) gets its rows at least every batch_seconds."""
     kept, info, model, bodies = records
-    monkeypatch.setattr(recording, "BATCH_SECONDS", 0.0)
     path = tmp_path / "live.rrd"
     stream = rr.RecordingStream(APP)  # Not from open_stream: assumed to feed a viewer.
     stream.save(str(path))
-    _replay(stream, kept[:10], info, model, bodies).close()
+    _replay(stream, kept[:10], info, model, bodies, batch_seconds=0.0).close()
     stream.flush()
     stream.disconnect()
     rec = Recording(path)
@@ -511,15 +510,14 @@ def test_unclosed_recorder_is_closed_when_collected(tmp_path, records) -> None:
     assert rec.steps("/world/camera/image") == rec.steps("/law/status_code") == [0, 1, 2, 3, 4]
 
 
-def test_worker_failure_is_raised(tmp_path, records, monkeypatch) -> None:
+def test_worker_failure_is_raised(tmp_path, records) -> None:
     kept, info, model, bodies = records
 
     def broken(*args, **kwargs):
         raise cv2.error("no encoder")
 
-    monkeypatch.setattr(recording.cv2, "imencode", broken)
     stream = open_stream(APP, rrd=str(tmp_path / "broken.rrd"))
-    recorder = Recorder(stream, info, model, bodies)
+    recorder = Recorder(stream, info, model, bodies, encode=broken)
     with pytest.raises(RecordingError, match="no encoder"):
         for record in kept:
             recorder(record)
@@ -531,26 +529,24 @@ def test_worker_failure_is_raised(tmp_path, records, monkeypatch) -> None:
     close_stream(stream)
 
 
-def test_queue_is_bounded(tmp_path, records, monkeypatch) -> None:
+def test_queue_is_bounded(tmp_path, records) -> None:
     """A slow worker makes the loop wait: nothing is dropped, the queue stays bounded."""
     kept, info, model, bodies = records
-    encode = recording.cv2.imencode
     seen: list[int] = []
 
     def slow(*args, **kwargs):
         time.sleep(0.02)
         seen.append(recorder._jobs.qsize())
-        return encode(*args, **kwargs)
+        return cv2.imencode(*args, **kwargs)
 
-    monkeypatch.setattr(recording.cv2, "imencode", slow)
     path = tmp_path / "slow.rrd"
     stream = open_stream(APP, rrd=str(path))
-    recorder = Recorder(stream, info, model, bodies)
+    recorder = Recorder(stream, info, model, bodies, encode=slow)
     for record in kept[:20]:
         recorder(record)
     recorder.close()
     close_stream(stream)
-    assert max(seen) <= recording._QUEUE_SIZE
+    assert max(seen) <= recording.QUEUE_SIZE
     assert Recording(path).steps("/world/camera/image") == list(range(20))
 
 
@@ -600,16 +596,15 @@ def test_readonly_directory(tmp_path) -> None:
         ro.chmod(0o700)
 
 
-def test_unwritable_directory_as_seen_by_access(tmp_path, monkeypatch) -> None:
-    """The permission check itself (root passes any chmod, so fake os.access)."""
-    monkeypatch.setattr(recording.os, "access", lambda path, mode: False)
+def test_unwritable_directory_as_seen_by_access(tmp_path) -> None:
+    """The permission check itself (root passes any chmod, so a refusing check is given)."""
     with pytest.raises(RecordingError, match="not writable"):
-        open_stream(APP, rrd=str(tmp_path / "run.rrd"))
+        recording.check_rrd_path(tmp_path / "run.rrd", access=lambda path, mode: False)
     assert not (tmp_path / "run.rrd").exists()
 
 
 def test_spawn_without_display_raises(monkeypatch) -> None:
-    if recording._port_open("127.0.0.1", recording.SPAWN_PORT):
+    if recording.port_open("127.0.0.1", recording.SPAWN_PORT):
         pytest.skip("a viewer already listens on the spawn port")
     if not sys.platform.startswith("linux"):
         pytest.skip("the display check is Linux-only")
@@ -800,10 +795,19 @@ def test_rerun_cli_reads_the_recording(run) -> None:
     assert "/world/camera/image" in proc.stdout
 
 
-def test_feature_units_cover_every_descriptor():
-    from qp_servo.recording.styles import feature_unit
+def test_every_descriptor_names_a_unit_per_feature():
+    from qp_servo.targets import target_kind, target_kinds
 
-    assert [feature_unit(f) for f in ("c.u", "p90.v", "s.x", "t.z", "tu.y", "log_z")] == [
+    examples = {"sphere": (0.05,), "marker": (0.1, "DICT_4X4_50", 0)}
+    units = {}
+    for kind in target_kinds():
+        cls = target_kind(kind)
+        target = cls(*examples[kind])
+        for name in cls.descriptor_names:
+            d = target.descriptor(name)
+            assert len(d.feature_units) == d.size
+            units.update(zip(d.feature_names, d.feature_units, strict=True))
+    assert [units[f] for f in ("c.u", "p90.v", "s.x", "t.z", "tu.y", "log_z")] == [
         "px",
         "px",
         "sphere radii",
@@ -817,8 +821,9 @@ def test_a_merged_marker_comparison_is_framed_on_its_camera_and_target(tmp_path)
     """The merge frames the 3-D views on the first run's camera and target; a marker is
     recorded as a box, not an ellipsoid, and must be found too (it fell back to the
     default frame)."""
-    from qp_servo.compare import ControllerSpec, _worker
     from qp_servo.recording.merge import _first_frame, _recorded_prefixes
+    from qp_servo.runs.compare import _worker
+    from qp_servo.runs.episode import ControllerSpec
     from qp_servo.scenario import load_scenario
 
     scenario = load_scenario("marker_textbook").with_overrides(

@@ -7,13 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from qp_servo.compare import ControllerSpec, run_controller
-from qp_servo.controllers.base import Observation
-from qp_servo.controllers.presets import make_factory
-from qp_servo.rendering import EyeRenderer
+from qp_servo.laws.base import Observation
+from qp_servo.laws.presets import make_factory
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.runs.episode import ControllerSpec, run_controller
 from qp_servo.scenario import load_scenario
-from qp_servo.scene import load_scene
-from qp_servo.vision import detect_sphere
+from qp_servo.scene.contract import load_scene
+from qp_servo.targets.sphere.detection import detect_sphere
 
 PRESETS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 

@@ -9,9 +9,9 @@ import pytest
 
 from qp_servo.camera import CameraIntrinsics, optical_pose
 from qp_servo.exceptions import RenderingError, SceneError
-from qp_servo.rendering import EyeRenderer
-from qp_servo.scenes import load_model
-from qp_servo.vision import detect_sphere
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene.files import load_model
+from qp_servo.targets.sphere.detection import detect_sphere
 
 
 @pytest.fixture()

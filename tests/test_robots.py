@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from qp_servo.camera import optical_pose
 from qp_servo.robots import FreeCamera, FreeCameraKinematics
-from qp_servo.scene import load_scene
+from qp_servo.scene.contract import load_scene
 
 ARMS = ["sphere_tracking", "panda_sphere", "ur5e_sphere"]
 

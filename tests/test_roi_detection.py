@@ -4,10 +4,10 @@ full-frame detection, over closed-loop runs that move, lose and cut the sphere."
 import numpy as np
 import pytest
 
-from qp_servo.controllers.presets import make_factory
+from qp_servo.laws.presets import make_factory
+from qp_servo.loop.closed_loop import ClosedLoop
 from qp_servo.scenario import load_scenario
-from qp_servo.sim import ClosedLoop
-from qp_servo.vision import SphereDetector, detect_sphere
+from qp_servo.targets.sphere.detection import SphereDetector, detect_sphere
 
 
 class Both:

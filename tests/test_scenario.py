@@ -10,13 +10,8 @@ import numpy as np
 import pytest
 
 from qp_servo.exceptions import InvalidScenario
-from qp_servo.scenario import (
-    Scenario,
-    available_scenarios,
-    load_scenario,
-    scenarios_dir,
-)
-from qp_servo.targets import Circle, parse_trajectory
+from qp_servo.scenario import Scenario, available_scenarios, load_scenario, scenarios_dir
+from qp_servo.trajectories import Circle, parse_trajectory
 
 #: 0.8 m along the eye camera's optical axis at qn on the Puma.
 PUMA_CENTER = (1.45630315, -0.15005, 0.62747573)

@@ -3,7 +3,7 @@
 import pytest
 
 from qp_servo.exceptions import SceneError
-from qp_servo.scenes import available_scenes, load_model, scenes_dir
+from qp_servo.scene.files import available_scenes, load_model, scenes_dir
 
 
 def test_shipped_scenes_are_found():
@@ -27,7 +27,7 @@ def test_malformed_scene_file_is_one_line(tmp_path):
 
 
 def test_scene_without_the_eye_camera_names_what_is_missing(tmp_path):
-    from qp_servo.scene import load_scene
+    from qp_servo.scene.contract import load_scene
 
     bare = tmp_path / "bare.xml"
     bare.write_text("<mujoco><worldbody><geom type='sphere' size='0.1'/></worldbody></mujoco>")

@@ -65,7 +65,7 @@ def test_local_sweep_rows_and_summary(tmp_path):
     good, bad = rows[0], rows[2]
     for key in ("controller", "scenario", "seed", "law.smoothness", "wall_s", "host", "error"):
         assert key in good
-    from qp_servo.compare import METRIC_KEYS
+    from qp_servo.metrics import METRIC_KEYS
 
     assert set(METRIC_KEYS) <= set(good)
     assert good["error"] == "" and good["law.smoothness"] == 100.0 and good["steps"] == 25
@@ -105,7 +105,7 @@ def test_identical_rows_locally_and_on_a_local_cluster(tmp_path):
 
 def _start_cli(spec_path: Path, out: Path, *extra: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "qp_servo.sweep.command", str(spec_path), "--out", str(out)]
+        [sys.executable, "-m", "qp_servo", "sweep", str(spec_path), "--out", str(out)]
         + ["--quiet", "--no-plots", *extra],
         env=_env(),
         stdout=subprocess.PIPE,

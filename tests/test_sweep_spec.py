@@ -6,7 +6,8 @@ import textwrap
 
 import pytest
 
-from qp_servo.sweep import InvalidSweep, command, engine, load_spec, parse_spec
+from qp_servo.cli import sweep as command
+from qp_servo.sweep import InvalidSweep, engine, load_spec, parse_spec
 
 BASE = """\
 controllers = ["paper-c", "qp"]

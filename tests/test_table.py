@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-from qp_servo.table import COLUMNS, DASH, TEXT_WIDTH, format_table
+from qp_servo.outputs.table import COLUMNS, DASH, TEXT_WIDTH, format_table
 
 
 def _metrics(name: str, **overrides) -> dict:

@@ -4,12 +4,13 @@ does in the closed loop under pixel noise."""
 import numpy as np
 import pytest
 
-from qp_servo.compare import ControllerSpec, run_controller
-from qp_servo.controllers.presets import make_factory
-from qp_servo.controllers.target_estimator import WorldTargetFilter, sphere_centre_covariance
 from qp_servo.exceptions import InvalidController
+from qp_servo.laws.presets import make_factory
+from qp_servo.laws.qp.estimators.world_filter import WorldTargetFilter
+from qp_servo.runs.episode import ControllerSpec, run_controller
 from qp_servo.scenario import load_scenario
-from qp_servo.scene import load_scene
+from qp_servo.scene.contract import load_scene
+from qp_servo.targets.sphere.geometry import sphere_centre_covariance
 
 T = 0.02
 
@@ -108,7 +109,7 @@ def test_the_recorded_features_are_measured_not_the_estimate():
     """The loop records the features measured from the clean image; with the world
     estimator the law's own features are its estimate (FeatureState.measured False),
     which the record must not show as the measurement."""
-    from qp_servo.sim import ClosedLoop
+    from qp_servo.loop.closed_loop import ClosedLoop
 
     scenario = load_scenario("circle").with_overrides(duration_s=1.0, kinematic=True)
     loop = ClosedLoop(scenario, make_factory("qp"), load_scene("sphere_tracking"))

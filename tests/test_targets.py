@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from qp_servo.exceptions import InvalidTrajectory, QpServoError
-from qp_servo.targets import (
+from qp_servo.trajectories import (
     PLANE_AXES,
     TRAJECTORY_NAMES,
     Circle,

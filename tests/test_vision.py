@@ -16,11 +16,12 @@ import mujoco
 import numpy as np
 import pytest
 
-from qp_servo.camera import CameraIntrinsics, optical_pose, sphere_from_ellipse, sphere_image
+from qp_servo.camera import CameraIntrinsics, optical_pose
 from qp_servo.exceptions import InvalidImage
-from qp_servo.rendering import EyeRenderer
-from qp_servo.scenes import load_model
-from qp_servo.vision import SphereDetection, detect_sphere, with_pixel_noise
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene.files import load_model
+from qp_servo.targets.sphere.detection import SphereDetection, detect_sphere, with_pixel_noise
+from qp_servo.targets.sphere.geometry import sphere_from_ellipse, sphere_image
 
 RADIUS = 0.05  # Radius of the geom target_sphere, m.
 DEPTHS = (0.4, 0.6, 0.9, 1.4, 2.0)  # m.

@@ -17,7 +17,7 @@ Modules (one concept each; everything public is re-exported here):
 
 - :mod:`.recorder`: :class:`Recorder`, the per-step observer (batching, JPEG worker).
 - :mod:`.rows`: the rows a recorder keeps between two sends.
-- :mod:`.scene`: MuJoCo geoms as Rerun primitives (the static scene).
+- :mod:`.geoms`: MuJoCo geoms as Rerun primitives (the static scene).
 - :mod:`.paths`: the entity paths above, :func:`entity_root`.
 - :mod:`.blueprints`: the viewer layouts, :func:`blueprint`, :func:`eye_for`.
 - :mod:`.styles`: colours and names of the series (:func:`series_colors`).
@@ -26,24 +26,21 @@ Modules (one concept each; everything public is re-exported here):
 - :mod:`.streams`: what is known about each stream (its sinks, its open recorders).
 - :mod:`.merge`: :func:`merge_recordings`.
 
-The batching settings :data:`BATCH_STEPS` and :data:`BATCH_SECONDS` live here, in the
-package: the recorder reads them from it at each use, so setting
-``qp_servo.recording.BATCH_STEPS`` takes effect.
 """
 
 from __future__ import annotations
 
-# Module attributes of the former single module (tests patch ``recording.cv2.imencode``
-# and ``recording.os.access``).
-import os as os
-
-import cv2 as cv2
-
 from .blueprints import blueprint, eye_for
 from .merge import merge_recordings
 from .paths import entity_root
-from .recorder import _QUEUE_SIZE as _QUEUE_SIZE
-from .recorder import STATUS_CODES, STEP_TIME_WINDOW, Recorder
+from .recorder import (
+    BATCH_SECONDS,
+    BATCH_STEPS,
+    QUEUE_SIZE,
+    STATUS_CODES,
+    STEP_TIME_WINDOW,
+    Recorder,
+)
 from .sinks import (
     SPAWN_PORT,
     RecordingError,
@@ -51,14 +48,15 @@ from .sinks import (
     check_rrd_path,
     close_stream,
     open_stream,
+    port_open,
     validate_sinks,
 )
-from .sinks import _port_open as _port_open
 from .styles import series_colors
 
 __all__ = [
     "BATCH_SECONDS",
     "BATCH_STEPS",
+    "QUEUE_SIZE",
     "SPAWN_PORT",
     "STATUS_CODES",
     "STEP_TIME_WINDOW",
@@ -72,12 +70,7 @@ __all__ = [
     "eye_for",
     "merge_recordings",
     "open_stream",
+    "port_open",
     "series_colors",
     "validate_sinks",
 ]
-
-#: Steps of rows a :class:`Recorder` keeps before sending them (one chunk per entity).
-BATCH_STEPS = 100
-#: ... or wall time since the first kept row, in s, unless the stream only writes a file
-#: (bounds a viewer's lag, as Rerun's own batching does for logged rows).
-BATCH_SECONDS = 0.2

@@ -172,6 +172,3 @@ def blueprint(
     )
     tabs = [_run_views(root, p or "run", frame, joint_names) for p, root in roots]
     return rrb.Blueprint(rrb.Tabs(side_by_side, comparison, *tabs, active_tab=0), *panels)
-
-
-_layout = blueprint  # For functions whose ``blueprint`` argument shadows the name.

@@ -16,13 +16,15 @@ import rerun as rr
 import rerun.blueprint as rrb
 from rerun.chunk import LazyChunkStream, RrdReader
 
-from ..palette import RGB, controller_colors
-from .blueprints import _layout
+from ..outputs.palette import RGB, controller_colors
+from .blueprints import blueprint as default_layout
 from .paths import entity_root
 from .sinks import RecordingError, close_stream, open_stream
 from .styles import series_colors
 
 _IMAGE_SUFFIX = "/world/camera/image"
+#: The archetypes with a ``centers`` component (a target's shape: Target.rerun_centres).
+_SHAPES_WITH_CENTRES = ("Ellipsoids3D", "Boxes3D", "Capsules3D", "Cylinders3D")
 
 
 def merge_recordings(
@@ -77,7 +79,7 @@ def merge_recordings(
     prefixes = list(dict.fromkeys(p for reader in readers for p in _recorded_prefixes(reader)))
     if blueprint is None:
         frame = _first_frame(readers, prefixes)
-        blueprint = _layout(prefixes, frame=frame, joint_names=joint_names)
+        blueprint = default_layout(prefixes, frame=frame, joint_names=joint_names)
     stream.send_blueprint(blueprint)
     streams = [reader.stream().drop(content="/__properties/**") for reader in readers]
     if streams:
@@ -131,8 +133,8 @@ def _first_frame(readers: Sequence[RrdReader], prefixes: Sequence[str]):
     found = {}
     wanted = {
         f"{root}/world/camera": ("Transform3D:translation",),
-        # A sphere is logged as an ellipsoid, a marker as a box (recording/paths.py).
-        f"{root}/world/target": ("Ellipsoids3D:centers", "Boxes3D:centers"),
+        # Each target kind logs its own shape's centres (Target.rerun_centres).
+        f"{root}/world/target": tuple(f"{a}:centers" for a in _SHAPES_WITH_CENTRES),
     }
     for path, components in wanted.items():
         for component in components:

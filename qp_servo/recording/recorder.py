@@ -8,9 +8,8 @@ entity, sent in batches of steps (``send_columns``) with the JPEG encoding on a 
 thread; :meth:`Recorder.close` (or :func:`~.sinks.close_stream`) sends the last ones.
 Its entities are listed in :mod:`.paths`.
 
-The batch sizes, :data:`qp_servo.recording.BATCH_STEPS` and
-:data:`qp_servo.recording.BATCH_SECONDS`, are read from the package at each use, so
-setting them there takes effect.
+The batch sizes default to :data:`BATCH_STEPS` and :data:`BATCH_SECONDS`; a recorder
+takes others (and its JPEG encoder) as arguments.
 """
 
 from __future__ import annotations
@@ -21,23 +20,32 @@ import queue
 import threading
 import time
 import warnings
+from collections.abc import Callable
 
 import cv2
 import mujoco
 import numpy as np
 import rerun as rr
 
-from .. import recording as _package
-from ..controllers.status import LawStatus
-from ..palette import DESIRED_COLOR, DETECTED_COLOR, NEUTRAL, color_at
-from ..step_record import RunInfo, StepRecord
+from ..laws.status import LawStatus
+from ..loop.step_record import RunInfo, StepRecord
+from ..outputs.palette import DESIRED_COLOR, DETECTED_COLOR, NEUTRAL, color_at
 from .blueprints import blueprint
+from .geoms import geom_archetype, geom_name, xyzw
 from .paths import entity_root
-from .rows import _ERROR_KEYS, _points_column, _Rows
-from .scene import _geom_archetype, _geom_name, _xyzw
+from .rows import ERROR_KEYS, Rows, points_column
 from .sinks import RecordingError
-from .streams import _OPEN_RECORDERS, _state
-from .styles import feature_unit, series_colors
+from .streams import OPEN_RECORDERS, stream_state
+from .styles import series_colors
+
+#: Steps of rows a :class:`Recorder` keeps before sending them (one chunk per entity).
+BATCH_STEPS = 100
+#: ... or wall time since the first kept row, in s, unless the stream only writes a file
+#: (bounds a viewer's lag, as Rerun's own batching does for logged rows).
+BATCH_SECONDS = 0.2
+#: Jobs (images to encode, batches to send) waiting for a recorder's worker thread;
+#: the loop waits when the queue is full.
+QUEUE_SIZE = 4
 
 #: Status words and their code in ``law/status_code``: :attr:`LawStatus.code` (``held``
 #: has its own; a word that is no :class:`LawStatus` is -1).
@@ -49,9 +57,6 @@ STEP_TIME_MIN_SAMPLES = 5
 #: Floor of the log10 error series, px or cm (a zero error is drawn at log10 of this).
 LOG_FLOOR_PX = 1e-3
 
-#: Jobs (images to encode, batches to send) waiting for a recorder's worker thread;
-#: the loop waits when the queue is full.
-_QUEUE_SIZE = 4
 
 _ERROR_LABELS = ("MAE (px)", "centre error (px)", "depth error (cm)")
 #: Depth errors are recorded in cm, as in the tables and the figure.
@@ -82,7 +87,7 @@ _TARGET_COLOR = (217, 13, 13)
 
 
 def _close_open_recorders() -> None:
-    for recorder in list(_OPEN_RECORDERS):
+    for recorder in list(OPEN_RECORDERS):
         try:
             recorder.close()
         except RecordingError as exc:
@@ -137,6 +142,10 @@ class Recorder:
         jpeg_quality: JPEG quality of the logged images, 1..100.
         send_blueprint: Send the layout of all recorders of ``stream`` (see
             :func:`blueprint`) when constructed.
+        batch_steps: Steps of rows kept before they are sent (>= 1).
+        batch_seconds: ... or wall time, s, since the first kept row (live streams).
+        encode: The image encoder, ``cv2.imencode``'s signature (a test may pass one
+            that fails or is slow).
         color: The controller's colour (RGB 0..255) on every series; by default the
             palette colour of ``prefix``'s position among the stream's prefixes
             (:func:`merge_recordings` recolours merged runs by their position).
@@ -157,6 +166,9 @@ class Recorder:
         *,
         send_blueprint: bool = True,
         color: tuple[int, int, int] | None = None,
+        batch_steps: int = BATCH_STEPS,
+        batch_seconds: float = BATCH_SECONDS,
+        encode: Callable[[str, np.ndarray, list[int]], tuple[bool, np.ndarray]] = cv2.imencode,
     ) -> None:
         if int(image_every) != image_every or image_every < 1:
             raise RecordingError(f"image_every must be an integer >= 1 (got {image_every!r})")
@@ -164,6 +176,8 @@ class Recorder:
             raise RecordingError(
                 f"jpeg_quality must be an integer in 1..100 (got {jpeg_quality!r})"
             )
+        if int(batch_steps) != batch_steps or batch_steps < 1:
+            raise RecordingError(f"batch_steps must be an integer >= 1 (got {batch_steps!r})")
         bodies = np.asarray(arm_bodies, dtype=int).reshape(-1)
         if bodies.size and (bodies.min() < 1 or bodies.max() >= model.nbody):
             raise RecordingError(f"arm body ids must be in 1..{model.nbody - 1} (got {bodies})")
@@ -172,6 +186,8 @@ class Recorder:
         self.prefix = prefix
         self.image_every = int(image_every)
         self.jpeg_quality = int(jpeg_quality)
+        self.batch_steps = int(batch_steps)
+        self._imencode = encode
         self.root = entity_root(prefix)
         r = self.root
         self.world = f"{r}/world"
@@ -193,15 +209,15 @@ class Recorder:
         self._closed = True  # Until the worker runs.
         self._failed: list[BaseException] = []  # The worker's error, if any.
         self._reported = False
-        self._jobs: queue.Queue = queue.Queue(maxsize=_QUEUE_SIZE)
+        self._jobs: queue.Queue = queue.Queue(maxsize=QUEUE_SIZE)
         self._images: list[tuple[int, int, int, bytes]] = []  # Encoded, not yet sent.
-        state = _state(stream)
+        state = stream_state(stream)
         if prefix not in state.prefixes:
             state.prefixes.append(prefix)
         state.joint_names = tuple(info.joint_names)
         self.color = tuple(color) if color is not None else color_at(state.prefixes.index(prefix))
         self._log_static(model, bodies)
-        self._batch_seconds = _package.BATCH_SECONDS if state.live else math.inf
+        self._batch_seconds = float(batch_seconds) if state.live else math.inf
         # The layout is framed on the camera and target of the stream's first step: sent
         # now if that is known, else at the first step (or on close, for no step).
         self._send_blueprint = send_blueprint
@@ -220,10 +236,10 @@ class Recorder:
         )
         self._worker.start()
         self._closed = False
-        _OPEN_RECORDERS.add(self)
+        OPEN_RECORDERS.add(self)
 
-    def _new_rows(self) -> _Rows:
-        return _Rows(_package.BATCH_STEPS, len(self.body_paths), len(self.joint_paths))
+    def _new_rows(self) -> Rows:
+        return Rows(self.batch_steps, len(self.body_paths), len(self.joint_paths))
 
     # ------------------------------------------------------------------ static
 
@@ -248,15 +264,15 @@ class Recorder:
         # World-fixed geoms (the pedestal); planes are left to the viewer's grid.
         index = 0
         for gid in np.flatnonzero(model.geom_bodyid == 0):
-            arch = _geom_archetype(model, int(gid))
+            arch = geom_archetype(model, int(gid))
             if arch is not None:
-                log(f"{self.world}/scene/{_geom_name(model, int(gid), index)}", arch, static=True)
+                log(f"{self.world}/scene/{geom_name(model, int(gid), index)}", arch, static=True)
             index += 1
         for body, path in zip(bodies, self.body_paths, strict=True):
             for i, gid in enumerate(np.flatnonzero(model.geom_bodyid == body)):
-                arch = _geom_archetype(model, int(gid))
+                arch = geom_archetype(model, int(gid))
                 if arch is not None:
-                    log(f"{path}/{_geom_name(model, int(gid), i)}", arch, static=True)
+                    log(f"{path}/{geom_name(model, int(gid), i)}", arch, static=True)
         log(
             self.image,
             rr.Pinhole(
@@ -283,20 +299,12 @@ class Recorder:
         )
         log(
             self.target,
-            _target_archetype(info),
+            info.target.rerun_shape(info.target_rotation),
             static=True,
         )
-        if info.target.kind == "marker":
-            half = 0.5 * info.target.size
-            log(
-                f"{self.target}_estimate",
-                rr.Boxes3D.from_fields(
-                    half_sizes=[[half, half, 0.003]],
-                    colors=[(0, 114, 178)],
-                    fill_mode=rr.components.FillMode.MajorWireframe,
-                ),
-                static=True,
-            )
+        estimate = info.target.rerun_estimate()
+        if estimate is not None:
+            log(f"{self.target}_estimate", estimate, static=True)
         for sub, names, widths in self._series(info):
             log(
                 f"{r}/{sub}",
@@ -322,11 +330,14 @@ class Recorder:
         series = [
             (
                 "errors/features",
-                [f"{name}: e[{f}] ({feature_unit(f)})" for f in info.feature_names],
+                [
+                    f"{name}: e[{f}] ({unit})"
+                    for f, unit in zip(info.feature_names, info.feature_units, strict=True)
+                ],
                 [1.5] * len(info.feature_names),
             )
         ]
-        for key, label in zip(_ERROR_KEYS, _ERROR_LABELS, strict=True):
+        for key, label in zip(ERROR_KEYS, _ERROR_LABELS, strict=True):
             series.append((f"errors/{_ERROR_ENTITIES[key]}", [f"{name}: {label}"], [2.0]))
         for key, label in _LOG_LABELS.items():
             series.append((f"errors/log10/{_ERROR_ENTITIES[key]}", [f"{name}: {label}"], [2.0]))
@@ -397,14 +408,13 @@ class Recorder:
         rows.desired.append(np.array(record.desired_image_points, dtype=float).reshape(-1, 2))
         if record.error is not None:
             rows.features.append((i, np.array(record.error, dtype=float).reshape(-1)))
-        for key in _ERROR_KEYS:
+        for key in ERROR_KEYS:
             value = float(getattr(record, key))
             if math.isfinite(value):
                 rows.scalars[key].append((i, value))
-        if self.info.target.kind == "marker":
-            estimate = _marker_estimate(record, self.info)
-            if estimate is not None:
-                rows.estimate.append((i, *estimate))
+        estimate = _estimate(record, self.info)
+        if estimate is not None:
+            rows.estimate.append((i, *estimate))
         if status != self._last_status:
             level = _STATUS_LEVELS.get(status, rr.TextLogLevel.WARN)
             rows.status.append((i, f"{self.info.controller}: {status}", level))
@@ -415,7 +425,7 @@ class Recorder:
             # The conversion copies the image, so the worker owns what it encodes.
             bgr = cv2.cvtColor(np.ascontiguousarray(record.image), cv2.COLOR_RGB2BGR)
             self._submit((self._encode_image, (step, sim_ns, log_ns, bgr)))
-        if rows.n == _package.BATCH_STEPS or now - rows.started >= self._batch_seconds:
+        if rows.n == self.batch_steps or now - rows.started >= self._batch_seconds:
             self._submit((self._send_rows, (rows,)))
             self._rows = self._new_rows()
 
@@ -423,7 +433,7 @@ class Recorder:
         """At the first step: frame the 3-D views on the camera and the target (the
         stream's first recorded run), re-sending the layout."""
         self._framed = True
-        state = _state(self.stream)
+        state = stream_state(self.stream)
         if state.frame is None and record is not None:
             state.frame = (
                 tuple(float(v) for v in record.camera_position),
@@ -448,7 +458,7 @@ class Recorder:
         if not self._framed:
             self._frame(None)
         self._closed = True
-        _OPEN_RECORDERS.discard(self)
+        OPEN_RECORDERS.discard(self)
         rows, self._rows = self._rows, self._new_rows()
         if threading.current_thread() is self._worker:
             # From __del__ after the worker ran the recorder's last queued job: nothing
@@ -481,7 +491,7 @@ class Recorder:
 
     def _encode_image(self, step: int, sim_ns: int, log_ns: int, bgr: np.ndarray) -> None:
         """Encode one image; it is sent with the rows of its batch."""
-        ok, jpeg = cv2.imencode(".jpg", bgr, self._encode)
+        ok, jpeg = self._imencode(".jpg", bgr, self._encode)
         if ok:
             self._images.append((step, sim_ns, log_ns, jpeg.tobytes()))
 
@@ -506,7 +516,7 @@ class Recorder:
             ),
         )
 
-    def _send_rows(self, rows: _Rows) -> None:
+    def _send_rows(self, rows: Rows) -> None:
         """Send buffered rows and the images encoded so far: one chunk per entity."""
         self._send_images()
         self._send_row_chunks(rows)
@@ -529,7 +539,7 @@ class Recorder:
         self._law_tail = history[-(STEP_TIME_WINDOW - 1) :] if STEP_TIME_WINDOW > 1 else history[:0]
         return out, full
 
-    def _send_row_chunks(self, rows: _Rows) -> None:
+    def _send_row_chunks(self, rows: Rows) -> None:
         n = rows.n
         if n == 0:
             return
@@ -542,8 +552,8 @@ class Recorder:
             every,
             rr.Transform3D.columns(translation=rows.camera_t[:n], mat3x3=rows.camera_r[:n]),
         )
-        send(f"{self.image}/detected", every, _points_column(rows.detected))
-        send(f"{self.image}/desired", every, _points_column(rows.desired))
+        send(f"{self.image}/detected", every, points_column(rows.detected))
+        send(f"{self.image}/desired", every, points_column(rows.desired))
 
         # 3-D scene.
         for b, path in enumerate(self.body_paths):
@@ -551,19 +561,18 @@ class Recorder:
                 path,
                 every,
                 rr.Transform3D.columns(
-                    translation=rows.body_t[:n, b], quaternion=_xyzw(rows.body_q[:n, b])
+                    translation=rows.body_t[:n, b], quaternion=xyzw(rows.body_q[:n, b])
                 ),
             )
-        shape = rr.Ellipsoids3D if self.info.target.kind == "sphere" else rr.Boxes3D
-        send(self.target, every, shape.columns(centers=rows.target[:n]))
+        send(self.target, every, self.info.target.rerun_centres(rows.target[:n]))
         if rows.estimate:
             at = [i for i, _, _ in rows.estimate]
             send(
                 f"{self.target}_estimate",
                 rows.indexes(at),
-                rr.Boxes3D.columns(
-                    centers=np.stack([c for _, c, _ in rows.estimate]),
-                    quaternions=np.stack([q for _, _, q in rows.estimate]),
+                self.info.target.rerun_estimates(
+                    np.stack([c for _, c, _ in rows.estimate]),
+                    np.stack([q for _, _, q in rows.estimate]),
                 ),
             )
 
@@ -625,42 +634,21 @@ class Recorder:
             )
 
 
-def _target_archetype(info: RunInfo):
-    """The target's static shape: the sphere, or the marker as a thin box in its
-    (constant) orientation; the per-step rows move its centre."""
-    target = info.target
-    if target.kind == "sphere":
-        return rr.Ellipsoids3D.from_fields(
-            half_sizes=[[target.radius] * 3], colors=[_TARGET_COLOR], fill_mode="solid"
-        )
-    quat = np.empty(4)
-    mujoco.mju_mat2Quat(quat, np.asarray(info.target_rotation, dtype=float).ravel())
-    half = 0.5 * target.size
-    return rr.Boxes3D.from_fields(
-        half_sizes=[[half, half, 0.002]],
-        quaternions=[_xyzw(quat)],
-        colors=[(30, 30, 30)],
-        fill_mode="solid",
-    )
-
-
-def _marker_estimate(record: StepRecord, info: RunInfo):
-    """The marker's pose estimated from the detection the law was given (solvePnP on
-    its corners, :func:`qp_servo.marker_features.estimate_marker_pose`), in the world
-    frame through the camera's true pose: (centre (3,), quaternion xyzw), or None.
-    Beside the true target box, it shows what the law believes."""
-    from ..marker_features import estimate_marker_pose
-
+def _estimate(record: StepRecord, info: RunInfo):
+    """The target's pose as the detection the law was given says
+    (:meth:`~qp_servo.targets.base.Target.estimated_pose`), in the world frame through
+    the camera's true pose: (centre (3,), quaternion xyzw), or None. Beside the true
+    target, it shows what the law believes."""
     observation = record.observation
     detection = None if observation is None else observation.detection
-    if detection is None or getattr(detection, "partial", True):
+    if detection is None:
         return None
-    try:
-        rot_c, t_c = estimate_marker_pose(detection.corners, info.target.size, info.intrinsics)
-    except Exception:  # No pose (a degenerate quad): nothing to draw this step.
+    pose = info.target.estimated_pose(detection, info.intrinsics)
+    if pose is None:
         return None
+    rot_c, t_c = pose
     rotation = np.asarray(record.camera_rotation) @ rot_c
     centre = np.asarray(record.camera_rotation) @ t_c + np.asarray(record.camera_position)
     quat = np.empty(4)
     mujoco.mju_mat2Quat(quat, rotation.ravel())
-    return centre, _xyzw(quat)
+    return centre, xyzw(quat)

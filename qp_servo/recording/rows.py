@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import rerun as rr
 
-_ERROR_KEYS = ("mae_px", "center_error_px", "depth_error_m")
+ERROR_KEYS = ("mae_px", "center_error_px", "depth_error_m")
 
 
-class _Rows:
+class Rows:
     """The rows of up to ``capacity`` control steps, held column by column until sent."""
 
     def __init__(self, capacity: int, nbodies: int, njoints: int) -> None:
@@ -31,7 +31,7 @@ class _Rows:
         self.desired: list[np.ndarray] = []
         # Sparse series: (row, value) of the rows where they are defined.
         self.features: list[tuple[int, np.ndarray]] = []
-        self.scalars: dict[str, list[tuple[int, float]]] = {key: [] for key in _ERROR_KEYS}
+        self.scalars: dict[str, list[tuple[int, float]]] = {key: [] for key in ERROR_KEYS}
         self.status: list[tuple[int, str, str]] = []
         # A marker's pose estimated from the detection: (row, centre (3,), quat xyzw).
         self.estimate: list[tuple[int, np.ndarray, np.ndarray]] = []
@@ -45,7 +45,7 @@ class _Rows:
         ]
 
 
-def _points_column(points: list[np.ndarray]) -> rr.ComponentColumnList:
+def points_column(points: list[np.ndarray]) -> rr.ComponentColumnList:
     """A Points2D positions column with one row (of any length, maybe 0) per array."""
     lengths = np.array([len(p) for p in points], dtype=np.int64)
     flat = np.concatenate(points) if points else np.zeros((0, 2))

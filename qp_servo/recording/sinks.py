@@ -11,6 +11,7 @@ import os
 import shutil
 import socket
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from urllib.parse import urlsplit
 
@@ -18,7 +19,7 @@ import rerun as rr
 from rerun.chunk import RrdReader
 
 from ..exceptions import QpServoError
-from .streams import _OPEN_RECORDERS, _STREAMS, _state
+from .streams import OPEN_RECORDERS, STREAMS, stream_state
 
 #: Port of a viewer started by ``spawn``.
 SPAWN_PORT = 9876
@@ -32,8 +33,11 @@ class RecordingError(QpServoError):
     """A recording sink that cannot be used (unwritable file, unreachable viewer...)."""
 
 
-def check_rrd_path(rrd: str | os.PathLike) -> Path:
+def check_rrd_path(rrd: str | os.PathLike, access: Callable[[Path, int], bool] = os.access) -> Path:
     """Check that a recording file can be written (without leaving a file behind).
+
+    ``access`` is the permission check of the directory (``os.access``; a test passes
+    one that refuses, as root passes every check).
 
     Raises:
         RecordingError: The path is a directory, its directory is missing or not
@@ -47,7 +51,7 @@ def check_rrd_path(rrd: str | os.PathLike) -> Path:
         raise RecordingError(f"cannot write recording {path}: directory {parent} does not exist")
     if not parent.is_dir():
         raise RecordingError(f"cannot write recording {path}: {parent} is not a directory")
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not access(parent, os.W_OK | os.X_OK):
         raise RecordingError(f"cannot write recording {path}: directory {parent} is not writable")
     existed = path.exists()
     try:
@@ -97,7 +101,7 @@ def check_connect_url(url: str, timeout_s: float = _CONNECT_TIMEOUT_S) -> tuple[
     return host, port
 
 
-def _port_open(host: str, port: int, timeout_s: float = 0.3) -> bool:
+def port_open(host: str, port: int, timeout_s: float = 0.3) -> bool:
     try:
         with socket.create_connection((host, port), timeout=timeout_s):
             return True
@@ -125,7 +129,7 @@ def validate_sinks(
         check_rrd_path(rrd)
     if connect is not None:
         check_connect_url(connect)
-    if spawn and not _port_open("127.0.0.1", SPAWN_PORT):
+    if spawn and not port_open("127.0.0.1", SPAWN_PORT):
         if _rerun_executable() is None:
             raise RecordingError("cannot spawn a Rerun viewer: no `rerun` executable found")
         if sys.platform.startswith("linux") and not (
@@ -167,13 +171,13 @@ def open_stream(
     validate_sinks(rrd=rrd, spawn=spawn, connect=connect)
     stream = rr.RecordingStream(application_id, recording_id=recording_id)
     sinks: list = []
-    state = _state(stream)
+    state = stream_state(stream)
     if rrd is not None:
         state.rrd = Path(rrd).expanduser()
         sinks.append(rr.FileSink(str(state.rrd)))
     if spawn:
         url = f"rerun+http://127.0.0.1:{SPAWN_PORT}/proxy"
-        if not _port_open("127.0.0.1", SPAWN_PORT):
+        if not port_open("127.0.0.1", SPAWN_PORT):
             try:
                 rr.spawn(
                     port=SPAWN_PORT,
@@ -183,7 +187,7 @@ def open_stream(
                 )
             except Exception as exc:  # The bindings raise plain RuntimeErrors.
                 raise RecordingError(f"cannot spawn a Rerun viewer: {exc}") from None
-            if not _port_open("127.0.0.1", SPAWN_PORT, timeout_s=1.0):
+            if not port_open("127.0.0.1", SPAWN_PORT, timeout_s=1.0):
                 raise RecordingError(
                     f"cannot spawn a Rerun viewer: nothing listens on port {SPAWN_PORT}"
                 )
@@ -212,9 +216,9 @@ def close_stream(stream: rr.RecordingStream | None) -> None:
     """
     if stream is None:
         return
-    state = _STREAMS.pop(stream, None)
+    state = STREAMS.pop(stream, None)
     failure: RecordingError | None = None
-    for recorder in [r for r in list(_OPEN_RECORDERS) if r.stream is stream]:
+    for recorder in [r for r in list(OPEN_RECORDERS) if r.stream is stream]:
         try:
             recorder.close()
         except RecordingError as exc:

@@ -33,16 +33,16 @@ class _StreamState:
 
 # Keyed by the stream itself (weakly): which prefixes record to it, so that each new
 # Recorder re-sends a blueprint with all of them, and which file to check on close.
-_STREAMS: weakref.WeakKeyDictionary[rr.RecordingStream, _StreamState] = weakref.WeakKeyDictionary()
+STREAMS: weakref.WeakKeyDictionary[rr.RecordingStream, _StreamState] = weakref.WeakKeyDictionary()
 
 
 # Recorders not closed yet: close_stream closes those of its stream, and the rest are
 # closed at exit (before Rerun's own exit handler flushes the streams).
-_OPEN_RECORDERS: weakref.WeakSet[Recorder] = weakref.WeakSet()
+OPEN_RECORDERS: weakref.WeakSet[Recorder] = weakref.WeakSet()
 
 
-def _state(stream: rr.RecordingStream) -> _StreamState:
-    state = _STREAMS.get(stream)
+def stream_state(stream: rr.RecordingStream) -> _StreamState:
+    state = STREAMS.get(stream)
     if state is None:
-        state = _STREAMS[stream] = _StreamState()
+        state = STREAMS[stream] = _StreamState()
     return state

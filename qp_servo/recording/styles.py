@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ..palette import NEUTRAL, RGB, tint, tints
+from ..outputs.palette import NEUTRAL, RGB, tint, tints
 
 #: Lighter tint of the controller colour for a run's secondary series.
 SECONDARY_TINT = 0.5
@@ -37,19 +37,3 @@ def series_colors(subpath: str, n: int, base: Sequence[int]) -> list[RGB]:
     if subpath == "law/step_time_rolling/p90_us":
         return [tint(base, SECONDARY_TINT)] * n
     return [base] * n
-
-
-def feature_unit(feature: str) -> str:
-    """Unit of a feature error: px for image coordinates (``c.u``, ``p90.v``), m for
-    a marker's translation (``t.x``), rad for its angle-axis (``tu.x``), none for the
-    2.5-D log depth ratio (``log_z``), sphere radii for the sphere features
-    (``s.x`` = X / R)."""
-    if feature.endswith((".u", ".v")):
-        return "px"
-    if feature.startswith("tu."):
-        return "rad"
-    if feature.startswith("t."):
-        return "m"
-    if feature == "log_z":
-        return "1"
-    return "sphere radii"

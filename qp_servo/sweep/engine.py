@@ -85,7 +85,7 @@ class SweepResult:
 def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one cell (in a worker process) and return its row; never raises for a
     failing run: the row then has an ``error`` and no metrics."""
-    from ..compare import run_controller
+    from ..runs.episode import run_controller
 
     start = time.perf_counter()
     row: dict[str, Any] = dict(task["labels"])
@@ -114,8 +114,8 @@ def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _run_recorded(task: Mapping[str, Any]) -> dict[str, Any]:
-    from ..compare import recorder_factory, run_controller
     from ..recording import close_stream, open_stream
+    from ..runs.episode import recorder_factory, run_controller
 
     path = Path(task["record"])
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -347,7 +347,7 @@ def check_record(spec: SweepSpec, record: Sequence[Mapping[str, Any]]) -> None:
 
 
 def _progress_bar(total: int) -> Callable[[SweepStatus], None]:
-    from ..progress import Progress
+    from ..outputs.progress import Progress
 
     bar = Progress(total, "cells")
     # Off a terminal, a line each tenth of the sweep (and for each failure) is enough.

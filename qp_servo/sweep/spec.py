@@ -33,9 +33,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..compare import ControllerSpec
-from ..controllers.presets import PRESETS, make_factory
 from ..exceptions import QpServoError
+from ..laws.presets import PRESETS, make_factory
+from ..runs.episode import ControllerSpec
 from ..scenario import Scenario, load_scenario
 from ..toml_files import read_toml
 

@@ -1,0 +1,145 @@
+"""``qp-servo sweep SPEC.toml --out DIR``: the command over :mod:`qp_servo.sweep`.
+
+Wired into ``qp_servo/cli.py`` with :func:`add_parser` (in ``build_parser``) and
+:func:`main` (in ``COMMANDS``). Like every ``qp-servo`` command, a user error (bad
+spec, unknown controller or law option, empty grid, unreachable cluster, rows already
+in DIR without ``--resume``) ends with exit 2 and one line ``qp-servo: error: ...``
+before any run starts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..exceptions import QpServoError
+
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+EPILOG = """\
+Outputs: DIR/runs.parquet (one row per run, written as runs finish; DIR/runs/ holds
+one file per run), DIR/summary.md, DIR/summary.json and PNG plots.
+Clusters: --cluster local:N starts N local Dask worker processes; --cluster
+tcp://HOST:PORT uses a running one, e.g. `dask scheduler --host HOST` then
+`dask worker tcp://HOST:8786 --nworkers N --nthreads 1` on each machine (workers need
+qp_servo installed). Dask deserialises what it is sent: use it on a trusted network
+only, or with TLS set up in Dask's configuration.
+"""
+
+
+def _selector(text: str) -> dict[str, str]:
+    """``--record KEY=VALUE[,KEY=VALUE...]``."""
+    out = {}
+    for part in [p for p in text.split(",") if p.strip()]:
+        key, sep, value = part.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise argparse.ArgumentTypeError(
+                f"--record needs COLUMN=VALUE[,COLUMN=VALUE...], got {text!r}"
+            )
+        out[key.strip()] = value.strip()
+    if not out:
+        raise argparse.ArgumentTypeError(f"--record needs COLUMN=VALUE, got {text!r}")
+    return out
+
+
+def _jobs(text: str) -> int:
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"--jobs must be a whole number >= 1, got {text!r}")
+    return int(text)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sweep`` command to ``qp-servo``'s subparsers; return its parser."""
+    p = subparsers.add_parser(
+        "sweep",
+        help="run a grid of closed-loop runs (controllers x scenarios x parameters x seeds)",
+        description="Run every cell of a sweep spec (TOML), write one row per run to "
+        "DIR/runs.parquet as runs finish, then DIR/summary.md, summary.json and plots.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep spec")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument(
+        "--cluster",
+        metavar="ADDRESS",
+        help="local:N (a Dask LocalCluster of N processes) or tcp://HOST:PORT (a Dask "
+        "scheduler); default: local worker processes without Dask",
+    )
+    p.add_argument("--resume", action="store_true", help="skip the cells DIR has rows for")
+    p.add_argument("--jobs", type=_jobs, help="local worker processes (default: CPU count)")
+    p.add_argument(
+        "--record",
+        action="append",
+        default=[],
+        type=_selector,
+        metavar="COLUMN=VALUE[,...]",
+        help="also write a Rerun recording DIR/recordings/CELL_ID.rrd for the cells "
+        "matching every pair (repeatable), e.g. controller=qp,seed=0",
+    )
+    p.add_argument("--no-plots", action="store_true", help="no PNG plots")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """A stand-alone ``qp-servo`` parser with only the ``sweep`` command."""
+    from .args import _Parser
+
+    parser = _Parser(prog="qp-servo")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    add_parser(sub)
+    return parser
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..sweep.engine import parse_cluster, run_sweep
+    from ..sweep.report import summarise
+    from ..sweep.spec import load_spec
+    from .args import _writable_dir
+
+    spec = load_spec(args.spec)
+    if args.cluster is not None:
+        parse_cluster(args.cluster)
+    out = _writable_dir(args.out)
+    result = run_sweep(
+        spec,
+        out,
+        cluster=args.cluster,
+        resume=args.resume,
+        progress=not args.quiet,
+        jobs=args.jobs,
+        record=args.record,
+    )
+    summarise(out, plots=not args.no_plots)
+    print(
+        f"sweep: {result.total} cells, {result.skipped} already done, {result.ran} run "
+        f"({result.failed} failed) in {result.wall_s:.1f} s; wrote {out / 'runs.parquet'}, "
+        f"{out / 'summary.md'}, {out / 'summary.json'}"
+    )
+    return 0
+
+
+def main(args: argparse.Namespace | list[str] | None = None) -> int:
+    """Run ``qp-servo sweep`` from parsed arguments (or an argument list); the exit code."""
+    try:
+        if not isinstance(args, argparse.Namespace):
+            args = build_parser().parse_args(["sweep", *(args or [])])
+        return _run(args)
+    except QpServoError as exc:
+        print(f"qp-servo: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        out = getattr(args, "out", "DIR")
+        print(
+            f"qp-servo: interrupted; every finished row is in {out}/runs.parquet "
+            "(rerun with --resume to complete the sweep)",
+            file=sys.stderr,
+        )
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

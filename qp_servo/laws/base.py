@@ -1,0 +1,199 @@
+r"""What every control law shares: the observation it gets, the command it returns,
+and the feature state it builds from a detection.
+
+A law sees only image-derived features and joint state: the :class:`Observation`
+carries the (possibly noisy) detection and the measured joints, never the
+simulator's ground truth. The robot reaches a law as its
+:class:`~qp_servo.robots.Kinematics`: the controlled joints, their limits and the
+camera Jacobian :math:`J_c(q)` on the law's own copy of the robot.
+
+Use a law in your own loop::
+
+    law = PseudoInverseLaw(scene.kinematics(), make_descriptor("sphere", radius), K)
+    command = law.compute(Observation(time_s=t, q=q, qdot=qdot, detection=det))
+    command.qdot, command.status, command.features
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..camera import CameraIntrinsics
+from ..exceptions import GeometryError, InvalidController
+from ..robots import Kinematics
+from ..targets.base import FeatureDescriptor
+from .status import LawStatus
+
+#: Interaction-matrix choices (ViSP's vpServo names): at the current features and
+#: estimated depth, or at the desired features and depth Z*.
+INTERACTION_CHOICES = ("current", "desired")
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a law is given at a control step.
+
+    Attributes:
+        time_s: Time at which the image was taken, in s.
+        q: Measured joint positions now (n,): the command acts from here.
+        qdot: Measured joint velocities now (n,).
+        detection: The detection in that image (after any added pixel noise), or None
+            if the image shows no usable target.
+        new_frame: False when no new image arrived this step (a dropped frame, or the
+            first steps of a delayed camera): the law holds its command.
+        image_q: Joint positions when the image was taken (None: the same as ``q``).
+            With camera latency they differ; the feed-forward pairs features with them.
+        now_s: The time now, when the command is computed (None: ``time_s``).
+    """
+
+    time_s: float
+    q: np.ndarray
+    qdot: np.ndarray
+    detection: object | None
+    new_frame: bool = True
+    image_q: np.ndarray | None = None
+    now_s: float | None = None
+
+
+@dataclass(frozen=True)
+class FeatureState:
+    """Features of one step: s, s*, e = s - s*, L (k x 6), and the depth Z (m).
+    ``measured``: s is this step's measurement (False: an estimate, e.g. the QP's
+    world-filtered target seen from the camera now)."""
+
+    s: np.ndarray
+    s_star: np.ndarray
+    error: np.ndarray
+    interaction: np.ndarray
+    depth: float
+    measured: bool = True
+
+
+@dataclass(frozen=True)
+class Command:
+    """A law's output: the joint velocity command (n,), its status and the features it
+    used (None when it had none: a held or lost step)."""
+
+    qdot: np.ndarray
+    status: LawStatus = LawStatus.OK
+    features: FeatureState | None = None
+
+
+class Controller(abc.ABC):
+    """Base of the control laws.
+
+    Args:
+        kinematics: The robot as the law sees it (joints, limits, camera Jacobian).
+        descriptor: The feature descriptor.
+        intrinsics: The eye camera.
+        gain: lambda in 1/s (the ideal closed loop is de/dt = -lambda e); None takes
+            the law's :attr:`DEFAULT_GAIN`, the same as its preset's.
+        interaction: ``current`` or ``desired`` interaction matrix.
+        period: Control period T in s.
+    """
+
+    law: str = ""
+    #: The gain a law built without one gets (its preset's).
+    DEFAULT_GAIN: float = 1.0
+
+    def __init__(
+        self,
+        kinematics: Kinematics,
+        descriptor: FeatureDescriptor,
+        intrinsics: CameraIntrinsics,
+        gain: float | None = None,
+        interaction: str = "current",
+        period: float = 0.02,
+    ) -> None:
+        gain = self.DEFAULT_GAIN if gain is None else gain
+        if not np.isfinite(gain) or gain <= 0.0:
+            raise InvalidController(f"gain must be a positive number, got {gain}")
+        if interaction not in INTERACTION_CHOICES:
+            raise InvalidController(
+                f"interaction must be one of {', '.join(INTERACTION_CHOICES)}, got {interaction!r}"
+            )
+        if not period > 0.0:
+            raise InvalidController(f"control period must be positive, got {period}")
+        self.period = float(period)
+        self.kinematics = kinematics
+        self.limits = kinematics.limits
+        self.descriptor = descriptor
+        self.intrinsics = intrinsics
+        self.gain = float(gain)
+        self.interaction = interaction
+        self.s_star = descriptor.desired(intrinsics)
+        self._l_star = descriptor.interaction_matrix(
+            self.s_star, descriptor.desired_depth, intrinsics
+        )
+        self.previous = np.zeros(kinematics.size)  # The last command, held on a missing frame.
+
+    def reset(self, previous: np.ndarray | None = None) -> None:
+        """Forget any state carried between steps.
+
+        Args:
+            previous: The command the robot is executing when the law takes over
+                (n,); default rest. It is held on a missing frame, and the QP's
+                smoothness and acceleration limit start from it.
+        """
+        n = self.kinematics.size
+        self.previous = np.zeros(n) if previous is None else np.array(previous, dtype=float)
+        if self.previous.shape != (n,):
+            raise InvalidController(f"previous command must have {n} values")
+
+    def feature_state(self, detection, interaction: bool = True) -> FeatureState | None:
+        """Features, error and interaction matrix of a detection; None if unusable.
+
+        A detection the descriptor cannot use (none, or cut by the image border: its
+        silhouette points and moments are not trustworthy) gives None. With
+        ``interaction=False`` the state's matrix is left empty (0 x 6), for a law that
+        evaluates L elsewhere (the QP's world estimator, at the predicted features).
+        """
+        if detection is None:
+            return None
+        try:
+            measured = self.descriptor.measure(detection, self.intrinsics)
+        except GeometryError:
+            return None
+        if measured is None:
+            return None
+        s, depth = measured
+        if not interaction:
+            lmat = np.empty((0, 6))
+        elif self.interaction == "desired":
+            lmat = self._l_star
+        else:
+            lmat = self.descriptor.interaction_matrix(s, depth, self.intrinsics)
+        return FeatureState(s, self.s_star, s - self.s_star, lmat, depth)
+
+    def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Camera-twist Jacobian (6 x n, optical frame) at joint positions q."""
+        return self.kinematics.camera_jacobian(q)
+
+    @abc.abstractmethod
+    def compute(self, observation: Observation) -> Command:
+        """The joint velocity command for this step."""
+
+
+class TwistLaw(Controller):
+    r"""A law that commands a camera twist :math:`\xi` and resolves it exactly:
+    :math:`\dot q = J_c(q)^+ \xi` (the paper's eqs. 5 and 6). With no usable
+    features it commands zero velocity (the servos then brake the arm); with no new
+    frame it holds its last command."""
+
+    @abc.abstractmethod
+    def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
+        """The camera twist (v, w) in the optical frame, m/s and rad/s."""
+
+    def compute(self, observation: Observation) -> Command:
+        if not observation.new_frame:
+            return Command(self.previous.copy(), LawStatus.HELD)  # Zero-order hold.
+        state = self.feature_state(observation.detection)
+        if state is None:
+            self.previous = np.zeros(self.kinematics.size)
+            return Command(self.previous.copy(), LawStatus.LOST)
+        twist = self.camera_twist(state.error, state.interaction)
+        self.previous = np.linalg.pinv(self.camera_jacobian(observation.q)) @ twist
+        return Command(self.previous.copy(), LawStatus.OK, state)

@@ -1,0 +1,205 @@
+"""Named controller presets: a law, a descriptor and documented gains.
+
+A preset names a law class, a descriptor and only the settings in which it differs
+from that class's defaults: a law built from its class (``QPLaw(...)``) has the
+``qp`` preset's gain and weights, ``PseudoInverseLaw(...)`` paper-a/b's gain, and so
+on (one source of defaults). ``--gain`` overrides a gain. How the defaults were chosen:
+
+- ``paper-a``, ``paper-b`` (eq. 5): lambda = 2 /s. The paper does not state its gain.
+  With lambda = 2 a static 60 px error falls to 1/e in 0.5 s; the 50 Hz loop with one
+  frame of delay and the 10 ms servos is far from its stability limit (lambda T << 1).
+- ``paper-c`` (eq. 6, design reading): k_rr = 0.004 (m/s or rad/s) per px of MAE,
+  capped at 0.5: near the desired pose this matches the twist magnitude eq. 5 would
+  command with lambda ~ 2 (a lateral image error of 1 px at Z = 0.8 m, f = 416 px,
+  needs 1.9 mm of camera motion; lambda * 1.9e-3 ~ 0.004).
+- ``qp``: lambda = 4 /s with the target feed-forward from the world-frame target
+  estimator (a constant-acceleration Kalman filter of the sphere's centre in the world
+  frame with an innovation gate for jumps, ``target_estimator.py``), smoothness 400,
+  damping 60 and the depth coordinate weighted 8x its pixel scale: the point chosen
+  from the Pareto front of ``benchmarks/specs/qp_pareto.toml`` (docs/qp.md). On the
+  reference circle with 0.5 px of noise over 10 seeds it keeps ``qp-image``'s centre
+  error (0.50 px) with 3.0 mm of depth error instead of 6.9 and a third of its jitter
+  (0.37 against 1.05 rad/s^2); the gate keeps a 0.5 m jump from winding the filter's
+  velocity up (joint travel 1.85 rad; 6.7 without the gate, 2.33 for ``qp-image``).
+  Its null-space velocity decays with tau ~ T rho / mu ~ 0.9 s (0.2 s for
+  ``qp-image``); the jump sweep (docs/qp.md) shows it travels no further for that.
+- ``qp-image``: the former ``qp``: the image-space feed-forward filter
+  (``feedforward.py``), smoothness 200, depth weight 4. Chosen from sweeps on the
+  reference circle with and without 0.5 px noise and on a 0.5 m jump (docs/qp.md):
+  the damping must stay within a few times the smoothness or null-space velocity
+  outlives every transient and the arm drifts; with plain pixel weights the depth
+  (1.6 px per unit of s_z against 26 for s_x) lags by 1-2 cm; weighting it 4x brings
+  that under 1 cm. The image filter lags the arm's own motion as well as the target's.
+- ``qp-triangle``: the paper's triangle descriptor with the same gain as paper-a/b
+  (2 /s), ``qp-image``'s smoothness (200), no feed-forward: it isolates what the
+  optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
+- ``qp-points``: the QP on a marker's four corners (no 3-D point: the image filter),
+  ``qp-image``'s smoothness (200) and depth weight (4, for ``--descriptor pose|2.5d``),
+  lambda = 8 /s: what is left of the lag behind a
+  moving marker falls as 1/lambda. On the Puma's ``marker_circle`` the exact corners'
+  mean error is 0.65 px at lambda = 4, 0.52 at 6 and 0.45 at 8 (issue 11 asks for
+  <= 0.5), with 0.17, 0.27 and 0.47 rad/s^2 of jitter; ``marker_textbook`` settles in
+  2.4 s instead of 4.3 (free camera 2.2 instead of 3.2).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ..camera import CameraIntrinsics
+from ..exceptions import InvalidController, hint
+from ..robots import Kinematics
+from ..targets.base import DESIRED_DEPTH_M
+from ..targets.registry import Target, check_descriptor_name
+from .base import Controller
+from .pinv import PseudoInverseLaw
+from .qp.law import QPLaw
+from .resolved_rates import ResolvedRatesLaw
+
+#: Builds a law for a robot, camera, target (:mod:`qp_servo.target`) and period (s).
+LawFactory = Callable[[Kinematics, CameraIntrinsics, Target, float], Controller]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A controller preset: law name, descriptor name, gain (None: the law's
+    default), and the options in which it differs from the law's defaults."""
+
+    name: str
+    law: str
+    descriptor: str
+    description: str
+    gain: float | None = None
+    options: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def resolved_gain(self) -> float:
+        """The gain this preset runs with."""
+        return LAWS[self.law].DEFAULT_GAIN if self.gain is None else self.gain
+
+
+PRESETS: dict[str, Preset] = {
+    p.name: p
+    for p in (
+        Preset("paper-a", "pinv", "centroid", "paper 3.1: eq. 5, centroid"),
+        Preset("paper-b", "pinv", "line", "paper 3.2: eq. 5, centroid + extreme-y points"),
+        Preset(
+            "paper-c", "resolved_rates", "triangle", "paper 3.3: eq. 6 resolved rates, triangle"
+        ),
+        Preset(
+            "qp",
+            "qp",
+            "sphere",
+            "QP (mink + qpsolvers): exact sphere features, limits, world-frame feed-forward",
+        ),
+        Preset(
+            "qp-image",
+            "qp",
+            "sphere",
+            "QP with the image-space feed-forward filter (the former qp)",
+            options=(
+                ("estimator", "image"),
+                ("smoothness", 200.0),
+                ("depth_weight", 4.0),
+            ),
+        ),
+        Preset(
+            "qp-triangle",
+            "qp",
+            "triangle",
+            "QP with the paper's triangle descriptor, no feed-forward",
+            gain=2.0,
+            options=(("feedforward", False), ("smoothness", 200.0)),
+        ),
+        Preset("ibvs-points", "pinv", "points", "marker: IBVS on the four corners (eq. 5)"),
+        Preset("pbvs", "pinv", "pose", "marker: PBVS on (t, theta u) from solvePnP"),
+        Preset("2.5d", "pinv", "2.5d", "marker: 2.5-D (Malis 1999): centre, log Z, theta u"),
+        Preset(
+            "qp-points",
+            "qp",
+            "points",
+            "marker: the QP on the four corners, with limits",
+            gain=8.0,
+            options=(("smoothness", 200.0), ("depth_weight", 4.0)),
+        ),
+        Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),
+        Preset(
+            "resolved_rates",
+            "resolved_rates",
+            "triangle",
+            "eq. 6 with any descriptor (default triangle)",
+        ),
+    )
+}
+
+LAWS: dict[str, type[Controller]] = {
+    "pinv": PseudoInverseLaw,
+    "resolved_rates": ResolvedRatesLaw,
+    "qp": QPLaw,
+}
+
+
+def check_preset_name(name: str) -> Preset:
+    """The preset called ``name``.
+
+    Raises:
+        InvalidController: For an unknown name (with the nearest one, and the list).
+    """
+    if name not in PRESETS:
+        raise InvalidController(
+            f"unknown controller {name!r} (choose from: {', '.join(PRESETS)}){hint(name, PRESETS)}"
+        )
+    return PRESETS[name]
+
+
+def make_factory(
+    name: str,
+    descriptor: str | None = None,
+    gain: float | None = None,
+    desired_depth: float = DESIRED_DEPTH_M,
+    **options,
+) -> LawFactory:
+    """A law factory for a preset, with optional descriptor, gain and option overrides.
+
+    The factory is called as ``factory(kinematics, intrinsics, target, period)``, with
+    ``target`` a :class:`~qp_servo.target.SphereTarget` or
+    :class:`~qp_servo.target.MarkerTarget` (the descriptor must fit it).
+
+    Raises:
+        InvalidController: For an unknown preset, option or invalid gain.
+        InvalidDescriptor: For an unknown descriptor.
+    """
+    preset = check_preset_name(name)
+    descriptor_name = descriptor or preset.descriptor
+    check_descriptor_name(descriptor_name)  # Before any work.
+    law_gain = preset.gain if gain is None else gain
+    if law_gain is not None and not law_gain > 0.0:
+        raise InvalidController(f"gain must be a positive number, got {law_gain}")
+    law_options = dict(preset.options) | options
+    law_cls = LAWS[preset.law]
+    accepted = law_options_of(law_cls)
+    unknown = sorted(set(law_options) - set(accepted))
+    if unknown:
+        raise InvalidController(
+            f"{name} ({preset.law}) has no option {', '.join(unknown)} "
+            f"(options: {', '.join(accepted) or 'none'}){hint(unknown[0], accepted)}"
+        )
+
+    def factory(kinematics, intrinsics, target, period) -> Controller:
+        desc = target.descriptor(descriptor_name, desired_depth)
+        try:
+            return law_cls(
+                kinematics, desc, intrinsics, gain=law_gain, period=period, **law_options
+            )
+        except (TypeError, ValueError) as exc:  # A wrongly typed option value.
+            raise InvalidController(f"{name}: bad option value ({exc})") from None
+
+    return factory
+
+
+def law_options_of(law_cls: type[Controller]) -> list[str]:
+    """Options a law takes by keyword (:func:`qp_servo.law_options.option_specs`)."""
+    from .options import option_specs
+
+    return [spec.name for spec in option_specs(law_cls)]

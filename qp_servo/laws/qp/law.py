@@ -1,0 +1,344 @@
+r"""The QP visual-servo law: the paper's control as a constrained least-squares problem.
+
+Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
+
+.. math::
+
+    \min_{\dot q}\ & \| W (L J_c \dot q + \lambda e + \dot e_{target}) \|^2
+        + \mu \|\dot q\|^2 + \rho \|\dot q - \dot q_{prev}\|^2 \\
+    \text{s.t.}\ & q_{min} + m \le q + T \dot q \le q_{max} - m
+        \quad (\text{mink's ConfigurationLimit, with its gain, and a braking bound}) \\
+    & |\dot q| \le \dot q_{max} \quad (\text{VelocityLimit}) \\
+    & |\dot q - \dot q_{prev}| \le a_{max} T \quad (\text{AccelerationLimit, optional}) \\
+    & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
+
+with the tasks :class:`FeatureTask`, ``mink.DampingTask`` (:math:`\mu`) and
+:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` on the law's own
+model of the robot and solved by a backend (``solver``: a name or an object,
+:mod:`.backends`). With n controlled joints in a model of nv > n dofs, the other dofs
+are held (:math:`\Delta q_i = 0`).
+
+Failure handling. A solve that fails is retried without the visibility limit, then
+without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
+the acceleration bound a property of the arm, so it goes last); if that fails too, the
+law decelerates:
+:math:`\dot q = \operatorname{sign}(\dot q_{prev}) \max(|\dot q_{prev}| - a_{max}T, 0)`,
+clipped to the velocity bounds and to what the joint limits allow (status
+``fallback``, counted as ``solver_failures``). It never raises and never returns NaN.
+When the target is lost, the same deceleration brings the arm to rest (status
+``lost``). A configuration already past a limit margin is clipped into the margin
+for the QP (so the configuration limit stays feasible) and recovers from there.
+"""
+
+from __future__ import annotations
+
+import mink
+import numpy as np
+
+from ...exceptions import InvalidController
+from ..base import Command, Controller, FeatureState, Observation
+from ..status import LawStatus
+from .backends import PERSISTENT_OSQP, QPBackend, available_solvers, make_backend
+from .estimators.image_filter import TargetMotionFilter
+from .estimators.world_filter import WorldTargetFilter
+from .limits.acceleration_limit import AccelerationLimit
+from .limits.constant_limit import ConstantLimit
+from .limits.held_dofs_limit import _HeldDofs
+from .limits.hinge_configuration_limit import HingeConfigurationLimit
+from .limits.visibility_limit import VisibilityLimit
+from .tasks.constant_residual_task import ConstantResidualTask
+from .tasks.feature_task import FeatureTask
+from .tasks.smoothness_task import SmoothnessTask
+
+__all__ = ["ESTIMATORS", "PERSISTENT_OSQP", "QPLaw", "available_solvers"]
+
+#: How the QP estimates the target's motion (see ``estimator``).
+ESTIMATORS = ("auto", "image", "world")
+
+
+class QPLaw(Controller):
+    """Visual servoing as a QP over joint velocities (mink tasks and limits).
+
+    Args:
+        gain: :math:`\\lambda` in 1/s (default 4, the ``qp`` preset's).
+        solver: A backend name (:func:`available_solvers`) or a backend object with
+            ``solve(problem) -> x | None`` (:class:`~.backends.QPBackend`).
+        damping: :math:`\\sqrt{\\mu}` in px per rad of step displacement.
+        smoothness: :math:`\\sqrt{\\rho}` on the joint-velocity change, same units.
+        acceleration_limit: a_max per joint in rad/s^2 (None: no limit).
+        visibility_margin_px: Image margin kept around the target's points (None: off).
+        feedforward: Whether to feed the target's estimated feature motion forward.
+        limit_margin: Joint-limit margin m in rad.
+        assumed_pixel_noise_px, target_jerk_px: Feed-forward filter tuning.
+        depth_weight: Factor on the weight of the descriptor's depth coordinates (the
+            sphere's s_z; point descriptors have none): W is the descriptor's pixel
+            scale, times this on depth.
+        estimator: ``image`` (filter the target's feature velocity in the image,
+            :mod:`.feedforward`), ``world`` (filter the target's position in the
+            world frame and see it from the current camera pose,
+            :mod:`.target_estimator`; descriptors that recover a 3-D point only:
+            ``sphere``) or ``auto``: ``world`` where the descriptor recovers a 3-D
+            point, else ``image``.
+        target_noise_psd: The world estimator's noise density: white acceleration
+            (m²/s³) for ``target_model=1``, white jerk (m²/s⁵) for 2.
+        target_model: The world estimator's model: 1 constant velocity, 2 constant
+            acceleration.
+        target_jump_gate: The world estimator restarts at a measurement whose
+            normalised innovation squared exceeds this (a jump; None: never).
+        (other arguments as :class:`~qp_servo.controllers.base.Controller`)
+    """
+
+    law = "qp"
+    DEFAULT_GAIN = 4.0  # lambda in 1/s; how it was chosen: presets.py.
+
+    def __init__(
+        self,
+        *args,
+        solver: str | QPBackend = "daqp",
+        damping: float = 60.0,
+        smoothness: float = 400.0,
+        acceleration_limit: float | None = 20.0,
+        visibility_margin_px: float | None = 20.0,
+        feedforward: bool = True,
+        limit_margin: float = 0.05,
+        assumed_pixel_noise_px: float = 0.5,
+        target_jerk_px: float = 200.0,
+        depth_weight: float = 8.0,
+        estimator: str = "auto",
+        target_noise_psd: float = 0.01,
+        target_model: int = 2,
+        target_jump_gate: float | None = 1000.0,
+        **kwargs,
+    ) -> None:
+        super().__init__(*args, **kwargs)
+        make_backend(solver)  # Validate the name before anything else.
+        self.solver = solver if isinstance(solver, str) else type(solver).__name__
+        self._solver_arg = solver
+        if min(damping, smoothness) < 0.0:
+            raise InvalidController("damping and smoothness weights must be >= 0")
+        kin = self.kinematics
+        self.model = kin.model
+        nv = self.model.nv
+        self._dofs = kin.dof_indices
+        self.configuration = mink.Configuration(self.model)
+        self.limit_margin = float(limit_margin)
+        self.use_feedforward = bool(feedforward)
+        self._damping_weight = float(damping)
+        self._smoothness_weight = float(smoothness)
+        self._accel = (
+            None
+            if acceleration_limit is None
+            else np.broadcast_to(np.asarray(acceleration_limit, float), (nv,)).copy()
+        )
+        self._visibility_margin = visibility_margin_px
+        self._assumed_noise_px = float(assumed_pixel_noise_px)
+        self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
+        self.scale = self.descriptor.pixel_scale(self.intrinsics)
+        if not depth_weight > 0.0:
+            raise InvalidController(f"depth_weight must be positive, got {depth_weight}")
+        if estimator not in ESTIMATORS:
+            raise InvalidController(
+                f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
+            )
+        recovers_point = self.descriptor.recovers_point
+        if estimator == "auto":
+            estimator = "world" if recovers_point else "image"
+        if estimator == "world" and not recovers_point:
+            raise InvalidController(
+                f"estimator=world needs a descriptor that recovers the target's 3-D point "
+                f"(e.g. sphere), not {self.descriptor.name}"
+            )
+        if not target_noise_psd > 0.0:
+            raise InvalidController(f"target_noise_psd must be positive, got {target_noise_psd}")
+        if target_model not in (1, 2):
+            raise InvalidController(f"target_model must be 1 or 2, got {target_model}")
+        if target_jump_gate is not None and not target_jump_gate > 0.0:
+            raise InvalidController(
+                f"target_jump_gate must be positive or none, got {target_jump_gate}"
+            )
+        self.estimator = estimator
+        self._world_tuning = {
+            "noise_psd": float(target_noise_psd),
+            "order": int(target_model),
+            "jump_gate": target_jump_gate,
+        }
+        self.weights = self.scale.copy()
+        self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
+        joint_velocities = dict(zip(kin.joint_names, self.limits.qdot_max, strict=True))
+        self.velocity_limit = ConstantLimit(mink.VelocityLimit(self.model, joint_velocities))
+        self.configuration_limit = HingeConfigurationLimit(
+            kin,
+            min_distance_from_limits=self.limit_margin,
+            acceleration=None if self._accel is None else self._accel[self._dofs],
+        )
+        held = np.setdiff1d(np.arange(nv), self._dofs)
+        self._all_dofs = held.size == 0 and np.array_equal(self._dofs, np.arange(nv))
+        self.held_limit = None if held.size == 0 else _HeldDofs(nv, held)
+        self._build()
+
+    def _build(self) -> None:
+        """Build the tasks and limits for the control period T."""
+        nv = self.model.nv
+        self.feature_task = FeatureTask(self.weights, self.gain, self.period)
+        self.damping_task = ConstantResidualTask(
+            mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight)), self.configuration
+        )
+        self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
+        self.tasks = [self.feature_task, self.damping_task, self.smoothness_task]
+        self.acceleration_limit = None if self._accel is None else AccelerationLimit(self._accel)
+        self.visibility_limit = (
+            None
+            if self._visibility_margin is None
+            else VisibilityLimit(self.intrinsics, self._visibility_margin)
+        )
+        self.filter = TargetMotionFilter(
+            self.descriptor.size, self.period, self.scale, *self._filter_tuning
+        )
+        self.world_filter = WorldTargetFilter(**self._world_tuning)
+        base = [self.velocity_limit]
+        if self.configuration_limit.active:
+            base.insert(0, self.configuration_limit)
+        if self.held_limit is not None:
+            base.append(self.held_limit)
+        # Dropped in this order when a step is infeasible: visibility, then acceleration.
+        optional = [x for x in (self.acceleration_limit, self.visibility_limit) if x is not None]
+        self.limit_sets = [base + optional[:k] for k in range(len(optional), -1, -1)]
+        self._backends = [make_backend(self._solver_arg) for _ in self.limit_sets]
+        self.reset()
+
+    def reset(self, previous: np.ndarray | None = None) -> None:
+        """Forget the feed-forward estimate; start from command ``previous`` (default
+        rest: see :meth:`Controller.reset`)."""
+        super().reset(previous)
+        self.filter.reset()
+        self.world_filter.reset()
+
+    def _full(self, x: np.ndarray) -> np.ndarray:
+        """A vector over the controlled joints as one over the model's dofs."""
+        if self._all_dofs:
+            return x
+        out = np.zeros(self.model.nv)
+        out[self._dofs] = x
+        return out
+
+    def _decelerate(self, q: np.ndarray) -> np.ndarray:
+        """Slow down towards rest within the velocity, acceleration and joint limits."""
+        accel = None if self._accel is None else self._accel[self._dofs]
+        step = accel * self.period if accel is not None else np.abs(self.previous)
+        qdot = np.sign(self.previous) * np.maximum(np.abs(self.previous) - step, 0.0)
+        qdot = np.clip(qdot, -self.limits.qdot_max, self.limits.qdot_max)
+        lo = (self.limits.q_min - q) / self.period
+        hi = (self.limits.q_max - q) / self.period
+        return np.clip(qdot, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+
+    def build_problem(self, index: int = 0):
+        """The QP of this step with limit set ``index`` (0: all limits; then without the
+        visibility limit; then without the acceleration limit too)."""
+        return mink.build_ik(
+            self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index]
+        )
+
+    def _solve(self, index: int) -> np.ndarray | None:
+        x = self._backends[index].solve(self.build_problem(index))
+        if x is None or not np.isfinite(x).all():
+            return None
+        return x[self._dofs] / self.period
+
+    def _world_estimate(self, state, image_q, observation, pose_now):
+        """The features of the world-filtered target seen from the camera now (pose
+        ``pose_now``), and the target's own feature velocity (:mod:`.target_estimator`).
+        ``image_q``: the joints when the image was taken, None if they are q's."""
+        d = self.descriptor
+        rot_now, pos_now = pose_now
+        rot, pos = pose_now if image_q is None else self.kinematics.camera_pose(image_q)
+        measured = rot @ d.target_point(state.s) + pos
+        cov_c = d.point_covariance(state.depth, self.intrinsics, self._assumed_noise_px)
+        self.world_filter.update(measured, rot @ cov_c @ rot.T, observation.time_s)
+        now = observation.time_s if observation.now_s is None else observation.now_s
+        point, velocity = self.world_filter.predict(now)
+        p0 = rot_now.T @ (point - pos_now)
+        s = d.features_of_point(p0)
+        depth = float(p0[2])
+        lmat = (
+            self._l_star
+            if self.interaction == "desired"
+            else d.interaction_matrix(s, depth, self.intrinsics)
+        )
+        estimate = FeatureState(s, self.s_star, s - self.s_star, lmat, depth, measured=False)
+        return estimate, d.features_of_point(rot_now.T @ velocity)
+
+    def _hold(self, q: np.ndarray) -> np.ndarray:
+        """The previous command, cut to what the joint limits (with margin) allow."""
+        lo = (self.limits.q_min + self.limit_margin - q) / self.period
+        hi = (self.limits.q_max - self.limit_margin - q) / self.period
+        return np.clip(self.previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+
+    def compute(self, observation: Observation) -> Command:
+        q = np.asarray(observation.q, dtype=float)
+        if not observation.new_frame:
+            self.previous = self._hold(q)
+            return Command(self.previous.copy(), LawStatus.HELD)
+        state = self.feature_state(observation.detection, self.estimator != "world")
+        if state is None:
+            self.filter.reset()
+            self.world_filter.reset()
+            qdot = self._decelerate(q)
+            self.previous = qdot
+            return Command(qdot, LawStatus.LOST)
+        lo = self.limits.q_min + self.limit_margin
+        hi = self.limits.q_max - self.limit_margin
+        # The configuration limit reads only q; no task uses the configuration's
+        # kinematics (J_c comes from the robot's), so they are not recomputed here.
+        self.configuration.data.qpos[self.kinematics.qpos_indices] = np.clip(q, lo, hi)
+        # The image was taken at q itself unless the loop says otherwise (latency).
+        same_q = observation.image_q is None or observation.image_q is observation.q
+        image_q = q if same_q else np.asarray(observation.image_q, dtype=float)
+        if self.estimator == "world":
+            # J_c and the camera pose from one forward-kinematics pass.
+            rot_now, pos_now, camera_jacobian = self.kinematics.camera_pose_and_jacobian(q)
+            state, feedforward = self._world_estimate(
+                state, None if same_q else image_q, observation, (rot_now, pos_now)
+            )
+            task_jacobian = state.interaction @ camera_jacobian
+        else:
+            camera_jacobian = self.camera_jacobian(q)  # J_c (6 x n), once per step.
+            task_jacobian = state.interaction @ camera_jacobian  # L J_c (k x n).
+            feedforward = self.filter.update(
+                state.error, task_jacobian, image_q, observation.time_s
+            )
+            if observation.now_s is not None:
+                # A late frame: extrapolate the target's feature velocity to now with
+                # the filter's rate state (measured: 2 steps of latency, 0.90 -> 0.47
+                # px). A prediction of the error itself over the delay made it worse.
+                feedforward = self.filter.predict(observation.now_s - observation.time_s)
+        if self._all_dofs:  # n = nv: the task's and the model's columns are the same.
+            full_jacobian, full_task = camera_jacobian, task_jacobian
+        else:
+            full_jacobian = np.zeros((6, self.model.nv))
+            full_jacobian[:, self._dofs] = camera_jacobian
+            full_task = state.interaction @ full_jacobian
+        self.feature_task.set_features(
+            state, feedforward if self.use_feedforward else None, full_task
+        )
+        previous = self._full(self.previous)
+        self.smoothness_task.previous = previous
+        if self.acceleration_limit is not None:
+            self.acceleration_limit.previous = previous
+        if self.visibility_limit is not None:
+            points, depths, borders = self.descriptor.visibility_points(
+                observation.detection, state.depth
+            )
+            self.visibility_limit.set_points(points, depths, full_jacobian, borders)
+        status = LawStatus.OK
+        qdot = None
+        for index in range(len(self.limit_sets)):
+            qdot = self._solve(index)
+            if qdot is not None:
+                break
+            status = LawStatus.RELAXED
+        if qdot is None:
+            qdot, status = self._decelerate(q), LawStatus.FALLBACK
+        # The solution is returned as the solver gave it: any overshoot of a bound
+        # (solver tolerance) is counted by the metrics, not hidden.
+        self.previous = qdot
+        return Command(qdot, status, state)

@@ -1,0 +1,95 @@
+r"""Visibility: keep the target's image points inside the image, minus a margin.
+
+The descriptor names the points that must stay in view
+(:meth:`~qp_servo.features.Descriptor.visibility_points`: for the sphere, the four
+extreme points of its blob at the centre's depth). Each point :math:`p_i` moves as
+:math:`\dot p_i = L_{p_i} J_c \dot q` (point interaction matrix). Linearised over one
+step, like mink's configuration limit, it may approach each border :math:`b` at most
+at a fraction ``gain`` of its distance per step:
+
+.. math::
+
+    \pm L_{p_i, u|v} J_c \Delta q \le \gamma\, d_{i,b}, \qquad d_{i,b} = \text{distance of }
+    p_i \text{ to the margin line of border } b \text{ (px)}.
+
+A point already past the margin (:math:`d < 0`) must not move further out
+(:math:`d` is clipped at 0), which keeps the limit feasible: :math:`\Delta q = 0`
+always satisfies it. The QP law drops the limit for a step if the problem is still
+infeasible (status ``relaxed``), before it drops the acceleration limit.
+"""
+
+from __future__ import annotations
+
+import mink
+import numpy as np
+
+from ....camera import CameraIntrinsics
+
+
+class VisibilityLimit(mink.Limit):
+    """Keep image points ``margin_px`` inside the image border.
+
+    Args:
+        intrinsics: The eye camera.
+        margin_px: Margin in pixels from each border.
+        gain: :math:`\\gamma` in (0, 1]: fraction of the distance to the margin that
+            may be covered in one step.
+    """
+
+    def __init__(self, intrinsics: CameraIntrinsics, margin_px: float = 20.0, gain: float = 0.5):
+        if not 0.0 < gain <= 1.0:
+            raise mink.LimitDefinitionError("visibility gain must be in (0, 1]")
+        if margin_px < 0.0:
+            raise mink.LimitDefinitionError("visibility margin must be >= 0")
+        self.intrinsics = intrinsics
+        self.margin = float(margin_px)
+        self.gain = float(gain)
+        self.points: np.ndarray | None = None
+        self.depths: np.ndarray | None = None
+        self.camera_jacobian: np.ndarray | None = None
+        self.borders: np.ndarray | None = None
+
+    def set_points(
+        self,
+        points: np.ndarray,
+        depths: np.ndarray,
+        camera_jacobian: np.ndarray,
+        borders: np.ndarray | None = None,
+    ):
+        """This step's points (m, 2) px, their depths (m,) m, J_c (6 x nv), and which
+        borders (left, right, top, bottom) each point is kept from, (m, 4) bool (None:
+        all four)."""
+        self.points = np.asarray(points, dtype=float).reshape(-1, 2)
+        self.depths = np.asarray(depths, dtype=float)
+        self.camera_jacobian = camera_jacobian
+        self.borders = None if borders is None else np.asarray(borders, dtype=bool).ravel()
+
+    def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float):
+        del configuration, dt  # The state is set by set_points().
+        if self.points is None or self.camera_jacobian is None:
+            return mink.Constraint()
+        k, m = self.intrinsics, self.margin
+        f = k.f
+        limits = (m, k.width - m, m, k.height - m)  # The margin line of each border.
+        rows, h = [], []
+        # A few points and borders: plain floats beat array set-up here (every QP step).
+        pairs = zip(self.points.tolist(), self.depths.tolist(), strict=True)
+        for i, ((pu, pv), z) in enumerate(pairs):
+            u, v = pu - k.cx, pv - k.cy  # Centred pixels.
+            for b in range(4):
+                if self.borders is not None and not self.borders[4 * i + b]:
+                    continue
+                # The u row (left/right) or v row (top/bottom) of the point interaction
+                # matrix (qp_servo.features.point_interaction_matrix), towards border b.
+                if b < 2:
+                    row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
+                    distance = pu - limits[0] if b == 0 else limits[1] - pu
+                else:
+                    row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
+                    distance = pv - limits[2] if b == 2 else limits[3] - pv
+                sign = -1.0 if b in (0, 2) else 1.0
+                rows.append([sign * x for x in row])
+                h.append(self.gain * max(distance, 0.0))
+        if not rows:
+            return mink.Constraint()
+        return mink.Constraint(G=np.array(rows) @ self.camera_jacobian, h=np.array(h))

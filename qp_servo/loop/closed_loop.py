@@ -1,0 +1,370 @@
+r"""The closed loop: physics, render, detect, features, law, command.
+
+One control step :math:`k` at :math:`t_k = kT` (:math:`T = 1/\text{rate}`):
+
+1. the target (a mocap body) is placed at its trajectory position;
+2. the eye camera renders an RGB image of the current state;
+3. the ``detector`` finds the target in it; the ``faults`` model (noise, dropped
+   frames, latency) decides what reaches the law;
+4. the law computes a command from that detection and the measured joints only
+   (never the ground truth), and returns the features it used;
+5. the robot executes the command for :math:`T`: the physics in whole steps that fill
+   the period exactly (the model's timestep is shortened if it does not divide
+   :math:`T`), or, with ``kinematic``, :math:`q_{k+1} = q_k + T \dot q_{cmd}`; a free
+   camera integrates its twist exactly on SE(3).
+
+Ground truth (the target's true pose in the camera frame) is read only for the
+metrics and recordings. Everything random draws from one seeded generator, so a
+run is deterministic for its seed.
+
+Seams: the loop takes its parts as arguments (the scene, the law factory, the
+detector, the fault model, the metrics accumulator and a per-stage timing hook), so
+a benchmark or a test replaces a part by passing another, never by patching.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..camera import CameraIntrinsics, world_to_camera
+from ..exceptions import GeometryError, InvalidScenario, SceneError
+from ..laws.base import Controller, Observation
+from ..laws.presets import LawFactory
+from ..metrics import MetricsAccumulator
+from ..rendering.renderer import EyeRenderer
+from ..scenario import Scenario
+from ..scene.contract import Scene, load_scene, reset_to_home, scene_name
+from ..scene.files import scene_path
+from ..targets.base import Detector
+from .faults import CameraFaults
+from .step_record import RunInfo, StepRecord
+
+#: A timing hook: called with a stage name and its wall time in seconds. Stages:
+#: ``scene`` (target and kinematics), ``render``, ``detect``, ``law``, ``observe``
+#: (ground truth, metrics, observers) and ``physics``.
+TimingHook = Callable[[str, float], None]
+
+#: Stage names reported to a :data:`TimingHook`, in loop order.
+STAGES = ("scene", "render", "detect", "law", "observe", "physics")
+
+
+@dataclass
+class RunResult:
+    """A finished run: its metrics (JSON-ready) and per-step series."""
+
+    metrics: dict
+    series: dict[str, list[float]] = field(default_factory=dict)
+
+
+def physics_steps(period: float, timestep: float) -> tuple[int, float]:
+    """Whole physics steps per control period and the timestep that fills it exactly.
+
+    ``n = ceil(T / dt)`` (with a 1e-9 tolerance), timestep ``T / n`` <= ``dt``: the
+    simulated time of a control step is exactly ``T`` at every rate.
+    """
+    n = max(1, math.ceil(period / timestep - 1e-9))
+    exact = abs(n * timestep - period) <= 1e-12 * period
+    return n, (timestep if exact else period / n)
+
+
+class ClosedLoop:
+    """A simulated episode of one law on one scenario and scene.
+
+    Args:
+        scenario: Start configuration, trajectory, duration, rate, faults...
+        law_factory: Builds the law from the robot's kinematics (a private model
+            without the target), the intrinsics, the target radius and the period
+            (e.g. :func:`~qp_servo.controllers.presets.make_factory`).
+        scene: A :class:`~qp_servo.scene.Scene`, a built-in scene name or an MJCF path;
+            None: the scenario's scene, else the default of ``robot``.
+        robot: ``arm`` or ``free-camera`` (when ``scene`` is not a Scene).
+        detector: Image -> detection (default: the target's,
+            :func:`~qp_servo.vision.detect_sphere` or a
+            :class:`~qp_servo.marker_vision.MarkerDetector`).
+        faults: The camera fault model (default: the scenario's noise, drops and
+            latency).
+        velocity_limit: Velocity bound for joints without an actuator ctrlrange in
+            kinematic mode (and the free camera's linear bound).
+        timing: Called with (stage, seconds) for every stage of every step.
+
+    Raises:
+        SceneError: The scene breaks the contract (one line naming what is missing).
+        InvalidScenario: The scenario does not fit the scene (q0's length, its scene).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        law_factory: LawFactory,
+        scene: Scene | str | None = None,
+        *,
+        robot: str = "arm",
+        detector: Detector | None = None,
+        faults: CameraFaults | None = None,
+        velocity_limit: float | None = None,
+        timing: TimingHook | None = None,
+    ) -> None:
+        self.scenario = scenario
+        self.scene = _resolve_scene(scene, scenario, robot)
+        self.model = self.scene.model
+        self.data = mujoco.MjData(self.model)
+        self.period = scenario.dt
+        steps, timestep = physics_steps(self.period, self.model.opt.timestep)
+        self.model.opt.timestep = timestep
+        cam = self.scene.camera
+        if scenario.fovy_deg is not None:
+            self.model.cam_fovy[self.model.camera(cam).id] = scenario.fovy_deg
+        self.intrinsics = CameraIntrinsics.from_model(
+            self.model, cam, scenario.width, scenario.height
+        )
+        kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit)
+        self.robot = self.scene.simulated_robot(kinematics, scenario.kinematic, steps)
+        self.limits = kinematics.limits
+        self.q0 = self._start(scenario)
+        # The law gets its own model of the robot alone: it cannot see the target.
+        self.target = self.scene.target
+        self.controller: Controller = law_factory(
+            kinematics, self.intrinsics, self.target, self.period
+        )
+        self.detector = self.target.detector() if detector is None else detector
+        self.faults = faults or CameraFaults(
+            scenario.pixel_noise_px, scenario.drop_frames, scenario.latency_steps
+        )
+        self.timing = timing
+        self.target_mocap = int(self.model.body(self.scene.target_body).mocapid[0])
+        target_id = self.model.body(self.scene.target_body).id
+        self.arm_bodies = np.array(
+            [b for b in range(1, self.model.nbody) if b != target_id], dtype=int
+        )
+        self.target_quaternion: np.ndarray | None = None
+        self.trajectory = self._place_trajectory()
+        # Last, so that nothing above can fail with a GL context left open.
+        self.renderer = EyeRenderer(self.model, scenario.width, scenario.height, camera=cam)
+
+    # ------------------------------------------------------------------ set-up
+
+    def _start(self, scenario: Scenario) -> np.ndarray:
+        q0 = self.scene.home if scenario.q0 is None else np.asarray(scenario.q0, dtype=float)
+        if len(q0) != self.scene.size:
+            raise InvalidScenario(
+                f"q0 has {len(q0)} values but scene {self.scene.name} controls "
+                f"{self.scene.size} joints ({', '.join(self.scene.joints)})"
+            )
+        return q0
+
+    def _reset_state(self) -> None:
+        model, data = self.model, self.data
+        reset_to_home(model, data, forward=False)
+        self.robot.reset(data, self.q0)
+        mujoco.mj_forward(model, data)
+        if self.target_quaternion is not None:  # Set once the trajectory is placed.
+            data.mocap_quat[self.target_mocap] = self.target_quaternion
+
+    def _place_trajectory(self):
+        """The scenario's trajectory, anchored at the camera's start pose."""
+        self._reset_state()
+        rot, pos = self.robot.camera_pose(self.data)
+        anchor = pos + self.controller.descriptor.desired_depth * rot[:, 2]
+        trajectory = self.scenario.build_trajectory().anchored(anchor, rot)
+        # The target's orientation: its home orientation, turned by the scenario's
+        # target_rotation (a rotation vector in the optical frame at the start pose).
+        home = np.empty(9)
+        mujoco.mju_quat2Mat(home, self.data.mocap_quat[self.target_mocap])
+        turn = Rotation.from_rotvec(self.scenario.target_rotation).as_matrix()
+        self.target_rotation = rot @ turn @ rot.T @ home.reshape(3, 3)
+        quat = np.empty(4)
+        mujoco.mju_mat2Quat(quat, self.target_rotation.ravel())
+        self.target_quaternion = quat
+        p_cam = world_to_camera(trajectory.position(0.0), rot, pos)
+        if not self.target.in_view(rot.T @ self.target_rotation, p_cam, self.intrinsics):
+            raise SceneError(
+                f"the target is out of view at the start (scene {self.scene.name}, "
+                f"scenario {self.scenario.name}): check q0 or the trajectory's centre"
+            )
+        return trajectory
+
+    def info(self, controller_name: str) -> RunInfo:
+        """The run's constants, for recordings."""
+        d = self.controller.descriptor
+        return RunInfo(
+            controller=controller_name,
+            descriptor=d.name,
+            law=self.controller.law,
+            intrinsics=self.intrinsics,
+            rate_hz=self.scenario.rate_hz,
+            q_min=self.limits.q_min,
+            q_max=self.limits.q_max,
+            qdot_max=self.limits.qdot_max,
+            joint_names=tuple(self.robot.joint_names),
+            feature_names=d.feature_names,
+            feature_units=d.feature_units,
+            target=self.target,
+            target_rotation=self.target_rotation,
+            scene=self.scene.name,
+        )
+
+    def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:
+        """Ground truth: the target's image error (px: the sphere's centre, or the mean
+        of the marker's corners, against the desired image) and depth error (m)."""
+        depth = self.controller.descriptor.desired_depth
+        image = self.target.image_error(rotation, p_cam, self.intrinsics, depth)
+        return image, abs(float(p_cam[2]) - depth)
+
+    # ------------------------------------------------------------------ run
+
+    def run(
+        self,
+        observers: Sequence[Callable[[StepRecord], None]] = (),
+        keep_images: bool = False,
+        progress: Callable[[int, int], None] | None = None,
+        metrics: MetricsAccumulator | None = None,
+    ) -> RunResult:
+        """Run the episode; observers get every :class:`StepRecord`.
+
+        Args:
+            observers: Called with each step's record (e.g. a Rerun recorder).
+            keep_images: Put the rendered image in the records (recording needs it).
+            progress: Called with (step, total) after each step.
+            metrics: The accumulator of the run's metrics (default: a new
+                :class:`~qp_servo.metrics.MetricsAccumulator`).
+        """
+        sc = self.scenario
+        model, data, robot = self.model, self.data, self.robot
+        clock = time.perf_counter
+        timing = self.timing
+        self._reset_state()
+        data.mocap_pos[self.target_mocap] = self.trajectory.position(0.0)
+        mujoco.mj_forward(model, data)
+        self.faults.reset(np.random.default_rng(sc.seed))
+        self.detector.reset()  # A tracking detector starts from the full frame.
+        self.controller.reset()
+        metrics = metrics or MetricsAccumulator(self.limits, sc.rate_hz)
+        descriptor = self.controller.descriptor
+        desired_points = descriptor.image_points(self.controller.s_star, self.intrinsics)
+        steps = max(1, sc.n_steps)
+        buffer = np.empty(self.renderer.shape, dtype=np.uint8)
+        wall_start = clock()
+        for k in range(steps):
+            t = k * self.period
+            t0 = clock()
+            data.mocap_pos[self.target_mocap] = self.trajectory.position(t)
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_camlight(model, data)  # Camera poses: mj_kinematics skips them.
+            t1 = clock()
+            # mj_camlight ran above; a kept image (recording) is handed to another
+            # thread, so it gets its own array, otherwise one buffer is reused.
+            image = self.renderer.render(data, out=None if keep_images else buffer, camlight=False)
+            t2 = clock()
+            clean = self.detector(image)
+            t3 = clock()
+            q, qdot = robot.state(data)
+            frame = self.faults.deliver(clean, q, t)
+            if frame is None:  # Dropped, or the delayed camera's first frames.
+                obs = Observation(time_s=t, q=q, qdot=qdot, detection=None, new_frame=False)
+            else:
+                detection, image_q, image_t = frame
+                obs = Observation(image_t, q, qdot, detection, image_q=image_q, now_s=t)
+            t4 = clock()
+            command = self.controller.compute(obs)
+            t5 = clock()
+            qdot_cmd = np.asarray(command.qdot, dtype=float)
+
+            rot, pos = robot.camera_pose(data)
+            p_cam = world_to_camera(data.mocap_pos[self.target_mocap], rot, pos)
+            center_err, depth_err = self._truth_errors(rot.T @ self.target_rotation, p_cam)
+            mae, points, error = self._descriptor_view(clean, frame, command)
+            record = StepRecord(
+                step=k,
+                time_s=t,
+                image=image if keep_images else None,
+                detected=clean is not None,
+                image_points=points,
+                desired_image_points=desired_points,
+                error=error,
+                mae_px=mae,
+                center_error_px=center_err,
+                depth_error_m=depth_err,
+                q=q,
+                qdot=qdot,
+                qdot_cmd=qdot_cmd,
+                law_time_us=(t5 - t4) * 1e6,
+                solver_status=command.status,
+                target_position=data.mocap_pos[self.target_mocap].copy(),
+                camera_rotation=rot,
+                camera_position=pos,
+                body_positions=data.xpos[self.arm_bodies].copy(),
+                body_quaternions=data.xquat[self.arm_bodies].copy(),
+                observation=obs,
+            )
+            metrics(record)
+            for observer in observers:
+                observer(record)
+            t6 = clock()
+            if not np.all(np.isfinite(qdot_cmd)):
+                qdot_cmd = np.zeros_like(qdot_cmd)  # Never feed NaN to the robot.
+            robot.apply(data, qdot_cmd, self.period)
+            if timing is not None:
+                t7 = clock()
+                for stage, seconds in zip(
+                    STAGES, (t1 - t0, t2 - t1, t3 - t2, t5 - t4, t6 - t5, t7 - t6), strict=True
+                ):
+                    timing(stage, seconds)
+            if progress is not None:
+                progress(k + 1, steps)
+
+        summary = metrics.summary()
+        summary["wall_time_s"] = clock() - wall_start
+        return RunResult(summary, metrics.series())
+
+    def _descriptor_view(self, clean, frame, command):
+        """MAE (px), overlay points and feature error of the law's descriptor, measured
+        on the clean image (without added noise). The law's own features are reused
+        when it measured them from this very detection (not when they are an estimate)."""
+        descriptor = self.controller.descriptor
+        if clean is None or not descriptor.usable(clean):
+            return float("nan"), None, None
+        try:
+            mae = float(np.mean(np.abs(descriptor.pixel_error(clean, self.intrinsics))))
+            state = command.features
+            if state is not None and state.measured and frame is not None and frame[0] is clean:
+                s = state.s
+            else:
+                s = descriptor.features(clean, self.intrinsics)
+            points = descriptor.image_points(s, self.intrinsics)
+        except GeometryError:
+            return float("nan"), None, None
+        return mae, points, s - self.controller.s_star
+
+    def close(self) -> None:
+        """Release the renderer's OpenGL context."""
+        self.renderer.close()
+
+    def __enter__(self) -> ClosedLoop:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _resolve_scene(scene: Scene | str | None, scenario: Scenario, robot: str) -> Scene:
+    """The scene of a run; a scenario written for one scene runs on that scene only."""
+    if isinstance(scene, Scene):
+        loaded = scene
+    else:
+        name = scene_name(scene, scenario.scene, robot, scenario.target)
+        loaded = load_scene(name, robot=robot)
+    if scenario.scene is not None:
+        wanted = scene_path(scenario.scene).resolve()
+        if wanted != loaded.path.resolve() or loaded.robot != "arm":
+            raise InvalidScenario(
+                f"scenario {scenario.name} is written for scene {scenario.scene} (its q0 and "
+                f"target path are that robot's), not {loaded.name}"
+            )
+    return loaded

@@ -1,0 +1,103 @@
+"""What the closed loop reports at every control step.
+
+The loop (:mod:`qp_servo.sim`) builds one :class:`StepRecord` per control step and
+hands it to its observers: the metrics accumulator and, when a sink is set, the
+Rerun recorder. :class:`RunInfo` holds what does not change during a run.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..camera import CameraIntrinsics
+from ..targets.base import Target
+
+
+@dataclass(frozen=True)
+class RunInfo:
+    """Constants of a run, known before its first step.
+
+    Attributes:
+        controller: Preset name (e.g. ``paper-a``, ``qp``).
+        descriptor: Feature descriptor name.
+        law: Control law name (``pinv``, ``resolved_rates``, ``qp``).
+        intrinsics: The eye camera.
+        rate_hz: Control rate in Hz.
+        q_min, q_max: Joint limits, shape (n,) (+-inf where unlimited).
+        qdot_max: Joint velocity bounds, shape (n,).
+        joint_names: The controlled joints' names (n).
+        feature_names: One name per feature coordinate of the descriptor.
+        feature_units: The unit of each (``px``, ``m``, ``rad``...).
+        target: The target (:class:`~qp_servo.targets.base.Target`).
+        target_rotation: The target's orientation, world-from-target (3, 3), constant
+            over the run.
+        scene: The scene name or path.
+    """
+
+    controller: str
+    descriptor: str
+    law: str
+    intrinsics: CameraIntrinsics
+    rate_hz: float
+    q_min: np.ndarray
+    q_max: np.ndarray
+    qdot_max: np.ndarray
+    joint_names: tuple[str, ...]
+    feature_names: tuple[str, ...]
+    feature_units: tuple[str, ...]
+    target: Target
+    target_rotation: np.ndarray
+    scene: str = ""
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One control step. Pixel quantities are in pixels, angles in rad, SI otherwise.
+
+    Attributes:
+        step: Control step index from 0.
+        time_s: Simulated time at the image, in s.
+        image: The rendered RGB eye image (H, W, 3) uint8, or None if not kept.
+        detected: Whether the detector found the sphere in this step's image.
+        image_points: Measured image points of the descriptor (n, 2) px, or None.
+        desired_image_points: Desired image points (n, 2) px.
+        error: Feature error e = s - s* (descriptor units), or None when lost.
+        mae_px: Mean absolute pixel error of the descriptor (NaN when lost).
+        center_error_px: Image distance from sphere centroid to its desired position.
+        depth_error_m: |Z - Z*| of the sphere centre, ground truth (metrics only).
+        q: Measured joint positions (n,).
+        qdot: Measured joint velocities (n,).
+        qdot_cmd: Commanded joint velocities (n,).
+        law_time_us: The law's own computation time this step, in microseconds.
+        solver_status: The law's status (:class:`~qp_servo.controllers.base.Command`).
+        target_position: Sphere centre in the world frame (ground truth), (3,) m.
+        camera_rotation: World-from-optical rotation (3, 3).
+        camera_position: Optical centre in the world (3,) m.
+        body_positions: World positions of the arm's bodies (nbody, 3) m.
+        body_quaternions: World orientations (w, x, y, z) of the bodies (nbody, 4).
+        observation: What the law was given this step (its detection, joints, times).
+    """
+
+    step: int
+    time_s: float
+    image: np.ndarray | None
+    detected: bool
+    image_points: np.ndarray | None
+    desired_image_points: np.ndarray
+    error: np.ndarray | None
+    mae_px: float
+    center_error_px: float
+    depth_error_m: float
+    q: np.ndarray
+    qdot: np.ndarray
+    qdot_cmd: np.ndarray
+    law_time_us: float
+    solver_status: str
+    target_position: np.ndarray
+    camera_rotation: np.ndarray
+    camera_position: np.ndarray
+    body_positions: np.ndarray
+    body_quaternions: np.ndarray
+    observation: object | None = None

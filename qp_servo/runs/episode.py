@@ -1,0 +1,170 @@
+"""Running controllers on a scenario, one or several side by side.
+
+:func:`run_controller` runs one preset and returns its metrics (the keys other tools
+read, see :data:`METRIC_KEYS`) and per-step series. :func:`compare` runs several
+presets on the same scenario, in parallel processes where cores allow (each process
+renders with its own OpenGL context), and writes ``metrics.json``,
+``comparison.png`` and, unless disabled, one ``comparison.rrd`` with every
+controller side by side.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from ..laws.presets import make_factory
+from ..loop.closed_loop import ClosedLoop, RunResult
+from ..metrics import METRIC_KEYS, MetricsAccumulator
+from ..scenario import Scenario
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """A preset and its overrides: descriptor, gain and law options."""
+
+    name: str
+    descriptor: str | None = None
+    gain: float | None = None
+    options: tuple[tuple[str, object], ...] = ()
+
+    def factory(self):
+        return make_factory(self.name, self.descriptor, self.gain, **dict(self.options))
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """Which scene a run uses (picklable, for worker processes): a built-in name or an
+    MJCF path (None: the scenario's, else the robot's default), the robot kind, and
+    the contract's overrides (see :func:`qp_servo.scene.load_scene`)."""
+
+    name: str | None = None
+    robot: str = "arm"
+    joints: tuple[str, ...] | None = None
+    camera: str = "eye"
+    target_body: str = "target"
+    velocity_limit: float | None = None
+
+    def load(self, scenario: Scenario):
+        """The :class:`~qp_servo.scene.Scene` for ``scenario``."""
+        from ..scene.contract import load_scene, scene_name
+
+        return load_scene(
+            scene_name(self.name, scenario.scene, self.robot, scenario.target),
+            robot=self.robot,
+            joints=self.joints,
+            camera=self.camera,
+            target_body=self.target_body,
+        )
+
+
+def run_controller(
+    spec: ControllerSpec,
+    scenario: Scenario,
+    observers_factory: Callable[[ClosedLoop], Sequence] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    keep_images: bool = False,
+    scene: SceneSpec | None = None,
+    metrics_factory: Callable[[ClosedLoop], MetricsAccumulator] | None = None,
+) -> RunResult:
+    """Run one controller on a scenario and return metrics (with run metadata) and series.
+
+    Args:
+        spec: The controller.
+        scenario: The scenario.
+        observers_factory: Builds step observers once the loop exists (e.g. a recorder).
+        progress: Called with (step, total).
+        keep_images: Pass images to the observers.
+        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        metrics_factory: Builds the run's metrics accumulator once the loop exists
+            (default: :class:`~qp_servo.metrics.MetricsAccumulator`).
+    """
+    scene = scene or SceneSpec()
+    loop = ClosedLoop(
+        scenario, spec.factory(), scene.load(scenario), velocity_limit=scene.velocity_limit
+    )
+    with loop:
+        observers = list(observers_factory(loop)) if observers_factory else []
+        try:
+            metrics = metrics_factory(loop) if metrics_factory else None
+            result = loop.run(
+                observers=observers, keep_images=keep_images, progress=progress, metrics=metrics
+            )
+        finally:
+            for observer in observers:
+                close = getattr(observer, "close", None)
+                if close is not None:
+                    close()
+    meta = {
+        "controller": spec.name,
+        "descriptor": loop.controller.descriptor.name,
+        "law": loop.controller.law,
+        "trajectory": scenario.trajectory,
+        "seed": scenario.seed,
+        "duration_s": scenario.duration_s,
+        "rate_hz": scenario.rate_hz,
+        "scenario": scenario.name,
+        "scene": loop.scene.name,
+        "robot": loop.scene.robot,
+        "kinematic": scenario.kinematic,
+        "pixel_noise_px": scenario.pixel_noise_px,
+        "latency_steps": scenario.latency_steps,
+        "drop_frames": scenario.drop_frames,
+        "gain": loop.controller.gain,
+    }
+    if hasattr(loop.controller, "solver"):
+        meta["solver"] = loop.controller.solver
+    metrics = meta | result.metrics
+    ordered = {k: metrics[k] for k in METRIC_KEYS} | {
+        k: v for k, v in metrics.items() if k not in METRIC_KEYS
+    }
+    return RunResult(ordered, result.series)
+
+
+def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
+    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
+    from ..recording import Recorder
+
+    def build(loop: ClosedLoop) -> list:
+        info = loop.info(name)
+        return [
+            Recorder(
+                stream, info, loop.model, loop.arm_bodies, prefix=prefix, image_every=image_every
+            )
+        ]
+
+    return build
+
+
+def run_episode(
+    controller: str | ControllerSpec = "qp",
+    scenario: str | Scenario = "circle",
+    scene: str | SceneSpec | None = None,
+    *,
+    robot: str = "arm",
+    progress: Callable[[int, int], None] | None = None,
+    **overrides,
+) -> RunResult:
+    """Run one episode and return its metrics and series: the library's front door.
+
+    Args:
+        controller: A preset name (``qp``, ``paper-a``...) or a :class:`ControllerSpec`.
+        scenario: A scenario name, TOML path or :class:`~qp_servo.scenario.Scenario`.
+        scene: A built-in scene name, an MJCF path or a :class:`SceneSpec` (None: the
+            scenario's scene, else the robot's default).
+        robot: ``arm`` or ``free-camera`` (when ``scene`` is not a SceneSpec).
+        progress: Called with (step, total).
+        **overrides: Scenario fields to replace (``duration_s=5``, ``kinematic=True``).
+
+    Example::
+
+        result = qp_servo.run_episode("qp", "circle", "panda_sphere", duration_s=6)
+        result.metrics["center_error_px_steady"]
+    """
+    from ..scenario import load_scenario
+
+    spec = controller if isinstance(controller, ControllerSpec) else ControllerSpec(controller)
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sc = sc.with_overrides(**overrides)
+    scene_spec = scene if isinstance(scene, SceneSpec) else SceneSpec(scene, robot)
+    return run_controller(spec, sc, progress=progress, scene=scene_spec)

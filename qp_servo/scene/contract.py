@@ -1,0 +1,325 @@
+r"""A scene: any MJCF file with a robot, an eye camera and a target, read by contract.
+
+The contract (nothing else is named in code):
+
+- **Controlled joints**: every hinge or slide joint outside mocap and free bodies, in
+  model order, or the list given by ``joints``; any number of them.
+- **Camera**: the camera named ``camera`` (default ``eye``). Its optical frame
+  (x right, y down, z forward) is derived from the MuJoCo camera; the intrinsics come
+  from its fovy and the image size.
+- **Target**: the mocap body ``target_body`` (default ``target``): a sphere (its
+  first sphere geom gives the radius) or a square marker declared by
+  ``<custom><numeric name="marker_size"/>`` (:mod:`qp_servo.target`).
+- **Start pose**: the keyframe ``home`` if the file has one, else ``qpos0``.
+- **Dynamic mode**: one velocity actuator (``<velocity>``) per controlled joint; its
+  ``ctrlrange`` is that joint's velocity bound (whether or not ``ctrllimited``
+  makes the servo clamp its command there). **Kinematic mode** needs no
+  actuators: bounds from the ``ctrlrange`` where an actuator has one, else
+  ``velocity_limit`` (default :data:`DEFAULT_VELOCITY_LIMIT`).
+- **Free camera** (``robot="free-camera"``): the camera sits on a mocap body and the
+  robot is the camera itself (:mod:`qp_servo.robots.free_camera`); its bounds are
+  ``velocity_limit`` m/s on v and :data:`DEFAULT_ANGULAR_LIMIT` rad/s on w.
+
+A scene that breaks the contract raises :class:`~qp_servo.exceptions.SceneError`
+with one line that names what is missing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from ..camera import camera_id
+from ..exceptions import SceneError, hint
+from ..robots import ArmKinematics, ArmRobot, FreeCamera, FreeCameraKinematics, Kinematics
+from ..robots.base import SimulatedRobot
+from ..robots.free_camera import TWIST_NAMES
+from ..targets.base import Target
+from ..targets.registry import target_from_model, target_kind
+from .files import available_scenes, load_model, scene_path
+
+#: Robot kinds: an arm read from the scene, or the free-flying camera.
+ROBOT_KINDS = ("arm", "free-camera")
+#: Velocity bound in rad/s (m/s for slides) of a joint without an actuator ctrlrange in
+#: kinematic mode; for the free camera, the bound on each linear velocity component.
+DEFAULT_VELOCITY_LIMIT = 1.0
+#: The free camera's bound on each angular velocity component, rad/s.
+DEFAULT_ANGULAR_LIMIT = 1.0
+
+
+def scene_name(
+    name: str | None, scenario_scene: str | None, robot: str, target: str = "sphere"
+) -> str:
+    """The scene a run uses: the one given, else the scenario's, else the default of
+    the robot kind for the target kind (its ``default_scenes``).
+
+    Raises:
+        SceneError: An unknown robot kind, or a target kind with no default scene for it.
+    """
+    if robot not in ROBOT_KINDS:
+        raise SceneError(f"unknown robot {robot!r} (choose from: {', '.join(ROBOT_KINDS)})")
+    if name or scenario_scene:
+        return name or scenario_scene
+    defaults = target_kind(target).default_scenes
+    if robot not in defaults:
+        raise SceneError(f"no built-in {target} scene for --robot {robot}: give --scene")
+    return defaults[robot]
+
+
+_SKIP_JOINTS = (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL)
+
+
+@dataclass
+class Scene:
+    """A loaded scene and the names the contract resolved.
+
+    Attributes:
+        name: The scene name or file path it was loaded from.
+        path: The MJCF file.
+        model: The simulation model (the loop owns it; laws get :meth:`kinematics`).
+        robot: ``arm`` or ``free-camera``.
+        joints: Controlled joint names (the twist components for a free camera).
+        camera: The eye camera's name.
+        target_body: The target's mocap body name.
+        target: The target's geometry, read from the model (:mod:`qp_servo.target`).
+        home: The start configuration (n,).
+        actuators: One velocity actuator id per controlled joint, or None if some
+            joint has none (then only kinematic mode is possible).
+        velocity_bounds: Per-joint bound from the actuators' ctrlrange (NaN where none).
+    """
+
+    name: str
+    path: Path
+    model: mujoco.MjModel
+    robot: str
+    joints: tuple[str, ...]
+    camera: str
+    target_body: str
+    target: Target
+    home: np.ndarray
+    actuators: np.ndarray | None
+    velocity_bounds: np.ndarray
+    missing_actuator: str | None = field(default=None, repr=False)
+
+    @property
+    def size(self) -> int:
+        """Number of controlled joints n."""
+        return len(self.joints)
+
+    def qdot_max(self, kinematic: bool, velocity_limit: float | None = None) -> np.ndarray:
+        """The controlled joints' velocity bounds for a run.
+
+        Raises:
+            SceneError: In dynamic mode, if a joint has no actuator or no ctrlrange.
+        """
+        if not kinematic:
+            if self.missing_actuator is not None:
+                raise SceneError(self.missing_actuator)
+            bounds = self.velocity_bounds
+            missing = [j for j, b in zip(self.joints, bounds, strict=True) if not b > 0.0]
+            if missing:
+                raise SceneError(
+                    f"scene {self.name}: the velocity actuator of joint {missing[0]} has no "
+                    "ctrlrange (its velocity bound)"
+                )
+            return bounds.copy()
+        fallback = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
+        return np.where(self.velocity_bounds > 0.0, self.velocity_bounds, fallback)
+
+    def kinematics(
+        self, kinematic: bool = False, velocity_limit: float | None = None
+    ) -> Kinematics:
+        """What a law may know of the robot: a private model without the target."""
+        if self.robot == "free-camera":
+            linear = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
+            return FreeCameraKinematics(linear, DEFAULT_ANGULAR_LIMIT)
+        spec = mujoco.MjSpec.from_file(str(self.path))
+        spec.delete(spec.body(self.target_body))
+        return ArmKinematics(
+            spec.compile(), self.joints, self.camera, self.qdot_max(kinematic, velocity_limit)
+        )
+
+    def simulated_robot(
+        self, kinematics: Kinematics, kinematic: bool, physics_steps: int = 1
+    ) -> SimulatedRobot:
+        """The robot the loop drives on :attr:`model`."""
+        if self.robot == "free-camera":
+            assert isinstance(kinematics, FreeCameraKinematics)
+            return FreeCamera(self.model, self.camera, kinematics)
+        if not kinematic and self.actuators is None:
+            raise SceneError(self.missing_actuator or "no velocity actuators")
+        return ArmRobot(
+            self.model,
+            kinematics,
+            self.camera,
+            None if kinematic else self.actuators,
+            physics_steps,
+        )
+
+
+def load_scene(
+    name: str = "sphere_tracking",
+    *,
+    robot: str = "arm",
+    joints: Sequence[str] | None = None,
+    camera: str = "eye",
+    target_body: str = "target",
+) -> Scene:
+    """Load a built-in scene by name, or any MJCF file by path, and check the contract.
+
+    Raises:
+        SceneError: Missing or unparsable file, unknown robot kind, no such camera or
+            target body, a target without a sphere, unknown or unsuitable ``joints``,
+            a free camera not on a mocap body; one line naming what is missing.
+    """
+    if robot not in ROBOT_KINDS:
+        raise SceneError(f"unknown robot {robot!r} (choose from: {', '.join(ROBOT_KINDS)})")
+    path = scene_path(name)
+    if not path.is_file():
+        if path.parent == scene_path("x").parent and not name.endswith(".xml"):
+            raise SceneError(
+                f"unknown scene {name!r} (built in: {', '.join(available_scenes())}; "
+                f"or give a path to an MJCF file){hint(name, available_scenes())}"
+            )
+        raise SceneError(f"scene file not found: {path}")
+    model = load_model(str(path))
+    cam = camera_id(model, camera)
+    target = target_from_model(model, target_body, name)
+    if robot == "free-camera":
+        body = int(model.cam_bodyid[cam])
+        if model.body_mocapid[body] < 0:
+            raise SceneError(
+                f"scene {name}: camera {camera!r} is not on a mocap body (a free camera needs one)"
+            )
+        data = mujoco.MjData(model)
+        reset_to_home(model, data)
+        kin = FreeCameraKinematics()
+        home = FreeCamera(model, camera, kin).home(data)
+        return Scene(
+            name,
+            path,
+            model,
+            robot,
+            TWIST_NAMES,
+            camera,
+            target_body,
+            target,
+            home,
+            None,
+            np.full(6, np.nan),
+        )
+    names = _controlled_joints(model, joints, name)
+    actuators, bounds, missing = _velocity_actuators(model, names, name)
+    data = mujoco.MjData(model)
+    reset_to_home(model, data)
+    qpos_ids = [model.jnt_qposadr[model.joint(j).id] for j in names]
+    home = data.qpos[qpos_ids].copy()
+    return Scene(
+        name,
+        path,
+        model,
+        robot,
+        names,
+        camera,
+        target_body,
+        target,
+        home,
+        actuators,
+        bounds,
+        missing,
+    )
+
+
+def reset_to_home(model: mujoco.MjModel, data: mujoco.MjData, forward: bool = True) -> None:
+    """``data`` at the keyframe ``home`` if the model has one, else at qpos0 (the
+    contract's start pose); then ``mj_forward`` unless ``forward`` is False."""
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home")
+    if key >= 0:
+        mujoco.mj_resetDataKeyframe(model, data, key)
+    else:
+        mujoco.mj_resetData(model, data)
+    if forward:
+        mujoco.mj_forward(model, data)
+
+
+def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scene: str):
+    if joints is None:
+        names = []
+        for j in range(model.njnt):
+            body = int(model.jnt_bodyid[j])
+            if model.jnt_type[j] in _SKIP_JOINTS or _in_free_or_mocap(model, body):
+                continue
+            names.append(model.joint(j).name or f"joint{j}")
+        if not names:
+            raise SceneError(f"scene {scene}: no hinge or slide joint to control")
+        return tuple(names)
+    names = tuple(joints)
+    if not names:
+        raise SceneError("--joints names no joint")
+    if len(set(names)) != len(names):
+        raise SceneError("--joints names a joint twice")
+    for j in names:
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
+        if jid < 0:
+            raise SceneError(f"scene {scene}: no joint {j!r}")
+        if model.jnt_type[jid] in _SKIP_JOINTS:
+            raise SceneError(f"scene {scene}: joint {j!r} is not a hinge or slide joint")
+    return names
+
+
+def _in_free_or_mocap(model: mujoco.MjModel, body: int) -> bool:
+    """Whether a body is a mocap body or moves with a free joint of an ancestor."""
+    while body > 0:
+        if model.body_mocapid[body] >= 0:
+            return True
+        for j in range(model.body_jntadr[body], model.body_jntadr[body] + model.body_jntnum[body]):
+            if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE:
+                return True
+        body = int(model.body_parentid[body])
+    return False
+
+
+def _velocity_actuators(model: mujoco.MjModel, joints: Sequence[str], scene: str):
+    """One velocity actuator per joint: (ids or None, ctrlrange bounds, missing message)."""
+    ids, bounds, missing = [], [], None
+    for name in joints:
+        jid = model.joint(name).id
+        found = [
+            a
+            for a in range(model.nu)
+            if model.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT
+            and model.actuator_trnid[a, 0] == jid
+            and _is_velocity_servo(model, a)
+        ]
+        if len(found) != 1:
+            if missing is None:
+                what = "no velocity actuator" if not found else "more than one velocity actuator"
+                missing = (
+                    f"scene {scene}: joint {name!r} has {what} (dynamic mode needs one per "
+                    "controlled joint; use --kinematic)"
+                )
+            bounds.append(np.nan)
+            continue
+        a = found[0]
+        ids.append(a)
+        # The ctrlrange is the bound whether MuJoCo clamps the command to it or not
+        # (the Puma's servos do not: the paper's laws reach the arm unclipped).
+        lo, hi = model.actuator_ctrlrange[a]
+        bounds.append(min(-lo, hi) if min(-lo, hi) > 0.0 else np.nan)
+    return (np.array(ids) if missing is None else None), np.array(bounds, dtype=float), missing
+
+
+def _is_velocity_servo(model: mujoco.MjModel, a: int) -> bool:
+    """A ``<velocity>`` actuator: force = kv (ctrl - qdot), no position term."""
+    gain, bias = model.actuator_gainprm[a], model.actuator_biasprm[a]
+    return bool(
+        model.actuator_dyntype[a] == mujoco.mjtDyn.mjDYN_NONE
+        and gain[0] > 0.0
+        and bias[0] == 0.0
+        and bias[1] == 0.0
+        and np.isclose(bias[2], -gain[0])
+    )

@@ -1,0 +1,64 @@
+"""Where the MJCF scene files live, and loading them with clear errors.
+
+The scene files sit in the top-level ``scenes/`` folder of the source tree; a wheel
+carries them as ``qp_servo/scenes`` (see ``pyproject.toml``). Both layouts are
+searched, so regular and editable installs find them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+
+from ..exceptions import SceneError
+
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # qp_servo/
+
+
+def scenes_dir() -> Path:
+    """The folder that holds ``puma560.xml``, ``sphere_tracking.xml`` and ``scenarios/``.
+
+    Raises:
+        SceneError: If neither the installed nor the source-tree folder exists.
+    """
+    for candidate in (_PACKAGE_DIR / "scenes", _PACKAGE_DIR.parent / "scenes"):
+        if (candidate / "sphere_tracking.xml").is_file():
+            return candidate
+    raise SceneError("scene folder not found: the qp_servo installation is incomplete")
+
+
+def scene_path(name: str = "sphere_tracking") -> Path:
+    """Path of a scene by name (``sphere_tracking``, ``puma560``) or by file path."""
+    path = Path(name)
+    if path.suffix == ".xml" and (path.is_file() or path.parent != Path(".")):
+        return path
+    return scenes_dir() / f"{name}.xml"
+
+
+def available_scenes() -> list[str]:
+    """Names of the scene files shipped with qp_servo (not the ``*_world.xml``
+    fragments that scenes include)."""
+    return sorted(p.stem for p in scenes_dir().glob("*.xml") if not p.stem.endswith("_world"))
+
+
+def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
+    """Load a scene as a MuJoCo model.
+
+    Args:
+        name: A shipped scene name or a path to an MJCF file.
+
+    Raises:
+        SceneError: If the file is missing or MuJoCo cannot parse it. (The scene
+            contract, a camera, a target and joints, is checked by
+            :func:`qp_servo.scene.load_scene`.)
+    """
+    path = scene_path(name)
+    if not path.is_file():
+        raise SceneError(f"scene file not found: {path}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:  # MuJoCo reports parse errors as ValueError.
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
+        raise SceneError(f"cannot load scene {path}: {first}") from None
+    return model

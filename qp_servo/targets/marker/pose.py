@@ -1,0 +1,212 @@
+"""TODO."""
+
+from __future__ import annotations
+
+import functools
+
+import cv2
+import numpy as np
+
+from ...camera import CameraIntrinsics
+from ...exceptions import GeometryError
+from ..points import skew
+from .geometry import marker_corners
+
+#: Marker frame (x right, y down, z into the marker) to OpenCV's IPPE_SQUARE object
+#: frame (x right, y up, z out of the marker): P_cv = D P_o.
+_OPENCV_FROM_MARKER = np.diag([1.0, -1.0, -1.0])
+
+
+#: Below this angle (rad) the coefficient of [theta u]_x^2 in L_theta_u is a series.
+_SMALL_ANGLE = 1e-2
+
+
+def rotation_exp(theta_u: np.ndarray) -> np.ndarray:
+    r"""The rotation matrix :math:`\exp([\theta u]_\times)` (Rodrigues), rad in."""
+    w = np.asarray(theta_u, dtype=float)
+    theta = float(np.linalg.norm(w))
+    wx = skew(w)
+    if theta < 1e-6:
+        return np.eye(3) + wx + 0.5 * wx @ wx
+    return np.eye(3) + (np.sin(theta) / theta) * wx + ((1.0 - np.cos(theta)) / theta**2) * wx @ wx
+
+
+def rotation_log(rotation: np.ndarray) -> np.ndarray:
+    r"""The angle-axis :math:`\theta u` (rad, :math:`\theta \in [0, \pi]`) of a rotation
+    matrix, through its unit quaternion :math:`(w, q)` with :math:`w \ge 0` (Shepperd's
+    method): :math:`\theta = 2 \operatorname{atan2}(\|q\|, w)`,
+    :math:`u = q / \|q\|`. Accurate near :math:`\theta = 0` and near :math:`\pi`, where
+    the trace formula :math:`\cos\theta = (\operatorname{tr} R - 1)/2` is not. At
+    :math:`\theta = \pi` the sign of :math:`u` is arbitrary (both are the same
+    rotation)."""
+    r = np.asarray(rotation, dtype=float)
+    trace = r[0, 0] + r[1, 1] + r[2, 2]
+    diagonal = np.array([trace, r[0, 0], r[1, 1], r[2, 2]])
+    k = int(np.argmax(diagonal))
+    if k == 0:
+        w = 0.5 * np.sqrt(1.0 + trace)
+        q = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (4.0 * w)
+    else:
+        i = k - 1
+        j, m = (i + 1) % 3, (i + 2) % 3
+        q = np.empty(3)
+        q[i] = 0.5 * np.sqrt(1.0 + 2.0 * r[i, i] - trace)
+        w = (r[m, j] - r[j, m]) / (4.0 * q[i])
+        q[j] = (r[j, i] + r[i, j]) / (4.0 * q[i])
+        q[m] = (r[m, i] + r[i, m]) / (4.0 * q[i])
+    if w < 0.0:
+        w, q = -w, -q
+    n = float(np.linalg.norm(q))
+    if n < 1e-12:
+        return 2.0 * q / w  # theta ~ 2 n / w: exact to O(n^3).
+    return (2.0 * np.arctan2(n, w) / n) * q
+
+
+def theta_u_interaction(theta_u: np.ndarray) -> np.ndarray:
+    r""":math:`L_{\theta u}` (3 x 3, dimensionless) with
+    :math:`\tfrac{d}{dt}(\theta u) = L_{\theta u} \omega` for :math:`\theta u` the
+    angle-axis of :math:`{}^{c^*} R_c` and :math:`\omega` the camera's angular velocity
+    in its own optical frame:
+
+    .. math::
+
+        L_{\theta u} = I + \tfrac12 [\theta u]_\times + c(\theta) [\theta u]_\times^2,
+        \quad c(\theta) = \frac{1 - (\theta/2)\cot(\theta/2)}{\theta^2}
+        = \frac{1}{\theta^2}\Big(1 - \frac{\operatorname{sinc}\theta}
+          {\operatorname{sinc}^2(\theta/2)}\Big),
+
+    with :math:`c = 1/12 + \theta^2/720 + \theta^4/30240 + O(\theta^6)` near 0 and
+    :math:`c(\pi) = 1/\pi^2`.
+    """
+    w = np.asarray(theta_u, dtype=float)
+    theta = float(np.linalg.norm(w))
+    if theta < _SMALL_ANGLE:
+        t2 = theta * theta
+        c = 1.0 / 12.0 + t2 / 720.0 + t2 * t2 / 30240.0
+    else:
+        half = 0.5 * theta
+        c = (1.0 - half * np.cos(half) / np.sin(half)) / theta**2
+    wx = skew(w)
+    return np.eye(3) + 0.5 * wx + c * wx @ wx
+
+
+def estimate_marker_pose(
+    corners: np.ndarray, marker_size: float, intrinsics: CameraIntrinsics
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""The marker's pose in the optical frame from its four image corners.
+
+    ``cv2.solvePnP(..., flags=cv2.SOLVEPNP_IPPE_SQUARE)``, converted from OpenCV's
+    square frame to the marker frame (module docstring), :math:`{}^c R_o = R_{cv} D`,
+    then :func:`refine_marker_pose`. IPPE returns NaN (and success) for some corners
+    within about :math:`10^{-7}` (m, rad) of the fronto-parallel pose on the optical
+    axis, i.e. the desired pose where servoing converges: then ``SOLVEPNP_SQPNP``
+    gives the starting pose instead.
+
+    Args:
+        corners: Image corners (4, 2) px in :data:`~qp_servo.marker.CORNER_NAMES` order.
+        marker_size: The marker's side in metres.
+        intrinsics: The camera (no distortion).
+
+    Returns:
+        ``(R, t)``: :math:`{}^c R_o` (3 x 3) and :math:`{}^c t_o` (3,) in metres, so that
+        a marker point :math:`P_o` is at :math:`R P_o + t` in the optical frame.
+
+    Raises:
+        GeometryError: If OpenCV finds no pose or the marker is not in front.
+
+    A control step asks for the pose of the same corners several times (the features'
+    depth, the ``points`` matrix's corner depths, the recording): the last few
+    results are kept, keyed on the corners' values, and copies are returned.
+    """
+    image = np.ascontiguousarray(np.asarray(corners, dtype=float).reshape(4, 2))
+    rotation, translation = _marker_pose(image.tobytes(), float(marker_size), intrinsics)
+    return rotation.copy(), translation.copy()
+
+
+@functools.lru_cache(maxsize=8)
+def _marker_pose(
+    corner_bytes: bytes, marker_size: float, intrinsics: CameraIntrinsics
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`estimate_marker_pose` of corners given as the bytes of a (4, 2) float
+    array (a pure function of its arguments; a raised GeometryError is not kept)."""
+    image = np.frombuffer(corner_bytes, dtype=float).reshape(4, 2)
+    objects = marker_corners(marker_size) @ _OPENCV_FROM_MARKER
+    ok, rvec, tvec = cv2.solvePnP(
+        objects, image, intrinsics.matrix, None, flags=cv2.SOLVEPNP_IPPE_SQUARE
+    )
+    if not (ok and np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+        # IPPE returns NaN, reporting success, within ~1e-7 of the fronto-parallel
+        # pose on the axis: the desired pose, where a servo converges.
+        ok, rvec, tvec = cv2.solvePnP(
+            objects, image, intrinsics.matrix, None, flags=cv2.SOLVEPNP_SQPNP
+        )
+    if not (ok and np.all(np.isfinite(rvec)) and np.all(np.isfinite(tvec))):
+        raise GeometryError("solvePnP found no marker pose")
+    rotation = rotation_exp(rvec.ravel()) @ _OPENCV_FROM_MARKER
+    translation = tvec.ravel().astype(float)
+    if not translation[2] > 0.0:
+        raise GeometryError("the marker pose is not in front of the camera")
+    return refine_marker_pose(rotation, translation, image, marker_size, intrinsics)
+
+
+def refine_marker_pose(
+    rotation: np.ndarray,
+    translation: np.ndarray,
+    corners: np.ndarray,
+    marker_size: float,
+    intrinsics: CameraIntrinsics,
+    iterations: int = 5,
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Gauss-Newton on the corners' reprojection error (px), with our marker frame.
+
+    The update :math:`(\delta\omega, \delta t)` moves the marker in the optical frame,
+    :math:`R \leftarrow \exp([\delta\omega]_\times) R`, :math:`t \leftarrow t + \delta t`;
+    a corner :math:`P = R P_o + t` then moves by :math:`-[R P_o]_\times \delta\omega +
+    \delta t` and its pixel by :math:`\tfrac{f}{Z}\begin{bmatrix}1 & 0 & -x \\ 0 & 1 &
+    -y\end{bmatrix}` of that. Why not OpenCV's refiners: they work on its rotation
+    vector, which for a marker facing the camera is near a half turn, where the
+    matrix-to-vector conversion loses up to :math:`10^{-8}` rad (IPPE's own output
+    carries that error); here the rotation stays a matrix and each update is small, so
+    nothing is lost, and exact corners give the pose to machine precision. Stops when a
+    step is below :math:`10^{-15}`.
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    translation = np.asarray(translation, dtype=float).copy()
+    image = np.asarray(corners, dtype=float).reshape(4, 2)
+    objects = marker_corners(marker_size)
+    f = intrinsics.f
+    jacobian = np.empty((8, 6))
+    for _ in range(iterations):
+        rotated = objects @ rotation.T
+        points = rotated + translation
+        z = points[:, 2]
+        if np.any(z <= 0.0):
+            raise GeometryError("the marker pose is not in front of the camera")
+        x, y = points[:, 0] / z, points[:, 1] / z
+        residual = np.column_stack([f * x + intrinsics.cx, f * y + intrinsics.cy]) - image
+        for i in range(4):
+            d_pixel = (f / z[i]) * np.array([[1.0, 0.0, -x[i]], [0.0, 1.0, -y[i]]])
+            jacobian[2 * i : 2 * i + 2, :3] = -d_pixel @ skew(rotated[i])
+            jacobian[2 * i : 2 * i + 2, 3:] = d_pixel
+        step = np.linalg.lstsq(jacobian, -residual.ravel(), rcond=None)[0]
+        rotation = rotation_exp(step[:3]) @ rotation
+        translation += step[3:]
+        if np.linalg.norm(step) < 1e-15:
+            break
+    return rotation, translation
+
+
+def diagonal_intersection(corners: np.ndarray) -> np.ndarray:
+    r"""The image (px) of the marker centre: the intersection of the imaged diagonals
+    (top-left to bottom-right, top-right to bottom-left). Projection keeps incidence,
+    so this is exact, unlike the corners' mean (:attr:`MarkerDetection.center`).
+
+    Raises:
+        GeometryError: If the diagonals are parallel (a degenerate quadrilateral).
+    """
+    p = np.column_stack([np.asarray(corners, dtype=float).reshape(4, 2), np.ones(4)])
+    centre = np.cross(np.cross(p[0], p[2]), np.cross(p[1], p[3]))
+    scale = np.abs(p[:, :2]).max() * np.linalg.norm(p[0] - p[2]) * np.linalg.norm(p[1] - p[3])
+    if abs(centre[2]) <= 1e-12 * scale:
+        raise GeometryError("the marker's image diagonals do not intersect")
+    return centre[:2] / centre[2]
