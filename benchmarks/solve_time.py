@@ -4,10 +4,11 @@ What it does:
 
 1. Runs one closed-loop episode of preset ``qp`` on the reference scenario
    (``circle``) and captures, at every control step, the Observation given to the
-   law and every QP the law built (``mink.build_ik`` is wrapped for the episode, so
-   the captured problems are exactly the law's, in episode order).
+   law and every QP the law built (the law is given a backend that keeps a copy of
+   each problem it solves, so the captured problems are exactly the law's, in episode
+   order).
 2. Solves every captured problem with every installed qpsolvers backend (their
-   qpsolvers defaults, as :class:`~qp_servo.controllers.qp.QPLaw` calls them) and
+   qpsolvers defaults, as :class:`~qp_servo.laws.qp.law.QPLaw` calls them) and
    with ``osqp-persistent`` (one warm-started :class:`OsqpPersistentBackend` problem per
    limit set, fed the problems in episode order, as the law uses it).
 3. Reference solution: ``quadprog`` (Goldfarb-Idnani dual active set: exact up to
@@ -22,7 +23,8 @@ What it does:
 6. Stress sets: on the reference episode no limit is active at the optimum, so
    bound violations are all zero there. Extra episodes of preset ``qp`` where limits
    bind (``--stress``, default ``joint_limit`` (the joint limit binds) and
-   ``circle:100`` (gain 100/s: the velocity and acceleration limits bind)) are
+   ``circle:90`` (gain 90/s, lambda T = 1.8: the velocity and acceleration limits
+   bind; 100/s is refused, lambda T = 2)) are
    captured and solved the same way (``stress`` in the JSON, one entry per set).
    Problems the reference finds infeasible (the law then relaxes) are left out of
    the accuracy statistics.
@@ -72,7 +74,7 @@ from qp_servo.scenario import load_scenario
 
 REFERENCE = "quadprog"
 #: Stress episodes (scenario[:gain]) whose limits bind at the optimum.
-DEFAULT_STRESS = ("joint_limit", "circle:100")
+DEFAULT_STRESS = ("joint_limit", "circle:90")
 #: Tight settings of the cross-check solvers.
 CROSS_CHECK = {
     "proxqp": {"eps_abs": 1e-12, "eps_rel": 0.0},
@@ -206,8 +208,8 @@ def _copy(problem: qpsolvers.Problem) -> qpsolvers.Problem:
 def capture_episode(scenario, **options) -> tuple[ClosedLoop, list, list[Captured], dict]:
     """Run preset ``qp`` (law ``options``) on ``scenario``: observations and QPs built."""
     backend = CapturingBackend()
-    loop = ClosedLoop(scenario, make_factory("qp", solver=backend, **options))
-    backend.law = loop.controller
+    loop = ClosedLoop(scenario, make_factory("qp", backend=backend, **options))
+    backend.law = loop.law
     observations: list = []
     statuses: dict[str, int] = {}
 
@@ -321,7 +323,7 @@ def replay_assembly(loop, observations, captured, repeats: int):
     deterministic given its observations).
     """
     timer = AssemblyTimer(repeats)
-    law = fresh_law(loop, "qp", solver=timer)
+    law = fresh_law(loop, "qp", backend=timer)
     timer.law = law
     law.reset()
     gc.collect()

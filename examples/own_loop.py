@@ -10,20 +10,21 @@ import qp_servo as qs
 
 scene = qs.load_scene("panda_sphere")  # Or any MJCF path meeting the scene contract.
 model, data = scene.model, mujoco.MjData(scene.model)
-mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+qs.reset_to_home(model, data)  # The scene's start pose: keyframe home, else qpos0.
 target = model.body(scene.target_body).mocapid[0]
 data.mocap_pos[target] += [0.0, 0.08, 0.05]  # Off-centre: something to servo on.
 qpos = [model.jnt_qposadr[model.joint(j).id] for j in scene.joints]
 
 K = qs.CameraIntrinsics.from_model(model, scene.camera, 640, 480)
-law = qs.QPLaw(scene.kinematics(), scene.target.descriptor("sphere", 0.8), K)
+period = 0.02  # s: the camera's frame period (50 Hz).
+law = qs.QPLaw(scene.kinematics(), scene.target.descriptor("sphere"), K, period)
 with qs.EyeRenderer(model, 640, 480, camera=scene.camera) as eye:
     for k in range(100):
         mujoco.mj_forward(model, data)
         detection = qs.detect_sphere(eye.render(data))
         q = data.qpos[qpos].copy()
-        command = law.compute(qs.Observation(k * law.period, q, np.zeros(len(q)), detection))
-        data.qpos[qpos] += law.period * command.qdot  # Kinematic: integrate exactly.
+        command = law.compute(qs.Observation(k * period, q, np.zeros(len(q)), detection))
+        data.qpos[qpos] += period * command.qdot  # Kinematic: integrate exactly.
         if k % 25 == 0 and detection is not None:
             error = np.linalg.norm(detection.center - K.principal_point)
-            print(f"t = {k * law.period:.2f} s  centre error {error:6.2f} px  {command.status}")
+            print(f"t = {k * period:.2f} s  centre error {error:6.2f} px  {command.status}")

@@ -1,4 +1,4 @@
-"""qp_servo: visual servoing in MuJoCo, for any arm and camera.
+"""qp_servo: visual servoing in MuJoCo, for any arm, camera and target.
 
 The paper's laws (pseudo-inverse eq. 5, resolved rates eq. 6) and a QP law (mink +
 qpsolvers) drive a camera from what it sees. The public API::
@@ -11,13 +11,13 @@ qpsolvers) drive a camera from what it sees. The public API::
     # The law alone, in your own loop:
     scene = qs.load_scene("sphere_tracking")
     K = qs.CameraIntrinsics.from_model(scene.model, scene.camera, 640, 480)
-    law = qs.QPLaw(scene.kinematics(), scene.target.descriptor("sphere", 0.8), K)
+    law = qs.QPLaw(scene.kinematics(), scene.target.descriptor("sphere"), K, period=0.02)
     command = law.compute(qs.Observation(time_s=t, q=q, qdot=qdot, detection=detection))
 
 Rendering is headless by default: MuJoCo picks its OpenGL backend from ``MUJOCO_GL``
 when it is first imported, so we set ``MUJOCO_GL=egl`` here, before importing
 mujoco, unless the user has chosen a backend already (if mujoco was imported first,
-the renderer switches it: :mod:`qp_servo.rendering`).
+the renderer switches it: :mod:`qp_servo.rendering.renderer`).
 """
 
 import os
@@ -26,40 +26,55 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .camera import CameraIntrinsics  # noqa: E402
 from .exceptions import QpServoError, SceneError  # noqa: E402
-from .laws import (
+from .laws import (  # noqa: E402
+    LAWS,
     PRESETS,
     Command,
-    Controller,
     FeatureState,
+    InvalidLawOption,
+    Law,
+    LawSettings,
+    LawStatus,
     Observation,
+    PinvSettings,
     PseudoInverseLaw,
     QPLaw,
+    QPSettings,
     ResolvedRatesLaw,
+    ResolvedRatesSettings,
     make_factory,
 )
 from .laws.qp.backends import QPBackend, available_solvers  # noqa: E402
-from .laws.status import LawStatus  # noqa: E402
 from .loop.closed_loop import ClosedLoop, RunResult  # noqa: E402
 from .loop.faults import CameraFaults  # noqa: E402
-from .metrics import MetricsAccumulator  # noqa: E402
+from .metrics import METRIC_KEYS, MetricsAccumulator  # noqa: E402
 from .rendering.renderer import EyeRenderer  # noqa: E402
 from .robots import ArmKinematics, ArmLimits, FreeCameraKinematics, Kinematics  # noqa: E402
 from .runs.compare import compare  # noqa: E402
-from .runs.episode import ControllerSpec, SceneSpec, run_controller, run_episode
+from .runs.episode import ControllerSpec, SceneSpec, run_controller, run_episode  # noqa: E402
 from .scenario import Scenario, load_scenario  # noqa: E402
-from .scene.contract import Scene, load_scene  # noqa: E402
-from .targets.marker.descriptors import make_marker_descriptor  # noqa: E402
-from .targets.marker.detection import MarkerDetection  # noqa: E402
-from .targets.marker.detector import MarkerDetector  # noqa: E402
-from .targets.marker.target import MarkerTarget
-from .targets.sphere.descriptors import DESCRIPTOR_NAMES, make_descriptor  # noqa: E402
-from .targets.sphere.detection import SphereDetection, detect_sphere  # noqa: E402
-from .targets.sphere.target import SphereTarget  # noqa: E402
+from .scene import Scene, load_scene, reset_to_home  # noqa: E402
+from .targets import (  # noqa: E402
+    DESIRED_DEPTH_M,
+    Detection,
+    Detector,
+    FeatureDescriptor,
+    MarkerTarget,
+    SphereTarget,
+    Target,
+    register,
+    target_kinds,
+)
+from .targets.marker import MarkerDetection, MarkerDetector, make_marker_descriptor  # noqa: E402
+from .targets.sphere import SphereDetection, SphereDetector, detect_sphere  # noqa: E402
+from .targets.sphere import make_descriptor as make_sphere_descriptor  # noqa: E402
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
-    "DESCRIPTOR_NAMES",
+    "DESIRED_DEPTH_M",
+    "LAWS",
+    "METRIC_KEYS",
     "PRESETS",
     "ArmKinematics",
     "ArmLimits",
@@ -67,38 +82,51 @@ __all__ = [
     "CameraIntrinsics",
     "ClosedLoop",
     "Command",
-    "Controller",
     "ControllerSpec",
+    "Detection",
+    "Detector",
     "EyeRenderer",
+    "FeatureDescriptor",
     "FeatureState",
     "FreeCameraKinematics",
+    "InvalidLawOption",
     "Kinematics",
+    "Law",
+    "LawSettings",
     "LawStatus",
     "MarkerDetection",
     "MarkerDetector",
     "MarkerTarget",
     "MetricsAccumulator",
     "Observation",
+    "PinvSettings",
     "PseudoInverseLaw",
     "QPBackend",
     "QPLaw",
+    "QPSettings",
     "QpServoError",
     "ResolvedRatesLaw",
+    "ResolvedRatesSettings",
     "RunResult",
     "Scenario",
     "Scene",
     "SceneError",
     "SceneSpec",
     "SphereDetection",
+    "SphereDetector",
     "SphereTarget",
+    "Target",
     "available_solvers",
     "compare",
     "detect_sphere",
     "load_scenario",
     "load_scene",
-    "make_descriptor",
     "make_factory",
     "make_marker_descriptor",
+    "make_sphere_descriptor",
+    "register",
+    "reset_to_home",
     "run_controller",
     "run_episode",
+    "target_kinds",
 ]

@@ -163,7 +163,7 @@ def test_free_camera_qp_keeps_its_twist_bounds():
 
 
 def test_a_law_built_from_its_class_has_its_presets_defaults():
-    from qp_servo import PseudoInverseLaw, QPLaw, ResolvedRatesLaw, load_scene, make_descriptor
+    from qp_servo import PseudoInverseLaw, QPLaw, ResolvedRatesLaw, load_scene
     from qp_servo.camera import CameraIntrinsics
 
     scene = load_scene("sphere_tracking")
@@ -173,9 +173,10 @@ def test_a_law_built_from_its_class_has_its_presets_defaults():
         ("paper-a", PseudoInverseLaw, "centroid"),
         ("paper-c", ResolvedRatesLaw, "triangle"),
     ):
-        by_class = cls(kin, make_descriptor(descriptor, scene.target.radius), k)
+        by_class = cls(kin, scene.target.descriptor(descriptor), k, 0.02)
         by_preset = make_factory(preset)(kin, k, scene.target, 0.02)
         assert by_class.gain == by_preset.gain
+        assert by_class.settings == by_preset.settings
         if cls is QPLaw:
             np.testing.assert_array_equal(by_class.weights, by_preset.weights)
             assert by_class.use_feedforward == by_preset.use_feedforward
@@ -204,3 +205,4 @@ def test_importing_mujoco_first_still_renders_headless():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120
     )
     assert proc.returncode == 0 and "rendered" in proc.stdout, proc.stderr[-1500:]
+    assert "Warning" not in proc.stderr, proc.stderr[-1500:]  # A supported order: silent.

@@ -59,7 +59,7 @@ BAD = [
     ),
     (
         ["run", "--controller", "qp", "--law-option", "smoothness=abc"],
-        "smoothness: expected a finite number, got 'abc'",
+        "smoothness: expected a finite number >= 0, got 'abc'",
     ),
     (["run", "--controller", "qp", "--law-option", "feedforward=maybe"], "expected a boolean"),
     (["run", "--controller", "qp-triangel"], "did you mean 'qp-triangle'?"),
@@ -73,7 +73,10 @@ BAD = [
         ["run", "--controller", "paper-c", "--law-option", "reading=wrong"],
         "reading: expected one of design, literal, got 'wrong'",
     ),
-    (["run", "--controller", "qp", "--law-option", "damping=-1"], "must be >= 0"),
+    (
+        ["run", "--controller", "qp", "--law-option", "damping=-1"],
+        "damping: expected a finite number >= 0",
+    ),
     (["run"], "--controller"),
     (["frobnicate"], "invalid choice"),
 ]
@@ -201,8 +204,8 @@ def test_compare_into_an_old_folder_leaves_no_stale_recording(tmp_path):
 def test_list_shows_option_types_and_defaults(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
-    assert "feedforward: bool = true" in out and "smoothness: float = 400.0" in out
-    assert "visibility_margin_px: float | none = 20.0" in out
+    assert "feedforward: bool = true" in out and "smoothness: float = 400 >= 0" in out
+    assert "visibility_margin_px: float | none = 20 >= 0" in out
 
 
 def test_help_shows_defaults(capsys):

@@ -161,7 +161,7 @@ def test_a_configuration_past_a_limit_recovers_without_raising(model, kin):
 
 
 def test_failed_solves_fall_back_to_a_bounded_deceleration(model, kin):
-    law = make_factory("qp", solver=FailingBackend())(kin, K, SphereTarget(R), T)
+    law = make_factory("qp", backend=FailingBackend())(kin, K, SphereTarget(R), T)
     law.reset(previous=np.array([0.5, -0.5, 0.2, 1.0, -1.0, 0.1]))
     data = mujoco.MjData(model)
     target = target_ahead(model, QN, [0.0, 0.0, 0.8])

@@ -51,11 +51,11 @@ def test_local_sweep_rows_and_summary(tmp_path):
         controllers = ["qp"]
         seeds = 2
         [grid]
-        "law.smoothness" = [100.0, -1.0]
+        trajectory = ["static", "static:shift=3;0;0"]
         """,
     )
     seen: list[SweepStatus] = []
-    record = [{"seed": "0", "law.smoothness": "100"}]  # As `--record seed=0,...` gives.
+    record = [{"seed": "0", "trajectory": "static"}]  # As `--record seed=0,...` gives.
     result = run_sweep(spec, tmp_path / "out", jobs=2, progress=seen.append, record=record)
     assert (result.total, result.ran, result.failed) == (4, 4, 2)
     assert [s.done for s in seen] == [1, 2, 3, 4] and seen[-1].left == 0
@@ -63,20 +63,22 @@ def test_local_sweep_rows_and_summary(tmp_path):
     assert len(rows) == 4
     assert [r["cell_index"] for r in rows] == [0, 1, 2, 3]
     good, bad = rows[0], rows[2]
-    for key in ("controller", "scenario", "seed", "law.smoothness", "wall_s", "host", "error"):
+    for key in ("controller", "scenario", "seed", "trajectory", "wall_s", "host", "error"):
         assert key in good
     from qp_servo.metrics import METRIC_KEYS
 
     assert set(METRIC_KEYS) <= set(good)
-    assert good["error"] == "" and good["law.smoothness"] == 100.0 and good["steps"] == 25
-    assert bad["law.smoothness"] == -1.0 and bad["mae_px"] is None
-    assert bad["error"].startswith("InvalidController:") and "smoothness" in bad["error"]
+    assert good["error"] == "" and good["trajectory"] == "static" and good["steps"] == 25
+    # A target 3 m to the side is out of view at the start: that run raises, its row
+    # says why and the sweep goes on.
+    assert bad["trajectory"] == "static:shift=3;0;0" and bad["mae_px"] is None
+    assert bad["error"].startswith("SceneError:") and "out of view" in bad["error"]
     recordings = list((tmp_path / "out" / "recordings").glob("*.rrd"))
     assert [p.stem for p in recordings] == [good["cell_id"]]
     summary = summarise(tmp_path / "out", plots=False)
-    by_value = {c["condition"]["law.smoothness"]: c for c in summary["conditions"]}
-    assert by_value[-1.0]["controllers"]["qp"]["errors"] == 2
-    assert by_value[100.0]["controllers"]["qp"]["metrics"]["mae_px"]["n"] == 2
+    by_value = {c["condition"]["trajectory"]: c for c in summary["conditions"]}
+    assert by_value["static:shift=3;0;0"]["controllers"]["qp"]["errors"] == 2
+    assert by_value["static"]["controllers"]["qp"]["metrics"]["mae_px"]["n"] == 2
     text = (tmp_path / "out" / "summary.md").read_text()
     assert "## Success rate" in text and "(2 errors)" in text
 

@@ -17,6 +17,7 @@ seeds = 2
 duration_s = 0.5
 kinematic = true
 """
+QP_ONLY = BASE.replace('"paper-c", ', "")
 
 
 def _write(tmp_path, text: str):
@@ -79,7 +80,14 @@ def test_seed_list_and_scenario_path(tmp_path):
         (BASE + "colour = 1\n", "unknown key 'colour'"),
         (BASE + "[grid]\nnoise = [0.0]\n", "[grid] unknown key 'noise'"),
         (BASE.replace('"qp"]', '"qq"]'), "unknown controller 'qq'"),
-        (BASE + '[grid]\n"law.smoothness" = [1.0]\n', "has no option smoothness"),
+        (BASE + '[grid]\n"law.smoothness" = [1.0]\n', "paper-c has no such option"),
+        (
+            QP_ONLY + '[grid]\n"law.smoothness" = ["abc", 100.0]\n',
+            "[grid] law.smoothness = 'abc', controller qp: --law-option smoothness: expected a "
+            "finite number >= 0",
+        ),
+        (QP_ONLY + '[grid]\n"law.damping" = [1.0, -1.0]\n', "law.damping = -1.0"),
+        (QP_ONLY.replace("[set]", '[set]\n"law.feedforward" = "maybe"'), "[set], controller qp"),
         (BASE + "[grid]\npixel_noise_px = []\n", "empty list"),
         (BASE.replace('["circle"]', "[]"), "scenarios is an empty list"),
         (BASE.replace('["circle"]', '["nowhere"]'), "unknown scenario 'nowhere'"),

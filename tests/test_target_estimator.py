@@ -116,7 +116,7 @@ def test_the_recorded_features_are_measured_not_the_estimate():
     records: list = []
     with loop:
         loop.run(observers=[records.append])
-        law = loop.controller
+        law = loop.law
         for record in records[10:]:
             detection = record.observation.detection
             measured = law.descriptor.features(detection, law.intrinsics) - law.s_star

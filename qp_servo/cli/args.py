@@ -1,22 +1,41 @@
-"""TODO."""
+"""Argument helpers shared by the ``qp-servo`` commands.
+
+Everything here turns command-line text into the library's own objects (a
+:class:`~qp_servo.scenario.Scenario`, :class:`~qp_servo.runs.episode.ControllerSpec`
+and :class:`~qp_servo.runs.episode.SceneSpec`) or checks an output path, and raises
+:class:`UsageError` (or another :class:`~qp_servo.exceptions.QpServoError`) with one
+line: the commands turn it into exit code 2 before any work starts.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..exceptions import QpServoError
+from ..laws.presets import LAWS, check_preset_name
+from ..laws.qp.backends import available_solvers
+from ..loop.closed_loop import ClosedLoop
+from ..outputs.table import FORMATS
+from ..recording import open_stream
+from ..runs.episode import ControllerSpec, SceneSpec
+from ..scenario import Scenario, load_scenario
+from ..scene.contract import ROBOT_KINDS
+from ..targets.registry import all_descriptor_names, check_descriptor_name
 
+#: Exit codes: a usage error (bad input), an interruption by SIGINT (128 + 2).
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(QpServoError):
     """A command-line argument is invalid."""
 
 
-class _HelpFormatter(argparse.HelpFormatter):
+class HelpFormatter(argparse.HelpFormatter):
     """Help that shows each option's default, where it has a meaningful one."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
@@ -31,57 +50,65 @@ class _HelpFormatter(argparse.HelpFormatter):
         return text
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (exit 2) instead of usage + error, and help that
-    shows defaults."""
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (:class:`UsageError`, exit 2) instead of usage +
+    error, and help that shows defaults."""
 
     def __init__(self, *args, **kwargs) -> None:
-        kwargs.setdefault("formatter_class", _HelpFormatter)
+        kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
 
     def error(self, message: str):  # type: ignore[override]
         raise UsageError(message)
 
 
-def _number(kind: str, minimum: float | None = None, strict: bool = True, maximum=None):
+def number(flag: str, minimum: float | None = None, strict: bool = True, maximum=None):
+    """An argparse type: a finite number, > ``minimum`` (>= if not ``strict``) and
+    < ``maximum``."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{flag} must be a number, got {text!r}") from None
         if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{flag} must be finite, got {text!r}")
         if minimum is not None and (value <= minimum if strict else value < minimum):
             op = ">" if strict else ">="
-            raise argparse.ArgumentTypeError(f"{kind} must be {op} {minimum:g}, got {text}")
+            raise argparse.ArgumentTypeError(f"{flag} must be {op} {minimum:g}, got {text}")
         if maximum is not None and value >= maximum:
-            raise argparse.ArgumentTypeError(f"{kind} must be < {maximum:g}, got {text}")
+            raise argparse.ArgumentTypeError(f"{flag} must be < {maximum:g}, got {text}")
         return value
 
-    parse.__name__ = kind
+    parse.__name__ = flag
     return parse
 
 
-def _integer(kind: str, minimum: int = 0):
+def integer(flag: str, minimum: int = 0):
+    """An argparse type: a whole number >= ``minimum``."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f"{kind} must be a whole number, got {text!r}"
+                f"{flag} must be a whole number, got {text!r}"
             ) from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"{kind} must be >= {minimum}, got {text}")
+            raise argparse.ArgumentTypeError(f"{flag} must be >= {minimum}, got {text}")
         return value
 
-    parse.__name__ = kind
+    parse.__name__ = flag
     return parse
 
 
-def _q0(text: str) -> tuple[float, ...]:
-    parts = [p for p in text.replace(" ", "").split(",") if p]
-    if not parts:
-        raise argparse.ArgumentTypeError("--q0 needs comma-separated joint positions")
+def joint_values(text: str) -> tuple[float, ...]:
+    """``--q0 a,b,c``: comma-separated finite numbers."""
+    parts = [p.strip() for p in text.split(",")]
+    if not text.strip() or any(not p for p in parts):
+        raise argparse.ArgumentTypeError(
+            f"--q0 needs comma-separated joint positions, got {text!r}"
+        )
     try:
         values = tuple(float(p) for p in parts)
     except ValueError:
@@ -91,34 +118,65 @@ def _q0(text: str) -> tuple[float, ...]:
     return values
 
 
-def _law_option(text: str) -> tuple[str, str]:
-    """``KEY=VALUE``, the value kept as text: it is typed by the law's signature in
-    :func:`_specs` (:mod:`qp_servo.law_options`)."""
-    from ..laws.options import InvalidLawOption, split_option
+def names(flag: str, text: str) -> list[str]:
+    """A comma-separated list of names, none empty and none twice.
 
-    try:
-        return split_option(text)
-    except InvalidLawOption as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+    Raises:
+        UsageError: An empty list or item (``qp,,paper-a``), or a name twice.
+    """
+    items = [n.strip() for n in text.split(",")]
+    if not text.strip():
+        raise UsageError(f"{flag} names nothing")
+    if any(not n for n in items):
+        raise UsageError(f"{flag} has an empty name in {text!r}")
+    twice = [n for n in items if items.count(n) > 1]
+    if twice:
+        raise UsageError(f"{flag} names {twice[0]} twice")
+    return items
 
 
-def _writable_file(path: str) -> Path:
-    """Check an output file can be written, before any long work starts."""
+def law_option(text: str) -> tuple[str, str]:
+    """``--law-option KEY=VALUE``, the value kept as text: it is typed by the law's
+    settings (:mod:`qp_servo.laws.settings`) in :func:`controller_specs`."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip() or not raw.strip():
+        raise argparse.ArgumentTypeError(f"--law-option needs KEY=VALUE, got {text!r}")
+    return key.strip(), raw.strip()
+
+
+def writable_file(path: str, flag: str = "output") -> Path:
+    """Check that an output file can be written (opened for appending, then left as it
+    was), before any long work starts.
+
+    Raises:
+        UsageError: A directory, a missing directory, or a file that cannot be opened.
+    """
     p = Path(path)
     if p.is_dir():
-        raise UsageError(f"output path is a directory: {p}")
+        raise UsageError(f"{flag} {p} is a directory")
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
-        raise UsageError(f"output directory does not exist: {parent}")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise UsageError(f"cannot write to {p}")
+        raise UsageError(f"{flag} {p}: directory {parent} does not exist")
+    existed = p.exists()
+    try:
+        with p.open("ab"):
+            pass
+    except OSError as exc:
+        raise UsageError(f"cannot write {flag} {p}: {exc.strerror or exc}") from None
+    if not existed:
+        p.unlink(missing_ok=True)
     return p
 
 
-def _writable_dir(path: str) -> Path:
+def writable_dir(path: str, flag: str = "--out") -> Path:
+    """Check that an output directory can be created and written (it is created).
+
+    Raises:
+        UsageError: A file in the way, or a directory that cannot be made or written.
+    """
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise UsageError(f"--out is not a directory: {p}")
+        raise UsageError(f"{flag} is not a directory: {p}")
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -128,15 +186,16 @@ def _writable_dir(path: str) -> Path:
     return p
 
 
-def _add_scenario_flags(p: argparse.ArgumentParser) -> None:
+def add_scenario_flags(p: argparse.ArgumentParser) -> None:
+    """``--scenario`` and the flags that override a scenario's fields."""
     g = p.add_argument_group("scenario (flags override the scenario file's fields)")
     g.add_argument("--scenario", default="circle", help="scenario name or TOML path")
     g.add_argument("--trajectory", help="target trajectory NAME[:key=value,...]")
-    g.add_argument("--duration", type=_number("--duration", 0.0), help="simulated seconds")
-    g.add_argument("--rate", type=_number("--rate", 0.0), help="camera/control rate in Hz")
-    g.add_argument("--seed", type=_integer("--seed"), help="random seed (noise, drops)")
+    g.add_argument("--duration", type=number("--duration", 0.0), help="simulated seconds")
+    g.add_argument("--rate", type=number("--rate", 0.0), help="camera/control rate in Hz")
+    g.add_argument("--seed", type=integer("--seed"), help="random seed (noise, drops)")
     g.add_argument(
-        "--q0", type=_q0, help="start joint positions a,b,c,... (default: keyframe home)"
+        "--q0", type=joint_values, help="start joint positions a,b,c,... (default: keyframe home)"
     )
     g.add_argument(
         "--kinematic",
@@ -146,126 +205,29 @@ def _add_scenario_flags(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument(
         "--pixel-noise",
-        type=_number("--pixel-noise", 0.0, strict=False),
+        type=number("--pixel-noise", 0.0, strict=False),
         metavar="PX",
         help="Gaussian noise (std, px) on the detections",
     )
     g.add_argument(
         "--latency-steps",
-        type=_integer("--latency-steps"),
+        type=integer("--latency-steps"),
         metavar="K",
         help="detections reach the law K control steps late",
     )
     g.add_argument(
         "--drop-frames",
-        type=_number("--drop-frames", 0.0, False, 1.0),
+        type=number("--drop-frames", 0.0, False, 1.0),
         metavar="P",
         help="probability that a frame is lost",
     )
-    g.add_argument("--width", type=_integer("--width", 16), help="image width px")
-    g.add_argument("--height", type=_integer("--height", 16), help="image height px")
-    g.add_argument("--fovy", type=_number("--fovy", 0.0, maximum=180.0), help="deg")
+    g.add_argument("--width", type=integer("--width", 16), help="image width px")
+    g.add_argument("--height", type=integer("--height", 16), help="image height px")
+    g.add_argument("--fovy", type=number("--fovy", 0.0, maximum=180.0), help="deg")
 
 
-def _add_scene_flags(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
-    g.add_argument(
-        "--scene",
-        help="built-in scene name or MJCF path (default: the scenario's, else "
-        "sphere_tracking, or free_camera_sphere with --robot free-camera)",
-    )
-    g.add_argument(
-        "--robot",
-        choices=("arm", "free-camera"),
-        default="arm",
-        help="what the law moves: the scene's arm, or a free-flying camera",
-    )
-    g.add_argument("--joints", help="controlled joints a,b,c (default: every hinge/slide)")
-    g.add_argument("--camera", default="eye", help="the eye camera's name")
-    g.add_argument("--target-body", default="target", help="the target's mocap body")
-    g.add_argument(
-        "--velocity-limit",
-        type=_number("--velocity-limit", 0.0),
-        help="kinematic mode: bound (rad/s) of joints whose actuator has no ctrlrange; "
-        "free camera: bound on each linear velocity, m/s (default 1)",
-    )
-
-
-def _scene_spec(args):
-    from ..runs.episode import SceneSpec
-
-    joints = None
-    if args.joints is not None:
-        joints = tuple(j.strip() for j in args.joints.split(",") if j.strip())
-        if not joints:
-            raise UsageError("--joints names no joint")
-    return SceneSpec(
-        args.scene, args.robot, joints, args.camera, args.target_body, args.velocity_limit
-    )
-
-
-def _add_controller_flags(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("controller overrides")
-    from ..targets.registry import all_descriptor_names
-
-    g.add_argument(
-        "--descriptor",
-        help=f"{', '.join(all_descriptor_names())} (the target's kind decides which apply)",
-    )
-    g.add_argument(
-        "--gain",
-        type=_number("--gain", 0.0),
-        help="the law's gain (lambda in 1/s; k_rr for resolved rates)",
-    )
-    g.add_argument("--solver", help="QP backend (qp presets): see `qp-servo list`")
-    g.add_argument(
-        "--no-feedforward", action="store_true", help="QP: switch the target feed-forward off"
-    )
-    g.add_argument(
-        "--law-option",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        type=_law_option,
-        help="a law option, repeatable (e.g. smoothness=100, visibility_margin_px=none); "
-        "`qp-servo list` names them",
-    )
-
-
-def _add_image_every(p) -> None:
-    """``--image-every N``, shared by ``run`` and ``compare``."""
-    p.add_argument(
-        "--image-every",
-        type=_integer("--image-every", 1),
-        default=1,
-        metavar="N",
-        help="log the camera image every N steps",
-    )
-
-
-def _add_format(p) -> None:
-    """``--format``, shared by ``run`` and ``compare``."""
-    from ..outputs.table import FORMATS
-
-    p.add_argument(
-        "--format",
-        choices=FORMATS,
-        default="text",
-        help="how the metrics table is printed: aligned text (100 columns), markdown, csv or json",
-    )
-
-
-def _add_recording_flags(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("recording (Rerun); without a sink nothing is recorded")
-    g.add_argument("--rrd", help="save the recording to this .rrd file")
-    g.add_argument("--spawn", action="store_true", help="start a Rerun viewer")
-    g.add_argument("--connect", metavar="URL", help="stream to a running viewer")
-    _add_image_every(g)
-
-
-def _scenario(args):
-    from ..scenario import load_scenario
-
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """The scenario named by ``--scenario`` with the flags' overrides."""
     scenario = load_scenario(args.scenario)
     return scenario.with_overrides(
         trajectory=args.trajectory,
@@ -283,58 +245,148 @@ def _scenario(args):
     )
 
 
-def _specs(names: list[str], args, scenario):
-    from ..laws.presets import check_preset_name
-    from ..laws.qp.backends import available_solvers
-    from ..runs.episode import ControllerSpec
-    from ..targets.registry import check_descriptor_name
+def add_scene_flags(p: argparse.ArgumentParser) -> None:
+    """``--scene`` and the scene contract's overrides."""
+    g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
+    g.add_argument(
+        "--scene",
+        help="built-in scene name or MJCF path (default: the scenario's, else "
+        "sphere_tracking, or free_camera_sphere with --robot free-camera)",
+    )
+    g.add_argument(
+        "--robot",
+        choices=ROBOT_KINDS,
+        default="arm",
+        help="what the law moves: the scene's arm, or a free-flying camera",
+    )
+    g.add_argument("--joints", help="controlled joints a,b,c (default: every hinge/slide)")
+    g.add_argument("--camera", default="eye", help="the eye camera's name")
+    g.add_argument("--target-body", default="target", help="the target's mocap body")
+    g.add_argument(
+        "--velocity-limit",
+        type=number("--velocity-limit", 0.0),
+        help="kinematic mode: bound (rad/s) of joints whose actuator has no ctrlrange; "
+        "free camera: bound on each linear velocity, m/s (default 1)",
+    )
 
+
+def scene_spec(args: argparse.Namespace) -> SceneSpec:
+    """The :class:`~qp_servo.runs.episode.SceneSpec` of the scene flags."""
+    joints = None if args.joints is None else tuple(names("--joints", args.joints))
+    return SceneSpec(
+        args.scene, args.robot, joints, args.camera, args.target_body, args.velocity_limit
+    )
+
+
+def add_controller_flags(p: argparse.ArgumentParser) -> None:
+    """``--descriptor``, ``--gain``, ``--solver``, ``--no-feedforward``, ``--law-option``."""
+    g = p.add_argument_group("controller overrides")
+    g.add_argument(
+        "--descriptor",
+        help=f"{', '.join(all_descriptor_names())} (the target's kind decides which apply)",
+    )
+    g.add_argument(
+        "--gain",
+        type=number("--gain", 0.0),
+        help="the law's gain: lambda in 1/s (below 2/T, T the control period: the sampled "
+        "loop diverges at lambda T >= 2; below 1/T it does not overshoot), or k_rr per px "
+        "for resolved rates",
+    )
+    g.add_argument("--solver", help="QP backend (qp presets): see `qp-servo list`")
+    g.add_argument(
+        "--no-feedforward", action="store_true", help="QP: switch the target feed-forward off"
+    )
+    g.add_argument(
+        "--law-option",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        type=law_option,
+        help="a law setting, repeatable (e.g. smoothness=100, visibility_margin_px=none); "
+        "`qp-servo list` names them with their types and ranges",
+    )
+
+
+def controller_specs(
+    presets: Sequence[str], args: argparse.Namespace, scenario: Scenario
+) -> list[ControllerSpec]:
+    """One :class:`~qp_servo.runs.episode.ControllerSpec` per preset, with the controller
+    flags applied and typed, each checked by building its loop once
+    (:func:`check_builds`).
+
+    Raises:
+        QpServoError: An unknown preset or descriptor, a flag that does not apply to a
+            preset's law, a bad setting, or a loop that cannot be set up.
+    """
     if args.descriptor is not None:
-        check_descriptor_name(args.descriptor)  # Before any work.
+        check_descriptor_name(args.descriptor)
     if args.solver is not None and args.solver not in available_solvers():
         raise UsageError(
-            f"unknown or uninstalled solver {args.solver!r} "
+            f"--solver: unknown or uninstalled solver {args.solver!r} "
             f"(choose from: {', '.join(available_solvers())})"
         )
-    from ..laws.options import parse_options
-    from ..laws.presets import LAWS
-
     specs = []
-    for name in names:
-        law = check_preset_name(name).law
+    for name in presets:
+        preset = check_preset_name(name)
         options = {}
-        for flag, given, value in (
-            ("--solver", args.solver is not None, ("solver", args.solver)),
-            ("--no-feedforward", args.no_feedforward, ("feedforward", False)),
+        for flag, given, key, value in (
+            ("--solver", args.solver is not None, "solver", args.solver),
+            ("--no-feedforward", args.no_feedforward, "feedforward", False),
         ):
             if not given:
                 continue
-            if law != "qp":
-                raise UsageError(f"{flag} applies to QP controllers only, not {name} ({law})")
-            options[value[0]] = value[1]
-        options.update(parse_options(LAWS[law], args.law_option, law_name=name))
-        spec = ControllerSpec(name, args.descriptor, args.gain, tuple(options.items()))
-        specs.append(spec)
-    _check_builds(specs, scenario, _scene_spec(args))
+            if "solver" not in {s.name for s in LAWS[preset.law].SETTINGS.specs()}:
+                raise UsageError(f"{flag} applies to QP controllers only, not {name}")
+            options[key] = value
+        options.update(LAWS[preset.law].SETTINGS.parse_text(args.law_option, law=name))
+        preset.with_changes(args.gain, **options)  # Checked now: before any work.
+        specs.append(ControllerSpec(name, args.descriptor, args.gain, tuple(options.items())))
+    check_builds(specs, scenario, scene_spec(args))
     return specs
 
 
-def _check_builds(specs, scenario, scene_spec) -> None:
-    """Set the loop up once per law (scene contract, q0, target in view, options), so
+def check_builds(specs: Sequence[ControllerSpec], scenario: Scenario, scene: SceneSpec) -> None:
+    """Set the loop up once per law (scene contract, q0, target in view, settings), so
     that bad input fails before any work."""
-    from ..loop.closed_loop import ClosedLoop
-
-    scene = scene_spec.load(scenario)
+    loaded = scene.load(scenario)
     for spec in specs:
-        loop = ClosedLoop(scenario, spec.factory(), scene, velocity_limit=scene_spec.velocity_limit)
-        loop.close()
+        ClosedLoop(scenario, spec.factory(), loaded, velocity_limit=scene.velocity_limit).close()
 
 
-def _open_sink(args, app_id: str):
+def add_image_every(p) -> None:
+    """``--image-every N``, shared by ``run`` and ``compare``."""
+    p.add_argument(
+        "--image-every",
+        type=integer("--image-every", 1),
+        default=1,
+        metavar="N",
+        help="log the camera image every N steps",
+    )
+
+
+def add_format(p) -> None:
+    """``--format``, shared by ``run`` and ``compare``."""
+    p.add_argument(
+        "--format",
+        choices=FORMATS,
+        default="text",
+        help="how the metrics table is printed: aligned text (100 columns), markdown, csv or json",
+    )
+
+
+def add_recording_flags(p: argparse.ArgumentParser) -> None:
+    """``--rrd``, ``--spawn``, ``--connect`` and ``--image-every``."""
+    g = p.add_argument_group("recording (Rerun); without a sink nothing is recorded")
+    g.add_argument("--rrd", help="save the recording to this .rrd file")
+    g.add_argument("--spawn", action="store_true", help="start a Rerun viewer")
+    g.add_argument("--connect", metavar="URL", help="stream to a running viewer")
+    add_image_every(g)
+
+
+def open_sink(args: argparse.Namespace, app_id: str = "qp_servo"):
+    """The recording stream of the recording flags (checked before the run), or None."""
     if not (args.rrd or args.spawn or args.connect):
         return None
-    from ..recording import open_stream
-
     if args.rrd:
-        _writable_file(args.rrd)
+        writable_file(args.rrd, "--rrd")
     return open_stream(app_id, rrd=args.rrd, spawn=args.spawn, connect=args.connect)

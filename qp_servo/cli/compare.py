@@ -1,25 +1,65 @@
-"""TODO."""
+"""``qp-servo compare``: several controllers on one scenario, side by side."""
 
 from __future__ import annotations
 
-from .args import UsageError, _scenario, _scene_spec, _specs, _writable_dir
+import argparse
+
+from ..outputs.table import print_table
+from ..runs.compare import DEFAULT_CONTROLLERS, OUTPUTS, compare
+from .args import (
+    add_controller_flags,
+    add_format,
+    add_image_every,
+    add_scenario_flags,
+    add_scene_flags,
+    controller_specs,
+    integer,
+    names,
+    scenario_from_args,
+    scene_spec,
+    writable_dir,
+)
 
 
-def _cmd_compare(args) -> int:
-    from ..runs.compare import DEFAULT_CONTROLLERS, OUTPUTS, compare, print_table
-
-    scenario = _scenario(args)
-    names = (
-        DEFAULT_CONTROLLERS
-        if not args.controllers
-        else [n.strip() for n in args.controllers.split(",") if n.strip()]
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``compare`` to ``qp-servo``'s subparsers."""
+    p = subparsers.add_parser(
+        "compare",
+        help="run several controllers on the same scenario side by side",
+        description="Run controllers on one scenario (in parallel processes), print a "
+        "table, write DIR/metrics.json, DIR/comparison.png and DIR/comparison.rrd.",
     )
-    if not names:
-        raise UsageError("--controllers names no controller")
-    if len(set(names)) != len(names):
-        raise UsageError("--controllers names a controller twice")
-    specs = _specs(list(names), args, scenario)
-    out = _writable_dir(args.out)
+    p.add_argument(
+        "--controllers",
+        help=f"comma-separated presets (default: {','.join(DEFAULT_CONTROLLERS)})",
+    )
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-rrd", action="store_true", help="do not write comparison.rrd")
+    add_format(p)
+    p.add_argument(
+        "--jobs",
+        type=integer("--jobs", 1),
+        help="cores to use (default: all); the runs go to as many worker processes as "
+        "balance them (5 runs on 2 cores: 3)",
+    )
+    add_image_every(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_controller_flags(p)
+    add_scene_flags(p)
+    add_scenario_flags(p)
+    return p
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the command; its exit code."""
+    scenario = scenario_from_args(args)
+    presets = (
+        list(DEFAULT_CONTROLLERS)
+        if args.controllers is None
+        else names("--controllers", args.controllers)
+    )
+    specs = controller_specs(presets, args, scenario)
+    out = writable_dir(args.out)
     runs = compare(
         specs,
         scenario,
@@ -28,7 +68,7 @@ def _cmd_compare(args) -> int:
         jobs=args.jobs,
         image_every=args.image_every,
         show_progress=not args.quiet,
-        scene=_scene_spec(args),
+        scene=scene_spec(args),
     )
     print_table([r.metrics for r in runs], args.format)
     written = [n for n in OUTPUTS if not (args.no_rrd and n.endswith(".rrd"))]

@@ -1,10 +1,9 @@
 """``qp-servo sweep SPEC.toml --out DIR``: the command over :mod:`qp_servo.sweep`.
 
-Wired into ``qp_servo/cli.py`` with :func:`add_parser` (in ``build_parser``) and
-:func:`main` (in ``COMMANDS``). Like every ``qp-servo`` command, a user error (bad
-spec, unknown controller or law option, empty grid, unreachable cluster, rows already
-in DIR without ``--resume``) ends with exit 2 and one line ``qp-servo: error: ...``
-before any run starts.
+Wired into :mod:`qp_servo.cli.main` with :func:`add_parser` and :func:`main`. Like
+every ``qp-servo`` command, a user error (bad spec, unknown controller or law option,
+empty grid, unreachable cluster, rows already in DIR without ``--resume``) ends with
+exit 2 and one line ``qp-servo: error: ...`` before any run starts.
 """
 
 from __future__ import annotations
@@ -13,9 +12,10 @@ import argparse
 import sys
 
 from ..exceptions import QpServoError
-
-EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
+from ..sweep.engine import parse_cluster, run_sweep
+from ..sweep.report import summarise
+from ..sweep.spec import load_spec
+from .args import EXIT_INTERRUPTED, EXIT_USAGE, Parser, writable_dir
 
 EPILOG = """\
 Outputs: DIR/runs.parquet (one row per run, written as runs finish; DIR/runs/ holds
@@ -85,25 +85,18 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def build_parser() -> argparse.ArgumentParser:
     """A stand-alone ``qp-servo`` parser with only the ``sweep`` command."""
-    from .args import _Parser
-
-    parser = _Parser(prog="qp-servo")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    parser = Parser(prog="qp-servo")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
     add_parser(sub)
     return parser
 
 
 def _run(args: argparse.Namespace) -> int:
-    from ..sweep.engine import parse_cluster, run_sweep
-    from ..sweep.report import summarise
-    from ..sweep.spec import load_spec
-    from .args import _writable_dir
-
     spec = load_spec(args.spec)
     if args.cluster is not None:
         parse_cluster(args.cluster)
-    out = _writable_dir(args.out)
+    out = writable_dir(args.out)
     result = run_sweep(
         spec,
         out,

@@ -9,7 +9,7 @@ camera Jacobian :math:`J_c(q)` on the law's own copy of the robot.
 
 Use a law in your own loop::
 
-    law = PseudoInverseLaw(scene.kinematics(), make_descriptor("sphere", radius), K)
+    law = PseudoInverseLaw(scene.kinematics(), scene.target.descriptor("sphere"), K, period)
     command = law.compute(Observation(time_s=t, q=q, qdot=qdot, detection=det))
     command.qdot, command.status, command.features
 """
@@ -17,6 +17,7 @@ Use a law in your own loop::
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,12 +25,9 @@ import numpy as np
 from ..camera import CameraIntrinsics
 from ..exceptions import GeometryError, InvalidController
 from ..robots import Kinematics
-from ..targets.base import FeatureDescriptor
+from ..targets.base import Detection, FeatureDescriptor
+from .settings import LawSettings, settings_of
 from .status import LawStatus
-
-#: Interaction-matrix choices (ViSP's vpServo names): at the current features and
-#: estimated depth, or at the desired features and depth Z*.
-INTERACTION_CHOICES = ("current", "desired")
 
 
 @dataclass(frozen=True)
@@ -52,7 +50,7 @@ class Observation:
     time_s: float
     q: np.ndarray
     qdot: np.ndarray
-    detection: object | None
+    detection: Detection | None
     new_frame: bool = True
     image_q: np.ndarray | None = None
     now_s: float | None = None
@@ -82,53 +80,56 @@ class Command:
     features: FeatureState | None = None
 
 
-class Controller(abc.ABC):
+class Law(abc.ABC):
     """Base of the control laws.
 
     Args:
         kinematics: The robot as the law sees it (joints, limits, camera Jacobian).
         descriptor: The feature descriptor.
         intrinsics: The eye camera.
-        gain: lambda in 1/s (the ideal closed loop is de/dt = -lambda e); None takes
-            the law's :attr:`DEFAULT_GAIN`, the same as its preset's.
-        interaction: ``current`` or ``desired`` interaction matrix.
-        period: Control period T in s.
+        period: Control period T in s (the camera's frame period).
+        settings: The law's settings (:attr:`SETTINGS`, a frozen dataclass); None: its
+            defaults, which are its preset's.
+
+    Raises:
+        InvalidController: A non-positive period, settings of another law, or a rate
+            gain with lambda T >= 2 (:meth:`~qp_servo.laws.settings.LawSettings.check_gain`).
     """
 
-    law: str = ""
-    #: The gain a law built without one gets (its preset's).
-    DEFAULT_GAIN: float = 1.0
+    #: The law's name (the ``law`` column of the metrics: pinv, resolved_rates, qp).
+    name: str = ""
+    #: The settings class of the law.
+    SETTINGS: type[LawSettings] = LawSettings
 
     def __init__(
         self,
         kinematics: Kinematics,
         descriptor: FeatureDescriptor,
         intrinsics: CameraIntrinsics,
-        gain: float | None = None,
-        interaction: str = "current",
-        period: float = 0.02,
+        period: float,
+        settings: LawSettings | None = None,
     ) -> None:
-        gain = self.DEFAULT_GAIN if gain is None else gain
-        if not np.isfinite(gain) or gain <= 0.0:
-            raise InvalidController(f"gain must be a positive number, got {gain}")
-        if interaction not in INTERACTION_CHOICES:
-            raise InvalidController(
-                f"interaction must be one of {', '.join(INTERACTION_CHOICES)}, got {interaction!r}"
-            )
-        if not period > 0.0:
-            raise InvalidController(f"control period must be positive, got {period}")
+        if not (isinstance(period, int | float) and math.isfinite(period) and period > 0.0):
+            raise InvalidController(f"control period must be a positive number, got {period!r}")
+        settings = settings_of(settings, self.SETTINGS)
+        settings.check_gain(float(period))
+        self.settings = settings
         self.period = float(period)
         self.kinematics = kinematics
         self.limits = kinematics.limits
         self.descriptor = descriptor
         self.intrinsics = intrinsics
-        self.gain = float(gain)
-        self.interaction = interaction
+        self.gain = float(settings.gain)
+        self.interaction = settings.interaction
         self.s_star = descriptor.desired(intrinsics)
         self._l_star = descriptor.interaction_matrix(
             self.s_star, descriptor.desired_depth, intrinsics
         )
         self.previous = np.zeros(kinematics.size)  # The last command, held on a missing frame.
+
+    def metadata(self) -> dict[str, object]:
+        """What a run's metrics record of the law: its gain (and, for some laws, more)."""
+        return {"gain": self.gain}
 
     def reset(self, previous: np.ndarray | None = None) -> None:
         """Forget any state carried between steps.
@@ -177,7 +178,7 @@ class Controller(abc.ABC):
         """The joint velocity command for this step."""
 
 
-class TwistLaw(Controller):
+class TwistLaw(Law):
     r"""A law that commands a camera twist :math:`\xi` and resolves it exactly:
     :math:`\dot q = J_c(q)^+ \xi` (the paper's eqs. 5 and 6). With no usable
     features it commands zero velocity (the servos then brake the arm); with no new

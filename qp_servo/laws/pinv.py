@@ -17,13 +17,14 @@ from __future__ import annotations
 import numpy as np
 
 from .base import TwistLaw
+from .settings import PinvSettings
 
 
 class PseudoInverseLaw(TwistLaw):
     """Eq. 5: joint velocities from the pseudo-inverse of L and of the camera Jacobian."""
 
-    law = "pinv"
-    DEFAULT_GAIN = 2.0  # lambda in 1/s; how it was chosen: presets.py.
+    name = "pinv"
+    SETTINGS = PinvSettings  # Its default gain, lambda = 2 /s: how it was chosen, presets.py.
 
     def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
         r"""The camera twist :math:`\xi = L^+ (-\lambda e)` in the optical frame."""

@@ -1,9 +1,11 @@
 """Named controller presets: a law, a descriptor and documented gains.
 
-A preset names a law class, a descriptor and only the settings in which it differs
-from that class's defaults: a law built from its class (``QPLaw(...)``) has the
-``qp`` preset's gain and weights, ``PseudoInverseLaw(...)`` paper-a/b's gain, and so
-on (one source of defaults). ``--gain`` overrides a gain. How the defaults were chosen:
+A preset names a law class, a descriptor and its typed settings
+(:mod:`qp_servo.laws.settings`), written as the changes to that law's defaults: a law
+built from its class (``QPLaw(...)``) has the ``qp`` preset's gain and weights,
+``PseudoInverseLaw(...)`` paper-a/b's gain, and so on (one source of defaults).
+``--gain`` and ``--law-option`` change a preset's settings. How the defaults were
+chosen:
 
 - ``paper-a``, ``paper-b`` (eq. 5): lambda = 2 /s. The paper does not state its gain.
   With lambda = 2 a static 60 px error falls to 1/e in 0.5 s; the 50 Hz loop with one
@@ -44,39 +46,66 @@ on (one source of defaults). ``--gain`` overrides a gain. How the defaults were 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 from ..camera import CameraIntrinsics
 from ..exceptions import InvalidController, hint
 from ..robots import Kinematics
-from ..targets.base import DESIRED_DEPTH_M
-from ..targets.registry import Target, check_descriptor_name
-from .base import Controller
+from ..targets.base import DESIRED_DEPTH_M, Target
+from ..targets.registry import check_descriptor_name
+from .base import Law
 from .pinv import PseudoInverseLaw
+from .qp.backends import QPBackend
 from .qp.law import QPLaw
 from .resolved_rates import ResolvedRatesLaw
+from .settings import LawSettings
 
-#: Builds a law for a robot, camera, target (:mod:`qp_servo.target`) and period (s).
-LawFactory = Callable[[Kinematics, CameraIntrinsics, Target, float], Controller]
+#: Builds a law for a robot, camera, target (:mod:`qp_servo.targets`) and period (s).
+LawFactory = Callable[[Kinematics, CameraIntrinsics, Target, float], Law]
+
+#: The laws by name, each with its settings class (``LAWS[name].SETTINGS``).
+LAWS: dict[str, type[Law]] = {
+    "pinv": PseudoInverseLaw,
+    "resolved_rates": ResolvedRatesLaw,
+    "qp": QPLaw,
+}
 
 
 @dataclass(frozen=True)
 class Preset:
-    """A controller preset: law name, descriptor name, gain (None: the law's
-    default), and the options in which it differs from the law's defaults."""
+    """A controller preset: a law, a descriptor and the law's settings.
+
+    Attributes:
+        name: The preset's name (``--controller``).
+        law: A key of :data:`LAWS`.
+        descriptor: The default descriptor's name (``--descriptor`` overrides it).
+        description: One line.
+        changes: The settings in which it differs from the law's defaults.
+    """
 
     name: str
     law: str
     descriptor: str
     description: str
-    gain: float | None = None
-    options: tuple[tuple[str, object], ...] = ()
+    changes: Mapping[str, Any] = field(default_factory=dict)
 
     @property
-    def resolved_gain(self) -> float:
-        """The gain this preset runs with."""
-        return LAWS[self.law].DEFAULT_GAIN if self.gain is None else self.gain
+    def settings(self) -> LawSettings:
+        """The preset's settings (validated)."""
+        return LAWS[self.law].SETTINGS().replace(self.name, **self.changes)
+
+    def with_changes(self, gain: float | None = None, **options: Any) -> LawSettings:
+        """The preset's settings with ``gain`` (None: the preset's) and options changed.
+
+        Raises:
+            InvalidLawOption: An option the law does not have, or a bad value.
+        """
+        changes = dict(self.changes) | dict(options)
+        if gain is not None:
+            changes["gain"] = gain
+        return LAWS[self.law].SETTINGS().replace(self.name, **changes)
 
 
 PRESETS: dict[str, Preset] = {
@@ -97,20 +126,15 @@ PRESETS: dict[str, Preset] = {
             "qp-image",
             "qp",
             "sphere",
-            "QP with the image-space feed-forward filter (the former qp)",
-            options=(
-                ("estimator", "image"),
-                ("smoothness", 200.0),
-                ("depth_weight", 4.0),
-            ),
+            "QP with the image-space feed-forward filter",
+            {"estimator": "image", "smoothness": 200.0, "depth_weight": 4.0},
         ),
         Preset(
             "qp-triangle",
             "qp",
             "triangle",
             "QP with the paper's triangle descriptor, no feed-forward",
-            gain=2.0,
-            options=(("feedforward", False), ("smoothness", 200.0)),
+            {"gain": 2.0, "feedforward": False, "smoothness": 200.0},
         ),
         Preset("ibvs-points", "pinv", "points", "marker: IBVS on the four corners (eq. 5)"),
         Preset("pbvs", "pinv", "pose", "marker: PBVS on (t, theta u) from solvePnP"),
@@ -120,8 +144,7 @@ PRESETS: dict[str, Preset] = {
             "qp",
             "points",
             "marker: the QP on the four corners, with limits",
-            gain=8.0,
-            options=(("smoothness", 200.0), ("depth_weight", 4.0)),
+            {"gain": 8.0, "smoothness": 200.0, "depth_weight": 4.0},
         ),
         Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),
         Preset(
@@ -131,12 +154,6 @@ PRESETS: dict[str, Preset] = {
             "eq. 6 with any descriptor (default triangle)",
         ),
     )
-}
-
-LAWS: dict[str, type[Controller]] = {
-    "pinv": PseudoInverseLaw,
-    "resolved_rates": ResolvedRatesLaw,
-    "qp": QPLaw,
 }
 
 
@@ -158,48 +175,34 @@ def make_factory(
     descriptor: str | None = None,
     gain: float | None = None,
     desired_depth: float = DESIRED_DEPTH_M,
-    **options,
+    backend: QPBackend | None = None,
+    **options: Any,
 ) -> LawFactory:
-    """A law factory for a preset, with optional descriptor, gain and option overrides.
+    """A law factory for a preset, with optional descriptor, gain and settings changes
+    (checked now, before any work), and, for a QP preset, a backend object instead of
+    its ``solver`` (:class:`~qp_servo.laws.qp.backends.QPBackend`: a benchmark's that
+    records every problem, a test's that always fails).
 
     The factory is called as ``factory(kinematics, intrinsics, target, period)``, with
-    ``target`` a :class:`~qp_servo.target.SphereTarget` or
-    :class:`~qp_servo.target.MarkerTarget` (the descriptor must fit it).
+    ``target`` a :class:`~qp_servo.targets.base.Target` (the descriptor must fit it).
 
     Raises:
-        InvalidController: For an unknown preset, option or invalid gain.
+        InvalidController: For an unknown preset, setting or an invalid value.
         InvalidDescriptor: For an unknown descriptor.
     """
     preset = check_preset_name(name)
     descriptor_name = descriptor or preset.descriptor
-    check_descriptor_name(descriptor_name)  # Before any work.
-    law_gain = preset.gain if gain is None else gain
-    if law_gain is not None and not law_gain > 0.0:
-        raise InvalidController(f"gain must be a positive number, got {law_gain}")
-    law_options = dict(preset.options) | options
+    check_descriptor_name(descriptor_name)
+    settings = preset.with_changes(gain, **options)
     law_cls = LAWS[preset.law]
-    accepted = law_options_of(law_cls)
-    unknown = sorted(set(law_options) - set(accepted))
-    if unknown:
-        raise InvalidController(
-            f"{name} ({preset.law}) has no option {', '.join(unknown)} "
-            f"(options: {', '.join(accepted) or 'none'}){hint(unknown[0], accepted)}"
-        )
+    extra = {}
+    if backend is not None:
+        if not issubclass(law_cls, QPLaw):
+            raise InvalidController(f"a QP backend applies to QP controllers only, not {name}")
+        extra["backend"] = backend
 
-    def factory(kinematics, intrinsics, target, period) -> Controller:
+    def factory(kinematics, intrinsics, target, period) -> Law:
         desc = target.descriptor(descriptor_name, desired_depth)
-        try:
-            return law_cls(
-                kinematics, desc, intrinsics, gain=law_gain, period=period, **law_options
-            )
-        except (TypeError, ValueError) as exc:  # A wrongly typed option value.
-            raise InvalidController(f"{name}: bad option value ({exc})") from None
+        return law_cls(kinematics, desc, intrinsics, period, settings, **extra)
 
     return factory
-
-
-def law_options_of(law_cls: type[Controller]) -> list[str]:
-    """Options a law takes by keyword (:func:`qp_servo.law_options.option_specs`)."""
-    from .options import option_specs
-
-    return [spec.name for spec in option_specs(law_cls)]

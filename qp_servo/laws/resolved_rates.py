@@ -23,33 +23,26 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..exceptions import InvalidController
 from .base import TwistLaw
-
-READINGS = ("design", "literal")
+from .settings import ResolvedRatesSettings
 
 
 class ResolvedRatesLaw(TwistLaw):
     """Eq. 6: direction from eq. 5, magnitude from the feature error.
 
-    Args:
-        gain: :math:`k_{rr}` in twist units per unit of MAE (per px) and per s.
-        max_twist: :math:`\\xi_{max}`, the cap on the twist norm.
-        reading: ``design`` (default) or ``literal``.
-        (other arguments as :class:`~qp_servo.controllers.base.Controller`)
+    Settings (:class:`~qp_servo.laws.settings.ResolvedRatesSettings`): ``gain``
+    :math:`k_{rr}` in twist units per unit of MAE (per px) and per s, ``max_twist``
+    :math:`\\xi_{max}`, the cap on the twist norm, ``reading`` ``design`` (default) or
+    ``literal``; other arguments as :class:`~qp_servo.laws.base.Law`.
     """
 
-    law = "resolved_rates"
-    DEFAULT_GAIN = 0.004  # k_rr per px of MAE; how it was chosen: presets.py.
+    name = "resolved_rates"
+    SETTINGS = ResolvedRatesSettings  # k_rr = 0.004 per px of MAE: how chosen, presets.py.
 
-    def __init__(self, *args, max_twist: float = 0.5, reading: str = "design", **kwargs):
+    def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        if reading not in READINGS:
-            raise InvalidController(f"reading must be one of {', '.join(READINGS)}")
-        if not max_twist > 0.0:
-            raise InvalidController(f"max_twist must be positive, got {max_twist}")
-        self.max_twist = float(max_twist)
-        self.reading = reading
+        self.max_twist = float(self.settings.max_twist)
+        self.reading = self.settings.reading
         self.pixel_scale = self.descriptor.pixel_scale(self.intrinsics)
 
     def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:

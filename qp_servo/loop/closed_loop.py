@@ -35,7 +35,7 @@ from scipy.spatial.transform import Rotation
 
 from ..camera import CameraIntrinsics, world_to_camera
 from ..exceptions import GeometryError, InvalidScenario, SceneError
-from ..laws.base import Controller, Observation
+from ..laws.base import Law, Observation
 from ..laws.presets import LawFactory
 from ..metrics import MetricsAccumulator
 from ..rendering.renderer import EyeRenderer
@@ -130,9 +130,7 @@ class ClosedLoop:
         self.q0 = self._start(scenario)
         # The law gets its own model of the robot alone: it cannot see the target.
         self.target = self.scene.target
-        self.controller: Controller = law_factory(
-            kinematics, self.intrinsics, self.target, self.period
-        )
+        self.law: Law = law_factory(kinematics, self.intrinsics, self.target, self.period)
         self.detector = self.target.detector() if detector is None else detector
         self.faults = faults or CameraFaults(
             scenario.pixel_noise_px, scenario.drop_frames, scenario.latency_steps
@@ -171,7 +169,7 @@ class ClosedLoop:
         """The scenario's trajectory, anchored at the camera's start pose."""
         self._reset_state()
         rot, pos = self.robot.camera_pose(self.data)
-        anchor = pos + self.controller.descriptor.desired_depth * rot[:, 2]
+        anchor = pos + self.law.descriptor.desired_depth * rot[:, 2]
         trajectory = self.scenario.build_trajectory().anchored(anchor, rot)
         # The target's orientation: its home orientation, turned by the scenario's
         # target_rotation (a rotation vector in the optical frame at the start pose).
@@ -192,11 +190,11 @@ class ClosedLoop:
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings."""
-        d = self.controller.descriptor
+        d = self.law.descriptor
         return RunInfo(
             controller=controller_name,
             descriptor=d.name,
-            law=self.controller.law,
+            law=self.law.name,
             intrinsics=self.intrinsics,
             rate_hz=self.scenario.rate_hz,
             q_min=self.limits.q_min,
@@ -213,7 +211,7 @@ class ClosedLoop:
     def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:
         """Ground truth: the target's image error (px: the sphere's centre, or the mean
         of the marker's corners, against the desired image) and depth error (m)."""
-        depth = self.controller.descriptor.desired_depth
+        depth = self.law.descriptor.desired_depth
         image = self.target.image_error(rotation, p_cam, self.intrinsics, depth)
         return image, abs(float(p_cam[2]) - depth)
 
@@ -244,10 +242,10 @@ class ClosedLoop:
         mujoco.mj_forward(model, data)
         self.faults.reset(np.random.default_rng(sc.seed))
         self.detector.reset()  # A tracking detector starts from the full frame.
-        self.controller.reset()
+        self.law.reset()
         metrics = metrics or MetricsAccumulator(self.limits, sc.rate_hz)
-        descriptor = self.controller.descriptor
-        desired_points = descriptor.image_points(self.controller.s_star, self.intrinsics)
+        descriptor = self.law.descriptor
+        desired_points = descriptor.image_points(self.law.s_star, self.intrinsics)
         steps = max(1, sc.n_steps)
         buffer = np.empty(self.renderer.shape, dtype=np.uint8)
         wall_start = clock()
@@ -272,7 +270,7 @@ class ClosedLoop:
                 detection, image_q, image_t = frame
                 obs = Observation(image_t, q, qdot, detection, image_q=image_q, now_s=t)
             t4 = clock()
-            command = self.controller.compute(obs)
+            command = self.law.compute(obs)
             t5 = clock()
             qdot_cmd = np.asarray(command.qdot, dtype=float)
 
@@ -327,7 +325,7 @@ class ClosedLoop:
         """MAE (px), overlay points and feature error of the law's descriptor, measured
         on the clean image (without added noise). The law's own features are reused
         when it measured them from this very detection (not when they are an estimate)."""
-        descriptor = self.controller.descriptor
+        descriptor = self.law.descriptor
         if clean is None or not descriptor.usable(clean):
             return float("nan"), None, None
         try:
@@ -340,7 +338,7 @@ class ClosedLoop:
             points = descriptor.image_points(s, self.intrinsics)
         except GeometryError:
             return float("nan"), None, None
-        return mae, points, s - self.controller.s_star
+        return mae, points, s - self.law.s_star
 
     def close(self) -> None:
         """Release the renderer's OpenGL context."""

@@ -15,6 +15,7 @@ import csv
 import io
 import json
 import math
+import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -146,3 +147,8 @@ def _csv(runs: Sequence[Mapping[str, object]]) -> str:
 def _json(runs: Sequence[Mapping[str, object]]) -> str:
     rows = [{_header(c): c.value(m) for c in COLUMNS} for m in runs]
     return json.dumps(rows, indent=2)
+
+
+def print_table(runs: Sequence[dict], fmt: str = "text", file=None) -> None:
+    """Print the comparison table of run metrics (:func:`format_table`)."""
+    print(format_table(runs, fmt), file=file or sys.stdout)

@@ -8,9 +8,9 @@ imported before :mod:`qp_servo` (as sorted imports do: ``import mujoco`` comes b
 ``import qp_servo``), the variable came too late and MuJoCo chose its default, GLFW,
 which fails without a display. :class:`EyeRenderer` repairs that choice: when MuJoCo
 loaded GLFW but ``MUJOCO_GL`` now names ``egl`` or ``osmesa``, it switches MuJoCo's
-renderer to the named backend, with a :class:`RuntimeWarning`, before creating its
-context. (It cannot retry after a failure instead: once ``mjr_makeContext`` has
-failed, MuJoCo aborts the process on the next attempt.)
+renderer to the named backend before creating its context (silently: importing mujoco
+first is a supported order). (It cannot retry after a failure instead: once
+``mjr_makeContext`` has failed, MuJoCo aborts the process on the next attempt.)
 
 The tracking scene (``scenes/sphere_tracking.xml``) disables shadows
 (``shadowsize="0"``) and multisampling (``offsamples="0"``) for speed. Without
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import warnings
 
 import mujoco
 import numpy as np
@@ -78,14 +77,7 @@ def _create_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.R
     requested = os.environ.get("MUJOCO_GL")
     loaded = _backend_in_use()
     if requested in ("egl", "osmesa") and loaded == "glfw":  # GLFW: MuJoCo's default.
-        if _switch_backend(requested):
-            warnings.warn(
-                f"mujoco was imported before MUJOCO_GL={requested} was set and chose "
-                f"{loaded}; switched its renderer to {requested} (import qp_servo before "
-                "mujoco, or set MUJOCO_GL in the environment, to avoid this)",
-                RuntimeWarning,
-                stacklevel=3,
-            )
+        _switch_backend(requested)  # The supported path (mujoco imported first): silent.
     try:
         return mujoco.Renderer(model, height=height, width=width)
     except Exception as exc:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
@@ -13,7 +12,6 @@ from pathlib import Path
 from ..loop.closed_loop import RunResult
 from ..outputs.figure import plot_comparison
 from ..outputs.progress import Progress
-from ..outputs.table import format_table
 from ..scenario import Scenario
 from .episode import ControllerSpec, SceneSpec, recorder_factory, run_controller
 from .pool import worker_count
@@ -116,11 +114,6 @@ def compare(
                     Path(part).unlink(missing_ok=True)
         figure.result()
     return runs
-
-
-def print_table(runs: Sequence[dict], fmt: str = "text", file=None) -> None:
-    """Print the comparison table of run metrics (:func:`qp_servo.table.format_table`)."""
-    print(format_table(runs, fmt), file=file or sys.stdout)
 
 
 #: What :func:`compare` writes into its folder: removed first, so that a folder never

@@ -97,8 +97,8 @@ def run_controller(
                     close()
     meta = {
         "controller": spec.name,
-        "descriptor": loop.controller.descriptor.name,
-        "law": loop.controller.law,
+        "descriptor": loop.law.descriptor.name,
+        "law": loop.law.name,
         "trajectory": scenario.trajectory,
         "seed": scenario.seed,
         "duration_s": scenario.duration_s,
@@ -110,10 +110,7 @@ def run_controller(
         "pixel_noise_px": scenario.pixel_noise_px,
         "latency_steps": scenario.latency_steps,
         "drop_frames": scenario.drop_frames,
-        "gain": loop.controller.gain,
-    }
-    if hasattr(loop.controller, "solver"):
-        meta["solver"] = loop.controller.solver
+    } | loop.law.metadata()
     metrics = meta | result.metrics
     ordered = {k: metrics[k] for k in METRIC_KEYS} | {
         k: v for k, v in metrics.items() if k not in METRIC_KEYS

@@ -16,9 +16,9 @@ A key of ``[set]`` or ``[grid]`` is a scenario field (any but ``name`` and ``see
 ``law.OPTION`` (a law option, for every controller of the sweep), ``gain`` or
 ``descriptor`` (the preset's overrides). Everything a spec names is checked by
 :func:`load_spec` before any run: unknown keys, controllers, scenarios or law option
-names, empty lists, and scenario values (each cell's scenario is built). Law option
-*values* are only checked when the law is built, in the run: a bad one gives that
-cell a row with its error.
+names, empty lists, scenario values (each cell's scenario is built), and every law
+setting's value with the typed checks of ``--law-option`` (one value of an axis at a
+time).
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import QpServoError
-from ..laws.presets import PRESETS, make_factory
+from ..laws.presets import PRESETS, check_preset_name
 from ..runs.episode import ControllerSpec
 from ..scenario import Scenario, load_scenario
+from ..targets.registry import check_descriptor_name
 from ..toml_files import read_toml
 
 LAW_PREFIX = "law."
@@ -285,24 +286,37 @@ def _split(values: Mapping[str, Any]):
 
 
 def _check_controllers(controllers, fixed: Mapping, grid: Mapping) -> None:
-    """Every controller takes the law options named (names only) and the gain and
-    descriptor values listed."""
-    keys = dict(fixed) | {k: v[0] for k, v in grid.items()}
-    _, _, _, law = _split(keys)
-    descriptors = grid.get("descriptor", [fixed.get("descriptor")])
-    gains = grid.get("gain", [fixed.get("gain")])
+    """Every controller takes every law setting named, and every value of it (the typed
+    checks of ``--law-option``: :mod:`qp_servo.laws.settings`), and the gains and
+    descriptors listed; the grid's axes are checked one value at a time, not their
+    product."""
+    _, descriptor, gain, law = _split(fixed)
+    axes = {k: v for k, v in grid.items() if k.startswith(LAW_PREFIX) or k in CONTROLLER_KEYS}
     for name in controllers:
-        for descriptor, gain in itertools.product(descriptors, gains):
-            if descriptor is not None and not isinstance(descriptor, str):
-                raise InvalidSweep(f"descriptor must be a name (got {descriptor!r})")
-            if gain is not None and (
-                not isinstance(gain, numbers.Real) or isinstance(gain, bool) or not _finite(gain)
-            ):
-                raise InvalidSweep(f"gain must be a number (got {gain!r})")
-            try:
-                make_factory(name, descriptor, gain, **law)
-            except QpServoError as exc:
-                raise InvalidSweep(str(exc)) from None
+        preset = check_preset_name(name)
+        for key, values in [(None, [None])] + list(axes.items()):
+            for value in values:
+                changes = dict(law)
+                d, g = descriptor, gain
+                if key == "descriptor":
+                    d = value
+                elif key == "gain":
+                    g = value
+                elif key is not None:
+                    changes[key[len(LAW_PREFIX) :]] = value
+                where = f"[grid] {key} = {value!r}" if key else "[set]"
+                if d is not None and not isinstance(d, str):
+                    raise InvalidSweep(f"{where}: descriptor must be a name (got {d!r})")
+                if g is not None and (
+                    not isinstance(g, numbers.Real) or isinstance(g, bool) or not _finite(g)
+                ):
+                    raise InvalidSweep(f"{where}: gain must be a number (got {g!r})")
+                try:
+                    if d is not None:
+                        check_descriptor_name(d)
+                    preset.with_changes(g, **changes)
+                except QpServoError as exc:
+                    raise InvalidSweep(f"{where}, controller {name}: {exc}") from None
 
 
 def _expand(controllers, scenarios, seeds, fixed: Mapping, grid_items) -> tuple[Cell, ...]:

@@ -13,10 +13,10 @@ Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
     & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
 
 with the tasks :class:`FeatureTask`, ``mink.DampingTask`` (:math:`\mu`) and
-:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` on the law's own
-model of the robot and solved by a backend (``solver``: a name or an object,
-:mod:`.backends`). With n controlled joints in a model of nv > n dofs, the other dofs
-are held (:math:`\Delta q_i = 0`).
+:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` on the law's
+own model of the robot and solved by a backend (the ``solver`` setting names one,
+:mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
+dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
 Failure handling. A solve that fails is retried without the visibility limit, then
 without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
@@ -35,10 +35,13 @@ from __future__ import annotations
 import mink
 import numpy as np
 
+from ...camera import CameraIntrinsics
 from ...exceptions import InvalidController
-from ..base import Command, Controller, FeatureState, Observation
+from ...robots import Kinematics
+from ...targets.base import FeatureDescriptor
+from ..base import Command, FeatureState, Law, Observation
 from ..status import LawStatus
-from .backends import PERSISTENT_OSQP, QPBackend, available_solvers, make_backend
+from .backends import QPBackend, make_backend
 from .estimators.image_filter import TargetMotionFilter
 from .estimators.world_filter import WorldTargetFilter
 from .limits.acceleration_limit import AccelerationLimit
@@ -46,122 +49,101 @@ from .limits.constant_limit import ConstantLimit
 from .limits.held_dofs_limit import _HeldDofs
 from .limits.hinge_configuration_limit import HingeConfigurationLimit
 from .limits.visibility_limit import VisibilityLimit
+from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
 from .tasks.smoothness_task import SmoothnessTask
 
-__all__ = ["ESTIMATORS", "PERSISTENT_OSQP", "QPLaw", "available_solvers"]
 
-#: How the QP estimates the target's motion (see ``estimator``).
-ESTIMATORS = ("auto", "image", "world")
-
-
-class QPLaw(Controller):
+class QPLaw(Law):
     """Visual servoing as a QP over joint velocities (mink tasks and limits).
 
     Args:
-        gain: :math:`\\lambda` in 1/s (default 4, the ``qp`` preset's).
-        solver: A backend name (:func:`available_solvers`) or a backend object with
-            ``solve(problem) -> x | None`` (:class:`~.backends.QPBackend`).
-        damping: :math:`\\sqrt{\\mu}` in px per rad of step displacement.
-        smoothness: :math:`\\sqrt{\\rho}` on the joint-velocity change, same units.
-        acceleration_limit: a_max per joint in rad/s^2 (None: no limit).
-        visibility_margin_px: Image margin kept around the target's points (None: off).
-        feedforward: Whether to feed the target's estimated feature motion forward.
-        limit_margin: Joint-limit margin m in rad.
-        assumed_pixel_noise_px, target_jerk_px: Feed-forward filter tuning.
-        depth_weight: Factor on the weight of the descriptor's depth coordinates (the
-            sphere's s_z; point descriptors have none): W is the descriptor's pixel
-            scale, times this on depth.
-        estimator: ``image`` (filter the target's feature velocity in the image,
-            :mod:`.feedforward`), ``world`` (filter the target's position in the
-            world frame and see it from the current camera pose,
-            :mod:`.target_estimator`; descriptors that recover a 3-D point only:
-            ``sphere``) or ``auto``: ``world`` where the descriptor recovers a 3-D
-            point, else ``image``.
-        target_noise_psd: The world estimator's noise density: white acceleration
-            (m²/s³) for ``target_model=1``, white jerk (m²/s⁵) for 2.
-        target_model: The world estimator's model: 1 constant velocity, 2 constant
-            acceleration.
-        target_jump_gate: The world estimator restarts at a measurement whose
-            normalised innovation squared exceeds this (a jump; None: never).
-        (other arguments as :class:`~qp_servo.controllers.base.Controller`)
+        kinematics, descriptor, intrinsics, period: As :class:`~qp_servo.laws.base.Law`.
+        settings: :class:`~.settings.QPSettings` (gain, weights, limits, estimator;
+            default: the ``qp`` preset's). Its ``estimator``: ``image`` filters the
+            target's feature velocity in the image (:mod:`.estimators.image_filter`),
+            ``world`` its position in the world frame, seen from the current camera
+            pose (:mod:`.estimators.world_filter`; descriptors that recover a 3-D
+            point only), ``auto`` the world one where the descriptor recovers a point.
+        backend: A QP backend object (``solve(problem) -> x | None``,
+            :class:`~.backends.QPBackend`) used instead of ``settings.solver``: e.g. one
+            that records or times every problem, or one that always fails.
+
+    Raises:
+        InvalidController: Settings that do not fit the robot or camera: a limit margin
+            of half the smallest joint range or more, a visibility margin of half the
+            image or more, ``estimator=world`` on a descriptor without a 3-D point.
     """
 
-    law = "qp"
-    DEFAULT_GAIN = 4.0  # lambda in 1/s; how it was chosen: presets.py.
+    name = "qp"
+    SETTINGS = QPSettings  # Its defaults are the qp preset's: how chosen, presets.py.
 
     def __init__(
         self,
-        *args,
-        solver: str | QPBackend = "daqp",
-        damping: float = 60.0,
-        smoothness: float = 400.0,
-        acceleration_limit: float | None = 20.0,
-        visibility_margin_px: float | None = 20.0,
-        feedforward: bool = True,
-        limit_margin: float = 0.05,
-        assumed_pixel_noise_px: float = 0.5,
-        target_jerk_px: float = 200.0,
-        depth_weight: float = 8.0,
-        estimator: str = "auto",
-        target_noise_psd: float = 0.01,
-        target_model: int = 2,
-        target_jump_gate: float | None = 1000.0,
-        **kwargs,
+        kinematics: Kinematics,
+        descriptor: FeatureDescriptor,
+        intrinsics: CameraIntrinsics,
+        period: float,
+        settings: QPSettings | None = None,
+        backend: QPBackend | None = None,
     ) -> None:
-        super().__init__(*args, **kwargs)
-        make_backend(solver)  # Validate the name before anything else.
-        self.solver = solver if isinstance(solver, str) else type(solver).__name__
-        self._solver_arg = solver
-        if min(damping, smoothness) < 0.0:
-            raise InvalidController("damping and smoothness weights must be >= 0")
+        super().__init__(kinematics, descriptor, intrinsics, period, settings)
+        s: QPSettings = self.settings
+        if backend is not None:
+            make_backend(backend)  # Checks it has a solve() method.
+        self.solver = s.solver if backend is None else type(backend).__name__
+        self._solver_arg = s.solver if backend is None else backend
         kin = self.kinematics
         self.model = kin.model
         nv = self.model.nv
         self._dofs = kin.dof_indices
         self.configuration = mink.Configuration(self.model)
-        self.limit_margin = float(limit_margin)
-        self.use_feedforward = bool(feedforward)
-        self._damping_weight = float(damping)
-        self._smoothness_weight = float(smoothness)
+        limited = np.isfinite(self.limits.q_min) & np.isfinite(self.limits.q_max)
+        if limited.any():
+            half = 0.5 * float(np.min((self.limits.q_max - self.limits.q_min)[limited]))
+            if s.limit_margin >= half:
+                raise InvalidController(
+                    f"--law-option limit_margin: {s.limit_margin:g} leaves no room between the "
+                    f"limits of the smallest joint range ({2 * half:g}): use less than {half:g}"
+                )
+        if s.visibility_margin_px is not None:
+            half_image = 0.5 * min(intrinsics.width, intrinsics.height)
+            if s.visibility_margin_px >= half_image:
+                raise InvalidController(
+                    f"--law-option visibility_margin_px: {s.visibility_margin_px:g} px leaves no "
+                    f"room in a {intrinsics.width}x{intrinsics.height} image: use less than "
+                    f"{half_image:g}"
+                )
+        self.limit_margin = float(s.limit_margin)
+        self.use_feedforward = bool(s.feedforward)
+        self._damping_weight = float(s.damping)
+        self._smoothness_weight = float(s.smoothness)
         self._accel = (
             None
-            if acceleration_limit is None
-            else np.broadcast_to(np.asarray(acceleration_limit, float), (nv,)).copy()
+            if s.acceleration_limit is None
+            else np.broadcast_to(np.asarray(s.acceleration_limit, float), (nv,)).copy()
         )
-        self._visibility_margin = visibility_margin_px
-        self._assumed_noise_px = float(assumed_pixel_noise_px)
-        self._filter_tuning = (assumed_pixel_noise_px, target_jerk_px)
+        self._visibility_margin = s.visibility_margin_px
+        self._assumed_noise_px = float(s.assumed_pixel_noise_px)
+        self._filter_tuning = (s.assumed_pixel_noise_px, s.target_jerk_px)
         self.scale = self.descriptor.pixel_scale(self.intrinsics)
-        if not depth_weight > 0.0:
-            raise InvalidController(f"depth_weight must be positive, got {depth_weight}")
-        if estimator not in ESTIMATORS:
-            raise InvalidController(
-                f"estimator must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
-            )
         recovers_point = self.descriptor.recovers_point
+        estimator = s.estimator
         if estimator == "auto":
             estimator = "world" if recovers_point else "image"
         if estimator == "world" and not recovers_point:
             raise InvalidController(
-                f"estimator=world needs a descriptor that recovers the target's 3-D point "
-                f"(e.g. sphere), not {self.descriptor.name}"
-            )
-        if not target_noise_psd > 0.0:
-            raise InvalidController(f"target_noise_psd must be positive, got {target_noise_psd}")
-        if target_model not in (1, 2):
-            raise InvalidController(f"target_model must be 1 or 2, got {target_model}")
-        if target_jump_gate is not None and not target_jump_gate > 0.0:
-            raise InvalidController(
-                f"target_jump_gate must be positive or none, got {target_jump_gate}"
+                f"--law-option estimator=world needs a descriptor that recovers the target's "
+                f"3-D point (e.g. sphere), not {self.descriptor.name}"
             )
         self.estimator = estimator
         self._world_tuning = {
-            "noise_psd": float(target_noise_psd),
-            "order": int(target_model),
-            "jump_gate": target_jump_gate,
+            "noise_psd": float(s.target_noise_psd),
+            "order": int(s.target_model),
+            "jump_gate": s.target_jump_gate,
         }
+        depth_weight = s.depth_weight
         self.weights = self.scale.copy()
         self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
         joint_velocities = dict(zip(kin.joint_names, self.limits.qdot_max, strict=True))
@@ -175,6 +157,10 @@ class QPLaw(Controller):
         self._all_dofs = held.size == 0 and np.array_equal(self._dofs, np.arange(nv))
         self.held_limit = None if held.size == 0 else _HeldDofs(nv, held)
         self._build()
+
+    def metadata(self) -> dict[str, object]:
+        """The gain and the QP backend."""
+        return super().metadata() | {"solver": self.solver}
 
     def _build(self) -> None:
         """Build the tasks and limits for the control period T."""
@@ -208,7 +194,7 @@ class QPLaw(Controller):
 
     def reset(self, previous: np.ndarray | None = None) -> None:
         """Forget the feed-forward estimate; start from command ``previous`` (default
-        rest: see :meth:`Controller.reset`)."""
+        rest: see :meth:`Law.reset`)."""
         super().reset(previous)
         self.filter.reset()
         self.world_filter.reset()

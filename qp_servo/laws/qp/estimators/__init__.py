@@ -1,1 +1,1 @@
-"""TODO."""
+"""How the QP law estimates the target's own motion: one filter per module."""

@@ -1,1 +1,1 @@
-"""TODO."""
+"""mink limits of the QP law: one module per limit."""

@@ -1,1 +1,1 @@
-"""TODO."""
+"""mink tasks of the QP law: one module per task."""

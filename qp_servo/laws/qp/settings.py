@@ -1,0 +1,69 @@
+"""The QP law's settings (:class:`QPSettings`): gain, weights, limits, estimator.
+
+Weights are in px per rad of step displacement (the feature task's residual is in
+pixels, :attr:`~qp_servo.targets.base.FeatureDescriptor.pixel_scale`); how the
+defaults were chosen: :mod:`qp_servo.laws.presets`.
+"""
+
+from dataclasses import dataclass
+from typing import Literal
+
+from ...exceptions import InvalidController
+from ..settings import LawSettings, setting
+from .backends import available_solvers
+
+
+@dataclass(frozen=True)
+class QPSettings(LawSettings):
+    """Settings of :class:`~qp_servo.laws.qp.law.QPLaw` (every field checked on
+    construction; see each field's help and range with ``qp-servo list``)."""
+
+    gain: float = setting(4.0, "lambda, 1/s", minimum=0.0, open_minimum=True)
+    solver: str = setting("daqp", "QP backend (qp-servo list names them)")
+    damping: float = setting(60.0, "sqrt(mu), px per rad of step", minimum=0.0)
+    smoothness: float = setting(400.0, "sqrt(rho) on the velocity change, px per rad", minimum=0.0)
+    acceleration_limit: float | None = setting(
+        20.0, "a_max per joint, rad/s^2 (none: no limit)", minimum=0.0, open_minimum=True
+    )
+    visibility_margin_px: float | None = setting(
+        20.0, "image margin kept around the target's points, px (none: off)", minimum=0.0
+    )
+    feedforward: bool = setting(True, "feed the target's estimated motion forward")
+    limit_margin: float = setting(
+        0.05, "joint-limit margin, rad (less than half the smallest range)", minimum=0.0
+    )
+    assumed_pixel_noise_px: float = setting(
+        0.5, "pixel noise the estimators assume, px", minimum=0.0, open_minimum=True
+    )
+    target_jerk_px: float = setting(
+        200.0, "image filter: target image jerk, px/s^2.5", minimum=0.0, open_minimum=True
+    )
+    depth_weight: float = setting(
+        8.0, "factor on the depth coordinates' weight", minimum=0.0, open_minimum=True
+    )
+    estimator: Literal["auto", "image", "world"] = setting(
+        "auto", "target motion: image filter, world filter, or world where possible"
+    )
+    target_noise_psd: float = setting(
+        0.01,
+        "world filter: white-noise density (m^2/s^3 or m^2/s^5)",
+        minimum=0.0,
+        open_minimum=True,
+    )
+    target_model: Literal[1, 2] = setting(
+        2, "world filter: 1 constant velocity, 2 constant acceleration"
+    )
+    target_jump_gate: float | None = setting(
+        1000.0,
+        "world filter: restart above this innovation NIS (none: never)",
+        minimum=0.0,
+        open_minimum=True,
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.solver not in available_solvers():
+            raise InvalidController(
+                f"--law-option solver: unknown or uninstalled solver {self.solver!r} "
+                f"(choose from: {', '.join(available_solvers())})"
+            )
