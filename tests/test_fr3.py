@@ -200,31 +200,32 @@ def test_home_is_frankys_start_pose(franky_sim):
 
 
 def test_mount_file_is_the_cameras_optical_frame_in_the_flange_frame():
+    """The file's pose is the MuJoCo camera's, turned into the optical frame by
+    R_optical = R_mujoco_cam diag(1, -1, -1), in the flange site's frame, at home and
+    at random q, in every FR3 scene; and it is the optical frame the library uses."""
     mount = json.loads((scenes_dir() / "fr3_eye_mount.json").read_text())
     assert set(mount) == {"parent", "translation_m", "quaternion_wxyz"}
     assert mount["parent"] == "flange"
+    wxyz = np.asarray(mount["quaternion_wxyz"])
+    assert np.linalg.norm(wxyz) == pytest.approx(1.0, abs=1e-15)
+    mount_r = Rotation.from_quat(wxyz, scalar_first=True).as_matrix()
+    rng = np.random.default_rng(3)
     for name in SCENES:
         model = load(name)
         data = home_data(model)
-        rng = np.random.default_rng(3)
         for q in [model.key("home").qpos[:7], *rng.uniform(Q_MIN, Q_MAX, size=(3, 7))]:
             data.qpos[model.jnt_qposadr[joint_ids(model)]] = q
             mujoco.mj_forward(model, data)
             site = data.site("flange")
             site_r = site.xmat.reshape(3, 3)
-            cam_r, cam_p = optical_pose(model, data, "eye")
-            rotation = site_r.T @ cam_r
+            cam_r = data.cam("eye").xmat.reshape(3, 3) @ MUJOCO_TO_OPTICAL
+            cam_p = data.cam("eye").xpos
             translation = site_r.T @ (cam_p - site.xpos)
             np.testing.assert_allclose(translation, mount["translation_m"], rtol=0, atol=1e-12)
-            wxyz = np.asarray(mount["quaternion_wxyz"])
-            assert np.linalg.norm(wxyz) == pytest.approx(1.0, abs=1e-15)
-            expected = Rotation.from_quat(wxyz, scalar_first=True).as_matrix()
-            np.testing.assert_allclose(rotation, expected, rtol=0, atol=1e-12)
-    # The optical frame from the MuJoCo camera's own axes, as the file's header says.
-    cam_r = home_data(load("fr3")).cam("eye").xmat.reshape(3, 3)
-    np.testing.assert_allclose(
-        optical_pose(load("fr3"), home_data(load("fr3")))[0], cam_r @ MUJOCO_TO_OPTICAL, atol=1e-15
-    )
+            np.testing.assert_allclose(site_r.T @ cam_r, mount_r, rtol=0, atol=1e-12)
+            library_r, library_p = optical_pose(model, data, "eye")
+            np.testing.assert_allclose(library_r, cam_r, rtol=0, atol=1e-15)
+            np.testing.assert_allclose(library_p, cam_p, rtol=0, atol=1e-15)
 
 
 def test_optical_axis_is_the_tool_axis():
