@@ -1,0 +1,47 @@
+"""Camera calibration: intrinsics with lens distortion, and the hand-eye mount.
+
+The pipeline, each step in its own module::
+
+    board = CalibrationBoard()                      # board.py: a ChArUco board
+    texture = board_image(board, 100)               # ... its printable texture
+    detections = [detect_board(image, board) for image in images]     # detection.py
+    intrinsics = calibrate_intrinsics(detections)   # intrinsics.py: K, distortion
+    poses = [estimate_board_pose(d, intrinsics.K, intrinsics.distortion).camera_T_board
+             for d in detections]                   # board_pose.py
+    mount = calibrate_hand_eye(base_T_flange, poses)  # hand_eye.py: flange_T_camera
+    save_intrinsics("eye.json", intrinsics.K, intrinsics.distortion,
+                    intrinsics.image_size, intrinsics.rms_px)     # files.py
+    save_mount("eye_mount.json", "flange", mount.flange_T_camera)
+
+Conventions: arrays only (``K`` 3x3, distortion ``(k1, k2, p1, p2, k3)``, poses 4x4
+``a_T_b`` mapping frame *b* to frame *a*, m); the camera frame is the optical frame
+(x right, y down, z forward). Every pixel coordinate and every ``K`` in memory is in
+**OpenCV's convention** (pixel centres at integers); qp_servo's puts them at +0.5
+(:mod:`~qp_servo.calibration.camera_matrix` converts; the intrinsics JSON file is in
+qp_servo's). Refusals raise :class:`CalibrationError`. No module depends on the rest
+of qp_servo except :mod:`qp_servo.exceptions`.
+"""
+
+from .camera_matrix import (
+    PIXEL_CENTRE_OFFSET,
+    camera_matrix,
+    to_opencv_camera_matrix,
+    to_opencv_pixels,
+    to_opencv_principal_point,
+    to_qp_servo_camera_matrix,
+    to_qp_servo_pixels,
+    to_qp_servo_principal_point,
+)
+from .errors import CalibrationError
+
+__all__ = [
+    "PIXEL_CENTRE_OFFSET",
+    "CalibrationError",
+    "camera_matrix",
+    "to_opencv_camera_matrix",
+    "to_opencv_pixels",
+    "to_opencv_principal_point",
+    "to_qp_servo_camera_matrix",
+    "to_qp_servo_pixels",
+    "to_qp_servo_principal_point",
+]
