@@ -22,6 +22,7 @@ qp_servo's). Refusals raise :class:`CalibrationError`. No module depends on the 
 of qp_servo except :mod:`qp_servo.exceptions`.
 """
 
+from .board import BoardTexture, CalibrationBoard, board_image, dictionary_constant
 from .camera_matrix import (
     PIXEL_CENTRE_OFFSET,
     camera_matrix,
@@ -32,12 +33,19 @@ from .camera_matrix import (
     to_qp_servo_pixels,
     to_qp_servo_principal_point,
 )
+from .detection import BoardDetection, detect_board
 from .errors import CalibrationError
 
 __all__ = [
     "PIXEL_CENTRE_OFFSET",
+    "BoardDetection",
+    "BoardTexture",
+    "CalibrationBoard",
     "CalibrationError",
+    "board_image",
     "camera_matrix",
+    "detect_board",
+    "dictionary_constant",
     "to_opencv_camera_matrix",
     "to_opencv_pixels",
     "to_opencv_principal_point",
