@@ -34,22 +34,41 @@ from .camera_matrix import (
     to_qp_servo_principal_point,
 )
 from .detection import BoardDetection, detect_board
+from .distortion import (
+    DistortionMaps,
+    apply_distortion_maps,
+    distort_image,
+    distort_points,
+    distortion_maps,
+    ideal_render_camera,
+    undistort_points,
+)
 from .errors import CalibrationError
+from .synthetic import BoardRenderer, calibration_poses
 
 __all__ = [
     "PIXEL_CENTRE_OFFSET",
     "BoardDetection",
+    "BoardRenderer",
     "BoardTexture",
     "CalibrationBoard",
     "CalibrationError",
+    "DistortionMaps",
+    "apply_distortion_maps",
     "board_image",
+    "calibration_poses",
     "camera_matrix",
     "detect_board",
     "dictionary_constant",
+    "distort_image",
+    "distort_points",
+    "distortion_maps",
+    "ideal_render_camera",
     "to_opencv_camera_matrix",
     "to_opencv_pixels",
     "to_opencv_principal_point",
     "to_qp_servo_camera_matrix",
     "to_qp_servo_pixels",
     "to_qp_servo_principal_point",
+    "undistort_points",
 ]
