@@ -23,6 +23,7 @@ of qp_servo except :mod:`qp_servo.exceptions`.
 """
 
 from .board import BoardTexture, CalibrationBoard, board_image, dictionary_constant
+from .board_pose import BoardPose, estimate_board_pose
 from .camera_matrix import (
     PIXEL_CENTRE_OFFSET,
     camera_matrix,
@@ -49,6 +50,7 @@ from .synthetic import BoardRenderer, calibration_poses
 __all__ = [
     "PIXEL_CENTRE_OFFSET",
     "BoardDetection",
+    "BoardPose",
     "BoardRenderer",
     "BoardTexture",
     "CalibrationBoard",
@@ -63,6 +65,7 @@ __all__ = [
     "distort_image",
     "distort_points",
     "distortion_maps",
+    "estimate_board_pose",
     "ideal_render_camera",
     "to_opencv_camera_matrix",
     "to_opencv_pixels",
