@@ -45,6 +45,7 @@ from .distortion import (
     undistort_points,
 )
 from .errors import CalibrationError
+from .intrinsics import IntrinsicsResult, calibrate_intrinsics
 from .synthetic import BoardRenderer, calibration_poses
 
 __all__ = [
@@ -56,8 +57,10 @@ __all__ = [
     "CalibrationBoard",
     "CalibrationError",
     "DistortionMaps",
+    "IntrinsicsResult",
     "apply_distortion_maps",
     "board_image",
+    "calibrate_intrinsics",
     "calibration_poses",
     "camera_matrix",
     "detect_board",
