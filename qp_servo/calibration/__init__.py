@@ -45,10 +45,12 @@ from .distortion import (
     undistort_points,
 )
 from .errors import CalibrationError
+from .hand_eye import METHODS, HandEyeResult, MethodEstimate, calibrate_hand_eye
 from .intrinsics import IntrinsicsResult, calibrate_intrinsics
 from .synthetic import BoardRenderer, calibration_poses
 
 __all__ = [
+    "METHODS",
     "PIXEL_CENTRE_OFFSET",
     "BoardDetection",
     "BoardPose",
@@ -57,9 +59,12 @@ __all__ = [
     "CalibrationBoard",
     "CalibrationError",
     "DistortionMaps",
+    "HandEyeResult",
     "IntrinsicsResult",
+    "MethodEstimate",
     "apply_distortion_maps",
     "board_image",
+    "calibrate_hand_eye",
     "calibrate_intrinsics",
     "calibration_poses",
     "camera_matrix",
