@@ -45,6 +45,16 @@ from .distortion import (
     undistort_points,
 )
 from .errors import CalibrationError
+from .files import (
+    IntrinsicsRecord,
+    MountRecord,
+    load_intrinsics,
+    load_mount,
+    load_opencv_yaml,
+    save_intrinsics,
+    save_mount,
+    save_opencv_yaml,
+)
 from .hand_eye import METHODS, HandEyeResult, MethodEstimate, calibrate_hand_eye
 from .intrinsics import IntrinsicsResult, calibrate_intrinsics
 from .synthetic import BoardRenderer, calibration_poses
@@ -60,8 +70,10 @@ __all__ = [
     "CalibrationError",
     "DistortionMaps",
     "HandEyeResult",
+    "IntrinsicsRecord",
     "IntrinsicsResult",
     "MethodEstimate",
+    "MountRecord",
     "apply_distortion_maps",
     "board_image",
     "calibrate_hand_eye",
@@ -75,6 +87,12 @@ __all__ = [
     "distortion_maps",
     "estimate_board_pose",
     "ideal_render_camera",
+    "load_intrinsics",
+    "load_mount",
+    "load_opencv_yaml",
+    "save_intrinsics",
+    "save_mount",
+    "save_opencv_yaml",
     "to_opencv_camera_matrix",
     "to_opencv_pixels",
     "to_opencv_principal_point",
