@@ -13,6 +13,7 @@ from qp_servo.calibration import (
     calibrate_hand_eye,
     detect_board,
     estimate_board_pose,
+    hand_eye_poses,
 )
 from qp_servo.calibration.hand_eye import axis_spread
 from qp_servo.calibration.transforms import difference, invert, pose
@@ -25,24 +26,6 @@ FLANGE_T_CAMERA = pose(np.array([0.1, -0.2, 1.4]), [0.03, -0.05, 0.08])
 BASE_T_BOARD = pose(np.array([np.pi, 0.0, 0.3]), [0.6, 0.1, 0.0])
 
 
-def views_of_the_board(renderer: BoardRenderer, count: int, rng: np.random.Generator) -> list:
-    """Camera poses around the board: the board 0.30-0.42 m ahead, turned 10-35 deg
-    about a random axis, all corners in view."""
-    centre = np.array([*renderer.board.size_m, 0.0]) / 2
-    poses = []
-    while len(poses) < count:
-        axis = rng.normal(size=3)
-        rotation = Rotation.from_rotvec(
-            axis / np.linalg.norm(axis) * np.deg2rad(rng.uniform(10, 35))
-        )
-        ahead = [rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), rng.uniform(0.30, 0.42)]
-        camera_T_board = pose(rotation.as_matrix(), ahead - rotation.as_matrix() @ centre)
-        points = renderer.project(camera_T_board) if renderer.in_front(camera_T_board) else None
-        if points is not None and points.min() > 5 and np.all(points.max(axis=0) < [634, 474]):
-            poses.append(camera_T_board)
-    return poses
-
-
 @pytest.fixture(scope="module")
 def poses():
     """12 poses: flange poses from the true mount, board poses from rendered,
@@ -50,7 +33,7 @@ def poses():
     renderer = BoardRenderer(CalibrationBoard(), K, DIST, (640, 480), blur_px=0.8)
     rng = np.random.default_rng(0)
     flanges, boards = [], []
-    for camera_T_board in views_of_the_board(renderer, 12, rng):
+    for camera_T_board in hand_eye_poses(renderer, 12, rng):
         flanges.append(BASE_T_BOARD @ invert(camera_T_board) @ invert(FLANGE_T_CAMERA))
         detection = detect_board(renderer.render(camera_T_board, 1.0, rng), renderer.board)
         boards.append(estimate_board_pose(detection, K, DIST).camera_T_board)

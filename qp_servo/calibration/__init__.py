@@ -57,7 +57,7 @@ from .files import (
 )
 from .hand_eye import METHODS, HandEyeResult, MethodEstimate, calibrate_hand_eye
 from .intrinsics import IntrinsicsResult, calibrate_intrinsics
-from .synthetic import BoardRenderer, calibration_poses
+from .synthetic import BoardRenderer, calibration_poses, hand_eye_poses
 
 __all__ = [
     "METHODS",
@@ -86,6 +86,7 @@ __all__ = [
     "distort_points",
     "distortion_maps",
     "estimate_board_pose",
+    "hand_eye_poses",
     "ideal_render_camera",
     "load_intrinsics",
     "load_mount",

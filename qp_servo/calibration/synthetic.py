@@ -23,10 +23,12 @@ lens.
 The ground truth of a view is :meth:`BoardRenderer.project`: ``cv2.projectPoints``
 through the same ``K`` and ``dist``. Pixel coordinates are OpenCV's (integer centres).
 
-:func:`calibration_poses` draws the board poses a calibration asks for: aimed at a
-3 x 3 grid over the image (so corners reach its edges, where the distortion is
-largest), tilted 20-50 deg about varied axes (the tilt fixes the focal length),
-rolled, at distances where the board spans 60-105 % of the image width.
+:func:`calibration_poses` draws the board poses an intrinsic calibration asks for:
+aimed at a 3 x 3 grid over the image (so corners reach its edges, where the
+distortion is largest), tilted 20-50 deg about varied axes (the tilt fixes the focal
+length), rolled, at distances where the board spans 60-105 % of the image width.
+:func:`hand_eye_poses` draws those of a hand-eye calibration: the whole board in
+view, turned about random 3-D axes (varied rotation axes between poses).
 """
 
 from __future__ import annotations
@@ -241,3 +243,59 @@ def calibration_poses(
         if inside.mean() >= MIN_VISIBLE_FRACTION:
             poses.append(candidate)
     return poses
+
+
+def hand_eye_poses(
+    renderer: BoardRenderer,
+    count: int,
+    rng: np.random.Generator,
+    turn_deg: tuple[float, float] = (10.0, 35.0),
+    distance_m: tuple[float, float] = (0.30, 0.42),
+    offset_m: float = 0.03,
+    max_attempts: int = 10_000,
+) -> list[np.ndarray]:
+    """``count`` ``camera_T_board`` poses for a hand-eye calibration, whole board in
+    view.
+
+    Each turns the board by an angle drawn in ``turn_deg`` about a random 3-D axis
+    (so the relative rotations between poses have varied axes), with its centre at a
+    depth drawn in ``distance_m`` and up to ``offset_m`` off the optical axis; a draw
+    is kept when every corner is at least 5 px inside the image.
+
+    Raises:
+        CalibrationError: No acceptable pose in ``max_attempts`` draws.
+    """
+    width, height = renderer.size
+    centre = np.array([renderer.board.size_m[0] / 2, renderer.board.size_m[1] / 2, 0.0])
+    poses: list[np.ndarray] = []
+    for _ in range(max_attempts):
+        if len(poses) == count:
+            return poses
+        axis = rng.normal(size=3)
+        turn = Rotation.from_rotvec(
+            axis / np.linalg.norm(axis) * np.deg2rad(rng.uniform(*turn_deg))
+        )
+        rotation = turn.as_matrix()
+        ahead = np.array(
+            [
+                rng.uniform(-offset_m, offset_m),
+                rng.uniform(-offset_m, offset_m),
+                rng.uniform(*distance_m),
+            ]
+        )
+        candidate = pose(rotation, ahead - rotation @ centre)
+        if not renderer.in_front(candidate):
+            continue
+        points = renderer.project(candidate)
+        if (
+            points.min() >= 5
+            and points[:, 0].max() <= width - 6
+            and points[:, 1].max() <= height - 6
+        ):
+            poses.append(candidate)
+    if len(poses) == count:
+        return poses
+    raise CalibrationError(
+        f"no acceptable hand-eye pose in {max_attempts} draws: the board does not fit "
+        f"the image at {distance_m} m"
+    )
