@@ -16,9 +16,10 @@ repeated once, from the first solution. The robust RMS is the median corner erro
 times :math:`1/\sqrt{\ln 2} \approx 1.20` (for Gaussian detection noise the error's
 norm is Rayleigh-distributed, median :math:`\sigma\sqrt{2\ln 2}`, RMS
 :math:`\sigma\sqrt 2`), so one bad view cannot raise the bar for the others. A
-Rayleigh error exceeds 3 RMS with probability :math:`e^{-9} \approx 10^{-4}`: only
-gross errors go, such as a ChArUco corner next to an undetected marker, whose
-``cv2.cornerSubPix`` window was sized from one marker only (up to 1 px off).
+Rayleigh error exceeds 3 RMS with probability :math:`e^{-9} \approx 10^{-4}`, so
+Gaussian noise loses nothing; real detections have heavier tails (on the synthetic
+bench about 3 % of corners go, up to 1 px off, mostly next to an undetected marker,
+where OpenCV sizes the ``cv2.cornerSubPix`` window from the other marker only).
 
 It then reports the RMS error (px), each view's RMS error, the views whose error
 exceeds :data:`OUTLIER_FACTOR` times the median (a blurred frame, a moved board), the
@@ -182,7 +183,14 @@ def _usable(
     return used, skipped
 
 
-def _solve(views: Sequence[BoardDetection], size: tuple[int, int], flags: int, guess=None) -> tuple:
+def _solve(
+    views: Sequence[BoardDetection],
+    size: tuple[int, int],
+    flags: int,
+    guess: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple:
+    """``cv2.calibrateCameraExtended``'s outputs (rms, K, dist, rvecs, tvecs, std
+    intrinsics, std extrinsics, per-view errors), from ``guess = (K, dist)`` if given."""
     objects = [d.object_points.reshape(-1, 1, 3) for d in views]
     images = [d.image_points.reshape(-1, 1, 2) for d in views]
     K, dist = (None, None) if guess is None else (guess[0].copy(), guess[1].copy())
@@ -193,7 +201,10 @@ def _solve(views: Sequence[BoardDetection], size: tuple[int, int], flags: int, g
     )
 
 
-def _errors(view: BoardDetection, K, dist, rvec, tvec) -> np.ndarray:
+def _errors(
+    view: BoardDetection, K: np.ndarray, dist: np.ndarray, rvec: np.ndarray, tvec: np.ndarray
+) -> np.ndarray:
+    """Each corner's reprojection error at a view's pose, px."""
     projected, _ = cv2.projectPoints(view.object_points.reshape(-1, 1, 3), rvec, tvec, K, dist)
     return np.linalg.norm(projected.reshape(-1, 2) - view.image_points, axis=1)
 
