@@ -41,8 +41,8 @@ from .errors import CalibrationError
 #: Default board: 12 x 9 squares of 20 mm (240 x 180 mm, A4 landscape with a margin;
 #: 4:3 like the camera's image), 88 inner corners; markers of 15 mm from DICT_5X5_100
 #: (54 of its 100; 5x5 bits keep a Hamming distance that rejects false ids). With 20
-#: synthetic views at 640x480, it fixes the principal point to ~0.2 px (OpenCV's
-#: standard deviation) where a 7 x 5 board of 30 mm (24 corners) leaves ~0.45 px.
+#: synthetic views at 640x480, it fixes the principal point to 0.16 px (OpenCV's
+#: standard deviation) where a 7 x 5 board of 30 mm (24 corners) leaves 0.54 px.
 #: 9 rows: odd, so the pre-4.6 and current OpenCV patterns are the same board.
 DEFAULT_SQUARES = (12, 9)
 DEFAULT_SQUARE_LENGTH_M = 0.020

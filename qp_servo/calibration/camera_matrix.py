@@ -5,7 +5,7 @@ Two conventions place the pixel grid differently:
 - **OpenCV's** (every function of :mod:`qp_servo.calibration`, every ``K`` it takes or
   returns, unless a name says ``qp_servo``): pixel ``(row i, col j)`` has its centre at
   :math:`(u, v) = (j, i)`; the image spans :math:`[-0.5, W - 0.5]`.
-- **qp_servo's** (:mod:`qp_servo.camera`, the rest of the project, and the intrinsics
+- **qp_servo's** (the project's camera model and detectors, and the intrinsics
   JSON file of :mod:`qp_servo.calibration.files`): the origin is the top-left *corner*
   of the top-left pixel, so the same centre is at :math:`(j + 0.5, i + 0.5)`; the image
   spans :math:`[0, W]`.

@@ -13,8 +13,8 @@ r"""Calibration files: intrinsics (JSON, and OpenCV's YAML) and the camera mount
 
 ``fx, fy, cx, cy`` are px; ``cx, cy`` are in **qp_servo's pixel convention**
 (``"pixel_origin": "corner"``: the origin is the top-left corner of the top-left pixel,
-whose centre is at (0.5, 0.5)), so they drop into :class:`qp_servo.camera.CameraIntrinsics`
-as they are. A file may instead say ``"pixel_origin": "centre"`` (OpenCV's convention,
+whose centre is at (0.5, 0.5)), so they drop into the project's camera model as they
+are. A file may instead say ``"pixel_origin": "centre"`` (OpenCV's convention,
 pixel centres at integers); the field is required, because the two differ by 0.5 px.
 ``distortion`` is OpenCV's ``[k1, k2, p1, p2, k3]`` (4 values: ``k3 = 0``); ``rms_px``
 may be ``null`` or absent.
@@ -40,8 +40,9 @@ MuJoCo body...)::
 i.e. ``parent_T_camera``: :math:`p_{parent} = R(q)\,p_{camera} + t`. The quaternion is
 scalar-first (MuJoCo's order) and normalised on reading; a norm off 1 by more than
 :data:`QUATERNION_NORM_TOLERANCE` is refused. A MuJoCo camera looks along its
-:math:`-z` with :math:`y` up: its frame is the optical frame turned by
-:math:`\operatorname{diag}(1, -1, -1)` (:data:`qp_servo.camera.MUJOCO_TO_OPTICAL`).
+:math:`-z` with :math:`y` up, so a MuJoCo camera frame for this mount is
+:math:`R_{mujoco} = R_{optical}\,\operatorname{diag}(1, -1, -1)` (the same matrix
+both ways).
 
 Every malformed file raises :class:`~qp_servo.calibration.errors.CalibrationError` with
 one line naming the file and the field.
