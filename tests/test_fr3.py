@@ -22,12 +22,12 @@ from franky_sim import NO_FRANKY, connect, franky, franky_sim_fixture  # noqa: F
 from scipy.spatial.transform import Rotation
 
 from qp_servo.camera import optical_pose
-from qp_servo.marker import marker_corners
-from qp_servo.marker_vision import detect_marker
-from qp_servo.rendering import EyeRenderer
+from qp_servo.rendering.renderer import EyeRenderer
 from qp_servo.scene import load_scene
-from qp_servo.scenes import scenes_dir
-from qp_servo.vision import detect_sphere
+from qp_servo.scene.files import scenes_dir
+from qp_servo.targets.marker.detector import detect_marker
+from qp_servo.targets.marker.geometry import marker_corners
+from qp_servo.targets.sphere.detection import detect_sphere
 
 # Franka Control Interface documentation, "Robot and interface specifications":
 # the FR3's DH table (the Panda's), modified (Craig) convention, rows
