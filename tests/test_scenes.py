@@ -34,3 +34,24 @@ def test_scene_without_the_eye_camera_names_what_is_missing(tmp_path):
     load_model(str(bare))  # Any MJCF file loads; the scene contract is load_scene's.
     with pytest.raises(SceneError, match="no camera 'eye' in the scene"):
         load_scene(str(bare))
+
+
+def test_a_scene_declares_its_acceleration_bounds_and_the_qp_keeps_the_tighter():
+    """fr3.xml: acceleration_limit x safety_factor; the QP uses min(setting, robot's)."""
+    import numpy as np
+
+    from qp_servo.camera import CameraIntrinsics
+    from qp_servo.laws import make_factory
+    from qp_servo.scene import load_scene
+
+    fr3 = load_scene("fr3_sphere")
+    limit = np.array(fr3.model.numeric("acceleration_limit").data)
+    factor = float(fr3.model.numeric("safety_factor").data[0])
+    np.testing.assert_allclose(fr3.acceleration_bounds, factor * limit)
+    k = CameraIntrinsics.from_model(fr3.model, fr3.camera, 640, 480)
+    law = make_factory("qp")(fr3.kinematics(), k, fr3.target, 0.02)
+    np.testing.assert_allclose(law._accel, np.minimum(20.0, factor * limit))
+    loose = make_factory("qp", acceleration_limit=None)(fr3.kinematics(), k, fr3.target, 0.02)
+    np.testing.assert_allclose(loose._accel, factor * limit)  # The robot's bound stays.
+    panda = load_scene("panda_sphere")
+    assert panda.acceleration_bounds is None

@@ -55,6 +55,7 @@ class ArmKinematics(Kinematics):
         joints: Names of the controlled joints, in command order.
         camera: Name of the eye camera.
         qdot_max: Velocity bound of each controlled joint (n,).
+        qddot_max: Acceleration bound of each (n,), or None (the model declares none).
     """
 
     def __init__(
@@ -63,6 +64,7 @@ class ArmKinematics(Kinematics):
         joints: Sequence[str],
         camera: str,
         qdot_max: np.ndarray,
+        qddot_max: np.ndarray | None = None,
     ) -> None:
         self.model = model
         self.data = mujoco.MjData(model)
@@ -81,7 +83,12 @@ class ArmKinematics(Kinematics):
         self._body_p_camera = model.cam_pos[self._camera_id].copy()
         self.qpos_indices, self.dof_indices = joint_indices(model, joints)
         lower, upper = position_limits(model, joints)
-        self.limits = ArmLimits(lower, upper, np.asarray(qdot_max, dtype=float).copy())
+        self.limits = ArmLimits(
+            lower,
+            upper,
+            np.asarray(qdot_max, dtype=float).copy(),
+            None if qddot_max is None else np.asarray(qddot_max, dtype=float).copy(),
+        )
         self._jac = np.empty((6, model.nv))
         # Index the controlled joints by slices when they are contiguous (the usual
         # case): the Jacobian runs every control step.

@@ -18,11 +18,14 @@ class ArmLimits:
             joint is unlimited.
         qdot_max: Velocity bounds (rad/s or m/s), positive. The QP enforces them; the
             paper's laws, which have none, are only *measured* against them.
+        qddot_max: Acceleration bounds (rad/s² or m/s²) the robot declares, or None
+            (the QP then uses its ``acceleration_limit`` setting alone).
     """
 
     q_min: np.ndarray
     q_max: np.ndarray
     qdot_max: np.ndarray
+    qddot_max: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         shapes = {np.shape(self.q_min), np.shape(self.q_max), np.shape(self.qdot_max)}
@@ -32,6 +35,12 @@ class ArmLimits:
             raise SceneError(f"velocity bounds must be positive and finite, got {self.qdot_max}")
         if np.any(np.asarray(self.q_min) > np.asarray(self.q_max)):
             raise SceneError("a joint's lower limit exceeds its upper limit")
+        if self.qddot_max is not None:
+            a = np.asarray(self.qddot_max, dtype=float)
+            if a.shape != np.shape(self.qdot_max) or not np.all(np.isfinite(a) & (a > 0.0)):
+                raise SceneError(
+                    f"acceleration bounds must be one positive number per joint, got {a}"
+                )
 
     @property
     def size(self) -> int:

@@ -16,6 +16,10 @@ The contract (nothing else is named in code):
   makes the servo clamp its command there). **Kinematic mode** needs no
   actuators: bounds from the ``ctrlrange`` where an actuator has one, else
   ``velocity_limit`` (default :data:`DEFAULT_VELOCITY_LIMIT`).
+- **Acceleration bounds** (optional): ``<custom><numeric name="acceleration_limit"/>``,
+  one value or one per controlled joint (rad/s²), times ``<numeric
+  name="safety_factor"/>`` when declared: the QP's acceleration limit is then the
+  smaller of its setting and these (``scenes/fr3.xml`` declares both).
 - **Free camera** (``robot="free-camera"``): the camera sits on a mocap body and the
   robot is the camera itself (:mod:`qp_servo.robots.free_camera`); its bounds are
   ``velocity_limit`` m/s on v and :data:`DEFAULT_ANGULAR_LIMIT` rad/s on w.
@@ -49,6 +53,9 @@ ROBOT_KINDS = ("arm", "free-camera")
 DEFAULT_VELOCITY_LIMIT = 1.0
 #: The free camera's bound on each angular velocity component, rad/s.
 DEFAULT_ANGULAR_LIMIT = 1.0
+#: Names of the model's ``<custom><numeric>`` acceleration bound and the safety factor
+#: that scales it (the law's bound is their product).
+ACCELERATION_LIMIT, SAFETY_FACTOR = "acceleration_limit", "safety_factor"
 
 
 def scene_name(
@@ -90,6 +97,8 @@ class Scene:
         actuators: One velocity actuator id per controlled joint, or None if some
             joint has none (then only kinematic mode is possible).
         velocity_bounds: Per-joint bound from the actuators' ctrlrange (NaN where none).
+        acceleration_bounds: Per-joint acceleration bound the model declares (rad/s²:
+            its ``acceleration_limit`` numeric times its ``safety_factor``), or None.
     """
 
     name: str
@@ -104,6 +113,7 @@ class Scene:
     actuators: np.ndarray | None
     velocity_bounds: np.ndarray
     missing_actuator: str | None = field(default=None, repr=False)
+    acceleration_bounds: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -140,7 +150,11 @@ class Scene:
         spec = mujoco.MjSpec.from_file(str(self.path))
         spec.delete(spec.body(self.target_body))
         return ArmKinematics(
-            spec.compile(), self.joints, self.camera, self.qdot_max(kinematic, velocity_limit)
+            spec.compile(),
+            self.joints,
+            self.camera,
+            self.qdot_max(kinematic, velocity_limit),
+            self.acceleration_bounds,
         )
 
     def simulated_robot(
@@ -214,6 +228,7 @@ def load_scene(
         )
     names = _controlled_joints(model, joints, name)
     actuators, bounds, missing = _velocity_actuators(model, names, name)
+    acceleration = _acceleration_bounds(model, len(names), name)
     data = mujoco.MjData(model)
     reset_to_home(model, data)
     qpos_ids = [model.jnt_qposadr[model.joint(j).id] for j in names]
@@ -231,6 +246,7 @@ def load_scene(
         actuators,
         bounds,
         missing,
+        acceleration,
     )
 
 
@@ -311,6 +327,34 @@ def _velocity_actuators(model: mujoco.MjModel, joints: Sequence[str], scene: str
         lo, hi = model.actuator_ctrlrange[a]
         bounds.append(min(-lo, hi) if min(-lo, hi) > 0.0 else np.nan)
     return (np.array(ids) if missing is None else None), np.array(bounds, dtype=float), missing
+
+
+def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:
+    """The data of the model's ``<custom><numeric name=...>``, or None."""
+    nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    return None if nid < 0 else np.array(model.numeric(nid).data, dtype=float)
+
+
+def _acceleration_bounds(model: mujoco.MjModel, n: int, scene: str) -> np.ndarray | None:
+    """The acceleration bounds the model declares: ``acceleration_limit`` (one value, or
+    one per controlled joint, rad/s²) times ``safety_factor`` (default 1), or None.
+
+    Raises:
+        SceneError: The wrong number of values, or values not positive and finite.
+    """
+    limit = _numeric(model, ACCELERATION_LIMIT)
+    if limit is None:
+        return None
+    factor = _numeric(model, SAFETY_FACTOR)
+    scale = 1.0 if factor is None else float(factor[0])
+    if limit.size not in (1, n) or not np.all(np.isfinite(limit) & (limit > 0.0)):
+        raise SceneError(
+            f"scene {scene}: {ACCELERATION_LIMIT} must hold 1 or {n} positive numbers "
+            f"(one per controlled joint), got {limit.tolist()}"
+        )
+    if factor is not None and not (factor.size == 1 and 0.0 < scale <= 1.0):
+        raise SceneError(f"scene {scene}: {SAFETY_FACTOR} must be one number in (0, 1]")
+    return np.broadcast_to(limit * scale, (n,)).copy()
 
 
 def _is_velocity_servo(model: mujoco.MjModel, a: int) -> bool:

@@ -119,11 +119,7 @@ class QPLaw(Law):
         self.use_feedforward = bool(s.feedforward)
         self._damping_weight = float(s.damping)
         self._smoothness_weight = float(s.smoothness)
-        self._accel = (
-            None
-            if s.acceleration_limit is None
-            else np.broadcast_to(np.asarray(s.acceleration_limit, float), (nv,)).copy()
-        )
+        self._accel = _acceleration_bounds(s.acceleration_limit, self.limits.qddot_max, kin, nv)
         self._visibility_margin = s.visibility_margin_px
         self._assumed_noise_px = float(s.assumed_pixel_noise_px)
         self._filter_tuning = (s.assumed_pixel_noise_px, s.target_jerk_px)
@@ -328,3 +324,21 @@ class QPLaw(Law):
         # (solver tolerance) is counted by the metrics, not hidden.
         self.previous = qdot
         return Command(qdot, status, state)
+
+
+def _acceleration_bounds(
+    setting: float | None, robot: np.ndarray | None, kinematics: Kinematics, nv: int
+) -> np.ndarray | None:
+    """The acceleration bound per dof of the law's model (nv,): the smaller of the
+    ``acceleration_limit`` setting and the robot's declared bounds
+    (:attr:`~qp_servo.robots.limits.ArmLimits.qddot_max`) where both are given; None when
+    neither is."""
+    if setting is None and robot is None:
+        return None
+    bound = np.full(nv, np.inf if setting is None else float(setting))
+    if robot is not None:
+        dofs = kinematics.dof_indices
+        bound[dofs] = np.minimum(bound[dofs], robot)
+    if not np.all(np.isfinite(bound)):  # A held dof the robot gave no bound for.
+        bound[~np.isfinite(bound)] = np.max(bound[np.isfinite(bound)])
+    return bound
