@@ -316,3 +316,76 @@ def test_an_infeasible_visibility_limit_is_dropped_before_the_acceleration_limit
     assert cmd.status == LawStatus.RELAXED
     a_t = law.acceleration_limit.a_max * T
     assert np.all(np.abs(cmd.qdot - previous) <= a_t * (1 + 1e-6) + 1e-9)
+
+
+def test_the_configuration_and_acceleration_limits_are_their_formulas_bit_for_bit(kin):
+    """h of HingeConfigurationLimit (with its braking bound) and AccelerationLimit,
+    computed with fewer array operations, against their docstrings' formulas written
+    plainly: the same numbers, for configurations inside and past the margins and for
+    a change of period (the per-period constants are recomputed)."""
+    import mink
+
+    from qp_servo.laws.qp.limits.acceleration_limit import AccelerationLimit
+    from qp_servo.laws.qp.limits.hinge_configuration_limit import HingeConfigurationLimit
+
+    limits, margin, gain = kin.limits, 0.05, 0.95
+    a = np.linspace(3.0, 20.0, 6)
+    hinge = HingeConfigurationLimit(kin, gain, min_distance_from_limits=margin, acceleration=a)
+    accel = AccelerationLimit(a)
+    config = mink.Configuration(kin.model)
+    rng = np.random.default_rng(11)
+    for dt in (T, T, 0.01, T):
+        for _ in range(20):
+            q = rng.uniform(limits.q_min - 0.1, limits.q_max + 0.1)
+            config.update(q)
+            d = np.concatenate([limits.q_max - margin - q, q - (limits.q_min + margin)])
+            aa = np.concatenate([a, a])
+            v_b = -aa * dt + np.sqrt((aa * dt) ** 2 + 2.0 * aa * np.maximum(d, 0.0))
+            np.testing.assert_array_equal(
+                hinge.compute_qp_inequalities(config, dt).h, np.minimum(gain * d, dt * v_b)
+            )
+            accel.previous = rng.uniform(-2.0, 2.0, 6)
+            upper = dt * (accel.previous + a * dt)
+            lower = dt * (accel.previous - a * dt)
+            constraint = accel.compute_qp_inequalities(config, dt)
+            np.testing.assert_array_equal(constraint.h, np.concatenate([upper, -lower]))
+            np.testing.assert_array_equal(constraint.G, np.vstack([np.eye(6), -np.eye(6)]))
+
+
+def test_the_visibility_limit_keeps_exactly_the_rows_of_the_chosen_borders(model, kin):
+    """With a border mask, G and h are the masked rows of the unmasked limit's, bit for
+    bit (the sphere keeps each extreme point from its own border only)."""
+    import mink
+
+    from qp_servo.laws.qp.limits.visibility_limit import VisibilityLimit
+
+    config = mink.Configuration(model)
+    jac = kin.camera_jacobian(QN + 0.1)
+    rng = np.random.default_rng(2)
+    limit = VisibilityLimit(K, margin_px=20.0, gain=0.5)
+    for _ in range(10):
+        points = rng.uniform([-20.0, -20.0], [660.0, 500.0], size=(4, 2))
+        depths = rng.uniform(0.4, 1.5, 4)
+        mask = rng.uniform(size=(4, 4)) < 0.5
+        mask[0, 0] = True
+        limit.set_points(points, depths, jac)
+        g_all, h_all = limit.compute_qp_inequalities(config, T)
+        limit.set_points(points, depths, jac, mask)
+        g, h = limit.compute_qp_inequalities(config, T)
+        np.testing.assert_array_equal(h, h_all[mask.ravel()])
+        np.testing.assert_array_equal(g, (np.array(_rows(points, depths, mask)) @ jac))
+        np.testing.assert_array_equal(g, g_all[mask.ravel()])
+
+
+def _rows(points, depths, mask):
+    """The visibility rows written out (the point interaction matrix's u or v row,
+    negated towards the left and top borders)."""
+    f, rows = K.f, []
+    for i, ((pu, pv), z) in enumerate(zip(points, depths, strict=True)):
+        u, v = pu - K.cx, pv - K.cy
+        u_row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
+        v_row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
+        for b, row in enumerate([[-x for x in u_row], u_row, [-x for x in v_row], v_row]):
+            if mask[i, b]:
+                rows.append(row)
+    return rows

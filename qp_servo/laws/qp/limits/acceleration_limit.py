@@ -30,9 +30,17 @@ class AccelerationLimit(mink.Limit):
         self.previous = np.zeros(len(a_max))
         nv = len(a_max)
         self._g = np.vstack([np.eye(nv), -np.eye(nv)])
+        self._steps: tuple[float, np.ndarray] | None = None  # (T, (a_max T, a_max T)).
 
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float):
-        step = self.a_max * dt
-        upper = dt * (self.previous + step)
-        lower = dt * (self.previous - step)
-        return mink.Constraint(G=self._g, h=np.concatenate([upper, -lower]))
+        # h = (T(qdot_prev + a_max T), -T(qdot_prev - a_max T)) computed as
+        # T((qdot_prev, -qdot_prev) + (a_max T, a_max T)): the same bits (negation is
+        # exact, and -(x - y) = -x + y), in three operations. G qdot_prev is
+        # (qdot_prev, -qdot_prev) exactly (one nonzero product of +-1 per row).
+        if self._steps is None or self._steps[0] != dt:
+            step = self.a_max * dt
+            self._steps = (dt, np.concatenate([step, step]))
+        h = self._g @ self.previous
+        h += self._steps[1]
+        h *= dt
+        return mink.Constraint(G=self._g, h=h)

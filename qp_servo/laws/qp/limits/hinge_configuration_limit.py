@@ -73,9 +73,16 @@ class HingeConfigurationLimit(mink.Limit):
         margin = float(min_distance_from_limits)
         self._upper = limits.q_max[limited] - margin
         self._lower = limits.q_min[limited] + margin
+        # The distances (q_max - m - q, q - q_min - m) as one operation on (q, q):
+        # bounds + signs * (q, q), with bounds (q_max - m, -(q_min + m)) and signs (-1, +1).
+        # Bit for bit the two subtractions (negation is exact; a - b = a + (-b)).
+        self._qpos_twice = np.concatenate([self._qpos, self._qpos])
+        self._bounds = np.concatenate([self._upper, -self._lower])
+        self._signs = np.concatenate([-np.ones(len(self._qpos)), np.ones(len(self._qpos))])
         projection = np.eye(model.nv)[kinematics.dof_indices[limited]]
         self._g = np.vstack([projection, -projection])
         self._braking = None
+        self._braking_terms: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         if acceleration is not None:
             accel = np.broadcast_to(np.asarray(acceleration, float), limited.shape)[limited]
             if np.any(accel <= 0.0):
@@ -87,14 +94,28 @@ class HingeConfigurationLimit(mink.Limit):
         """Whether any controlled joint is limited."""
         return len(self._qpos) > 0
 
+    def _braking_constants(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """-a T, (a T)^2 and 2 a of the braking bound, computed once per period."""
+        terms = self._braking_terms
+        if terms is None or terms[0] != dt:
+            a = self._braking
+            terms = (dt, -a * dt, (a * dt) ** 2, 2.0 * a)
+            self._braking_terms = terms
+        return terms[1], terms[2], terms[3]
+
     def compute_qp_inequalities(self, configuration: mink.Configuration, dt: float):
         if not self.active:
             return mink.Constraint()
-        q = configuration.q[self._qpos]
-        distance = np.concatenate([self._upper - q, q - self._lower])
+        distance = self._bounds + self._signs * configuration.data.qpos[self._qpos_twice]
         h = self.gain * distance
         if self._braking is not None:
-            a = self._braking
-            v_b = -a * dt + np.sqrt((a * dt) ** 2 + 2.0 * a * np.maximum(distance, 0.0))
-            h = np.minimum(h, dt * v_b)
+            # v_b = -a T + sqrt((a T)^2 + 2 a max(d, 0)), in place on one buffer.
+            minus_at, at_squared, two_a = self._braking_constants(dt)
+            v_b = np.maximum(distance, 0.0)
+            np.multiply(two_a, v_b, out=v_b)
+            np.add(at_squared, v_b, out=v_b)
+            np.sqrt(v_b, out=v_b)
+            np.add(minus_at, v_b, out=v_b)
+            np.multiply(dt, v_b, out=v_b)
+            np.minimum(h, v_b, out=h)
         return mink.Constraint(G=self._g, h=h)

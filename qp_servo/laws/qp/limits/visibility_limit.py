@@ -69,27 +69,33 @@ class VisibilityLimit(mink.Limit):
         if self.points is None or self.camera_jacobian is None:
             return mink.Constraint()
         k, m = self.intrinsics, self.margin
-        f = k.f
+        f, cx, cy, gain = k.f, k.cx, k.cy, self.gain
         limits = (m, k.width - m, m, k.height - m)  # The margin line of each border.
-        rows, h = [], []
+        points, depths = self.points.tolist(), self.depths.tolist()
+        if self.borders is None:
+            pairs = range(4 * len(points))  # Point i, border b as 4 i + b.
+        else:
+            pairs = [j for j, keep in enumerate(self.borders.tolist()) if keep]
         # A few points and borders: plain floats beat array set-up here (every QP step).
-        pairs = zip(self.points.tolist(), self.depths.tolist(), strict=True)
-        for i, ((pu, pv), z) in enumerate(pairs):
-            u, v = pu - k.cx, pv - k.cy  # Centred pixels.
-            for b in range(4):
-                if self.borders is not None and not self.borders[4 * i + b]:
-                    continue
-                # The u row (left/right) or v row (top/bottom) of the point interaction
-                # matrix (qp_servo.features.point_interaction_matrix), towards border b.
-                if b < 2:
-                    row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
-                    distance = pu - limits[0] if b == 0 else limits[1] - pu
-                else:
-                    row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
-                    distance = pv - limits[2] if b == 2 else limits[3] - pv
-                sign = -1.0 if b in (0, 2) else 1.0
-                rows.append([sign * x for x in row])
-                h.append(self.gain * max(distance, 0.0))
-        if not rows:
+        coefficients: list[float] = []  # The rows of G / J_c, one after the other.
+        h: list[float] = []
+        for j in pairs:
+            i, b = divmod(j, 4)
+            (pu, pv), z = points[i], depths[i]
+            u, v = pu - cx, pv - cy  # Centred pixels.
+            # The u row (left/right) or v row (top/bottom) of the point interaction
+            # matrix (qp_servo.features.point_interaction_matrix), towards border b.
+            if b < 2:
+                row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
+                distance = pu - limits[0] if b == 0 else limits[1] - pu
+            else:
+                row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
+                distance = pv - limits[2] if b == 2 else limits[3] - pv
+            if b in (0, 2):  # Towards the left or top border: the row negated.
+                row = [-x for x in row]
+            coefficients += row
+            h.append(gain * max(distance, 0.0))
+        if not h:
             return mink.Constraint()
-        return mink.Constraint(G=np.array(rows) @ self.camera_jacobian, h=np.array(h))
+        rows = np.array(coefficients).reshape(len(h), 6)
+        return mink.Constraint(G=rows.dot(self.camera_jacobian), h=np.array(h))
