@@ -39,6 +39,9 @@ class FeatureTask(mink.Task):
 
     def __init__(self, weight: np.ndarray, gain_per_s: float, period: float) -> None:
         super().__init__(cost=np.asarray(weight, dtype=float), gain=1.0, lm_damping=0.0)
+        # W as a column and -W, for the residual (the weight is fixed at construction).
+        self._cost_column = self.cost[:, None].copy()
+        self._minus_cost = -self.cost
         self.gain_per_s = float(gain_per_s)
         self.period = float(period)
         self.state: FeatureState | None = None
@@ -73,6 +76,8 @@ class FeatureTask(mink.Task):
         return self.task_jacobian
 
     def compute_qp_residual(self, configuration: mink.Configuration):
+        r"""mink's weighted residual :math:`(W L J_c,\ -W\,T(\lambda e + \dot e_{target}),
+        0)` (gain 1, no Levenberg-Marquardt term)."""
         error = self.compute_error(configuration)
         jacobian = self.compute_jacobian(configuration)
-        return self.cost[:, None] * jacobian, -self.cost * error, 0.0
+        return self._cost_column * jacobian, self._minus_cost * error, 0.0

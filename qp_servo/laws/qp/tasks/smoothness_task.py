@@ -34,6 +34,9 @@ class SmoothnessTask(mink.Task):
         self.period = float(period)
         self.previous = np.zeros(nv)
         self._jacobian = np.eye(nv)
+        # The weighted Jacobian sqrt(rho) I and sqrt(rho) T do not change: computed once.
+        self._weighted_jacobian = self.cost[:, None] * self._jacobian
+        self._cost_period = self.cost * self.period
 
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         return -self.period * self.previous
@@ -42,4 +45,4 @@ class SmoothnessTask(mink.Task):
         return self._jacobian
 
     def compute_qp_residual(self, configuration: mink.Configuration):
-        return self.cost[:, None] * self._jacobian, self.cost * self.period * self.previous, 0.0
+        return self._weighted_jacobian, self._cost_period * self.previous, 0.0
