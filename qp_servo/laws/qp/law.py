@@ -13,8 +13,9 @@ Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
     & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
 
 with the tasks :class:`FeatureTask`, ``mink.DampingTask`` (:math:`\mu`) and
-:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` on the law's
-own model of the robot and solved by a backend (the ``solver`` setting names one,
+:class:`SmoothnessTask` (:math:`\rho`), assembled as ``mink.build_ik`` does
+(:func:`.problem.build_ik`, bit for bit the same problem) on the law's own model of
+the robot and solved by a backend (the ``solver`` setting names one,
 :mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
 dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
@@ -49,6 +50,7 @@ from .limits.constant_limit import ConstantLimit
 from .limits.held_dofs_limit import _HeldDofs
 from .limits.hinge_configuration_limit import HingeConfigurationLimit
 from .limits.visibility_limit import VisibilityLimit
+from .problem import build_ik
 from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
@@ -216,9 +218,7 @@ class QPLaw(Law):
     def build_problem(self, index: int = 0):
         """The QP of this step with limit set ``index`` (0: all limits; then without the
         visibility limit; then without the acceleration limit too)."""
-        return mink.build_ik(
-            self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index]
-        )
+        return build_ik(self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index])
 
     def _solve(self, index: int) -> np.ndarray | None:
         x = self._backends[index].solve(self.build_problem(index))
