@@ -1,4 +1,4 @@
-"""TODO."""
+"""DAQP called directly: qpsolvers' wrapper costs as much as the solve itself."""
 
 from __future__ import annotations
 
@@ -8,13 +8,20 @@ import qpsolvers
 
 
 class DaqpBackend:
-    """DAQP called directly: qpsolvers' wrapper costs as much as the solve itself."""
+    """DAQP called directly: qpsolvers' wrapper costs as much as the solve itself.
+
+    ``G x <= h`` is passed as DAQP's two-sided ``-1e30 <= G x <= h``; the lower bound
+    (the same every step of a given size) is built once per number of rows."""
+
+    def __init__(self) -> None:
+        self._lower = np.empty(0)
 
     def solve(self, problem: qpsolvers.Problem) -> np.ndarray | None:
         try:
-            x, _, exitflag, _ = daqp.solve(
-                problem.P, problem.q, problem.G, problem.h, np.full(len(problem.h), -1e30)
-            )
+            m = len(problem.h)
+            if len(self._lower) != m:
+                self._lower = np.full(m, -1e30)
+            x, _, exitflag, _ = daqp.solve(problem.P, problem.q, problem.G, problem.h, self._lower)
         except Exception:  # A backend error is a failed solve, never a crash.
             return None
         return x if exitflag > 0 else None
