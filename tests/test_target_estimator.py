@@ -1,6 +1,8 @@
 """The world-frame target estimator: its Kalman filter on exact motions, and what it
 does in the closed loop under pixel noise."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -121,3 +123,65 @@ def test_the_recorded_features_are_measured_not_the_estimate():
             detection = record.observation.detection
             measured = law.descriptor.features(detection, law.intrinsics) - law.s_star
             np.testing.assert_allclose(record.error, measured, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_the_filter_is_the_textbook_kalman_filter_bit_for_bit(order):
+    """The filter's update (products through ndarray.dot, S^-1 from numpy's inverse
+    kernel, F^T cached) against the textbook predict and update written plainly with @
+    and np.linalg.inv: the same numbers, through full-rank rotated measurement
+    covariances, gaps of several periods, and restarts at the jump gate."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(order)
+    psd, gate = 0.01, 30.0
+    kf = WorldTargetFilter(psd, order=order, jump_gate=gate)
+    n = 3 * (order + 1)
+    x = p = None
+    t_prev = 0.0
+    t = 0.0
+    for k in range(300):
+        t += T * rng.choice([1, 1, 1, 2, 3])
+        point = np.array([0.5, -0.2, 1.0]) + 0.1 * np.sin(t) + rng.normal(0.0, 1e-3, 3)
+        if k % 97 == 96:
+            point = point + 0.5  # A jump: the gate restarts the filter.
+        rot = Rotation.random(random_state=k).as_matrix()
+        cov = rot @ np.diag(rng.uniform(1e-7, 1e-5, 3)) @ rot.T
+        kf.update(point, cov, t)
+        # The textbook filter.
+        restart = x is None
+        if not restart:
+            dt = round(t - t_prev, 9)
+            f, q = np.eye(n), np.zeros((n, n))
+            for i in range(order + 1):
+                for j in range(order + 1):
+                    if j >= i:
+                        f[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = (
+                            dt ** (j - i) / math.factorial(j - i) * np.eye(3)
+                        )
+                    power = 2 * order + 1 - i - j
+                    scale = math.factorial(order - i) * math.factorial(order - j) * power
+                    q[3 * i : 3 * i + 3, 3 * j : 3 * j + 3] = dt**power / scale * np.eye(3)
+            q *= psd
+            x_pred = f @ x
+            p_pred = f @ p @ f.T + q
+            s_inv = np.linalg.inv(p_pred[:3, :3] + cov)
+            innovation = point - x_pred[:3]
+            restart = float(innovation @ s_inv @ innovation) > gate
+        if restart:
+            x = np.concatenate([point, np.zeros(3 * order)])
+            p = np.zeros((n, n))
+            p[:3, :3] = cov
+            p[3:, 3:] = 0.25 * np.eye(3 * order)  # initial_speed 0.5, squared.
+        else:
+            gain = p_pred[:, :3] @ s_inv
+            x = x_pred + gain @ innovation
+            p = p_pred - gain @ p_pred[:3, :]
+            p = 0.5 * (p + p.T)
+        t_prev = t
+        np.testing.assert_array_equal(kf.x, x)
+        np.testing.assert_array_equal(kf.p, p)
+        position, velocity = kf.predict(t)  # At the update's time: the state itself.
+        np.testing.assert_array_equal(position, x[:3])
+        np.testing.assert_array_equal(velocity, x[3:6])
+    assert kf.jumps >= 3

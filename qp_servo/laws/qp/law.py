@@ -233,12 +233,13 @@ class QPLaw(Law):
         d = self.descriptor
         rot_now, pos_now = pose_now
         rot, pos = pose_now if image_q is None else self.kinematics.camera_pose(image_q)
-        measured = rot @ d.target_point(state.s) + pos
+        # Products as ndarray.dot: the BLAS calls of @, without the ufunc set-up.
+        measured = rot.dot(d.target_point(state.s)) + pos
         cov_c = d.point_covariance(state.depth, self.intrinsics, self._assumed_noise_px)
-        self.world_filter.update(measured, rot @ cov_c @ rot.T, observation.time_s)
+        self.world_filter.update(measured, rot.dot(cov_c).dot(rot.T), observation.time_s)
         now = observation.time_s if observation.now_s is None else observation.now_s
         point, velocity = self.world_filter.predict(now)
-        p0 = rot_now.T @ (point - pos_now)
+        p0 = rot_now.T.dot(point - pos_now)
         s = d.features_of_point(p0)
         depth = float(p0[2])
         lmat = (
@@ -247,7 +248,7 @@ class QPLaw(Law):
             else d.interaction_matrix(s, depth, self.intrinsics)
         )
         estimate = FeatureState(s, self.s_star, s - self.s_star, lmat, depth, measured=False)
-        return estimate, d.features_of_point(rot_now.T @ velocity)
+        return estimate, d.features_of_point(rot_now.T.dot(velocity))
 
     def _hold(self, q: np.ndarray) -> np.ndarray:
         """The previous command, cut to what the joint limits (with margin) allow."""
@@ -281,7 +282,7 @@ class QPLaw(Law):
             state, feedforward = self._world_estimate(
                 state, None if same_q else image_q, observation, (rot_now, pos_now)
             )
-            task_jacobian = state.interaction @ camera_jacobian
+            task_jacobian = state.interaction.dot(camera_jacobian)
         else:
             camera_jacobian = self.camera_jacobian(q)  # J_c (6 x n), once per step.
             task_jacobian = state.interaction @ camera_jacobian  # L J_c (k x n).

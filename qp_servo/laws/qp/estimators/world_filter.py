@@ -45,6 +45,15 @@ import math
 
 import numpy as np
 
+try:  # np.linalg.inv's own kernel (LAPACK gesv against I), without its Python wrapper.
+    from numpy.linalg import _umath_linalg
+
+    def _inverse(a: np.ndarray) -> np.ndarray:
+        return _umath_linalg.inv(a, signature="d->d")
+
+except ImportError:  # pragma: no cover - a numpy without the private module.
+    _inverse = np.linalg.inv
+
 
 class WorldTargetFilter:
     """Kalman filter of a target point in the world frame, constant velocity
@@ -79,7 +88,8 @@ class WorldTargetFilter:
         self.initial_speed = float(initial_speed)
         self.jump_gate = None if jump_gate is None else float(jump_gate)
         self.jumps = 0
-        self._cached: tuple[float, np.ndarray, np.ndarray] | None = None  # (dt, F, Q)
+        # (dt, F, Q, F^T) of the last period seen.
+        self._cached: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -89,12 +99,12 @@ class WorldTargetFilter:
         self.time_s = 0.0
         self.nis = 0.0
 
-    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """F and Q of the discretised model: Q_ij = q dt^(2n+1-i-j) / ((n-i)!(n-j)!
+    def _transition(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """F, Q and F^T of the discretised model: Q_ij = q dt^(2n+1-i-j) / ((n-i)!(n-j)!
         (2n+1-i-j)) for the n-th order integrator chain (per axis, times I_3)."""
         dt = round(dt, 9)  # k T - (k - 1) T differs in its last bits from step to step.
         if self._cached is not None and self._cached[0] == dt:
-            return self._cached[1], self._cached[2]  # The loop's period: every step.
+            return self._cached[1:]  # The loop's period: every step.
         n = self.order
         i3 = np.eye(3)
         f = np.eye(3 * (n + 1))
@@ -108,8 +118,8 @@ class WorldTargetFilter:
                 scale = math.factorial(n - r) * math.factorial(n - c) * power
                 q[3 * r : 3 * r + 3, 3 * c : 3 * c + 3] = dt**power / scale * i3
         q *= self.noise_psd
-        self._cached = (dt, f, q)
-        return f, q
+        self._cached = (dt, f, q, f.T)
+        return f, q, f.T
 
     def update(self, point: np.ndarray, covariance: np.ndarray, time_s: float) -> None:
         """Fold in a measurement of the point (world, m) with its covariance (3, 3)."""
@@ -122,20 +132,21 @@ class WorldTargetFilter:
                 self.p[3 * k : 3 * k + 3, 3 * k : 3 * k + 3] = self.initial_speed**2 * np.eye(3)
             self.time_s = float(time_s)
             return
-        f, q = self._transition(max(float(time_s) - self.time_s, 0.0))
-        x = f @ self.x
-        p = f @ self.p @ f.T + q
-        s_inv = np.linalg.inv(p[:3, :3] + covariance)  # S^-1 (3 x 3), for NIS and K.
+        f, q, f_t = self._transition(max(float(time_s) - self.time_s, 0.0))
+        # The products as ndarray.dot: the same BLAS calls as @, without the ufunc set-up.
+        x = f.dot(self.x)
+        p = f.dot(self.p).dot(f_t) + q
+        s_inv = _inverse(p[:3, :3] + covariance)  # S^-1 (3 x 3), for NIS and K.
         innovation = point - x[:3]
-        self.nis = float(innovation @ s_inv @ innovation)
+        self.nis = float(innovation.dot(s_inv).dot(innovation))
         if self.jump_gate is not None and self.nis > self.jump_gate:
             self.jumps += 1
             self.x = None
             self.update(point, covariance, time_s)
             return
-        gain = p[:, :3] @ s_inv  # K = P H^T S^-1, H = [I 0 ...].
-        self.x = x + gain @ innovation
-        self.p = p - gain @ p[:3, :]
+        gain = p[:, :3].dot(s_inv)  # K = P H^T S^-1, H = [I 0 ...].
+        self.x = x + gain.dot(innovation)
+        self.p = p - gain.dot(p[:3, :])
         self.p = 0.5 * (self.p + self.p.T)
         self.time_s = float(time_s)
 
@@ -143,6 +154,8 @@ class WorldTargetFilter:
         """Position (m) and velocity (m/s) in the world frame predicted at ``time_s``."""
         assert self.x is not None, "update() first"
         dt = float(time_s) - self.time_s
+        if dt == 0.0:  # At the last update (no latency): the state itself.
+            return self.x[:3].copy(), self.x[3:6].copy()
         position, velocity = self.x[:3] + dt * self.x[3:6], self.x[3:6].copy()
         if self.order == 2:
             position += 0.5 * dt * dt * self.x[6:9]
