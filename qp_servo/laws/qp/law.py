@@ -118,6 +118,9 @@ class QPLaw(Law):
                     f"{half_image:g}"
                 )
         self.limit_margin = float(s.limit_margin)
+        # The joint range the QP works in (the limits less the margin), once.
+        self._q_low = self.limits.q_min + self.limit_margin
+        self._q_high = self.limits.q_max - self.limit_margin
         self.use_feedforward = bool(s.feedforward)
         self._damping_weight = float(s.damping)
         self._smoothness_weight = float(s.smoothness)
@@ -222,9 +225,9 @@ class QPLaw(Law):
 
     def _solve(self, index: int) -> np.ndarray | None:
         x = self._backends[index].solve(self.build_problem(index))
-        if x is None or not np.isfinite(x).all():
+        if x is None or not all(np.isfinite(x).tolist()):
             return None
-        return x[self._dofs] / self.period
+        return (x if self._all_dofs else x[self._dofs]) / self.period
 
     def _world_estimate(self, state, image_q, observation, pose_now):
         """The features of the world-filtered target seen from the camera now (pose
@@ -252,8 +255,8 @@ class QPLaw(Law):
 
     def _hold(self, q: np.ndarray) -> np.ndarray:
         """The previous command, cut to what the joint limits (with margin) allow."""
-        lo = (self.limits.q_min + self.limit_margin - q) / self.period
-        hi = (self.limits.q_max - self.limit_margin - q) / self.period
+        lo = (self._q_low - q) / self.period
+        hi = (self._q_high - q) / self.period
         return np.clip(self.previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
 
     def compute(self, observation: Observation) -> Command:
@@ -268,11 +271,12 @@ class QPLaw(Law):
             qdot = self._decelerate(q)
             self.previous = qdot
             return Command(qdot, LawStatus.LOST)
-        lo = self.limits.q_min + self.limit_margin
-        hi = self.limits.q_max - self.limit_margin
         # The configuration limit reads only q; no task uses the configuration's
         # kinematics (J_c comes from the robot's), so they are not recomputed here.
-        self.configuration.data.qpos[self.kinematics.qpos_indices] = np.clip(q, lo, hi)
+        # q clipped into the margin: np.clip's min(max(q, lo), hi), without its wrapper.
+        self.configuration.data.qpos[self.kinematics.qpos_indices] = np.minimum(
+            np.maximum(q, self._q_low), self._q_high
+        )
         # The image was taken at q itself unless the loop says otherwise (latency).
         same_q = observation.image_q is None or observation.image_q is observation.q
         image_q = q if same_q else np.asarray(observation.image_q, dtype=float)
