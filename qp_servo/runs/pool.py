@@ -1,6 +1,219 @@
-"""TODO."""
+r"""The one process pool of qp_servo: episodes in spawned worker processes.
+
+:func:`~qp_servo.runs.compare.compare`, a sweep's local engine and the benchmarks
+run their episodes through :class:`EpisodePool`:
+
+- the workers are spawned, never forked: each renders with its own OpenGL context;
+- results come as they finish (:meth:`EpisodePool.imap_unordered`), with at most
+  ``window`` tasks submitted and unfinished, so that an interrupt has little queued
+  work to cancel;
+- a worker that dies (segfault, OOM kill) breaks the pool: a new one is started and
+  the unfinished tasks are submitted again, each at most ``attempts`` times;
+- on the way out the workers are ended: waited for after a normal end, terminated
+  and joined after an exception (Ctrl-C's :class:`KeyboardInterrupt` included), so
+  that none outlives the pool.
+
+Workers leave signals to the parent: SIGTERM ends them (its default action, whatever
+they inherited) and SIGINT is ignored (Ctrl-C signals the whole process group; the
+parent then terminates them). The pool installs no signal handler in the parent:
+:func:`sigterm_as_interrupt` is for the command line, where SIGTERM should take
+Ctrl-C's clean path.
+
+How many workers: :func:`worker_count` (the runs of one comparison are about equally
+long, :func:`balanced_workers` spreads them over the cores).
+"""
 
 from __future__ import annotations
+
+import contextlib
+import signal
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import get_context
+from typing import Any
+
+#: Attempts per task when its worker process dies.
+MAX_ATTEMPTS = 3
+#: Seconds to wait for a terminated worker before killing it.
+JOIN_TIMEOUT_S = 5.0
+#: The exit code of a command ended by SIGTERM: 128 + 15, as a shell reports it.
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+class WorkerDied(BrokenProcessPool):
+    """A task's worker process died on each of its attempts."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread within :func:`sigterm_as_interrupt`.
+
+    A :class:`KeyboardInterrupt`, so that it takes every clean-up path that Ctrl-C
+    takes; a command tells the two apart to exit with :data:`EXIT_TERMINATED`.
+    """
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Within the block, SIGTERM raises :class:`Terminated` in the main thread.
+
+    Ctrl-C's path then serves both: the pools terminate and join their workers,
+    :func:`~qp_servo.runs.compare.compare` removes its part files, a sweep keeps its
+    finished rows. Once raised, further SIGTERMs are ignored until the block ends,
+    so that they do not cut the clean-up short (it is bounded: each worker is
+    killed after :data:`JOIN_TIMEOUT_S`). The previous handler is restored on exit.
+
+    For a command's entry point, in the main thread: a library must not take over
+    its caller's signals, so nothing in qp_servo installs this by itself.
+    """
+
+    def raise_terminated(signum, frame) -> None:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        raise Terminated()
+
+    previous = signal.signal(signal.SIGTERM, raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _start_worker() -> None:
+    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+class EpisodePool:
+    """Spawned worker processes that run picklable functions (see the module doc).
+
+    Use it as a context manager: on leaving the block the workers are waited for, or
+    terminated and joined if the block raised.
+
+    Args:
+        workers: Worker processes (see :func:`worker_count`).
+        attempts: Times a task is submitted when its worker process dies.
+        window: Tasks submitted and unfinished at most (default: twice ``workers``).
+
+    Raises:
+        ValueError: ``workers``, ``attempts`` or ``window`` below 1.
+    """
+
+    def __init__(
+        self, workers: int, *, attempts: int = MAX_ATTEMPTS, window: int | None = None
+    ) -> None:
+        window = 2 * workers if window is None else window
+        for name, value in (("workers", workers), ("attempts", attempts), ("window", window)):
+            if value < 1:
+                raise ValueError(f"{name} must be >= 1, got {value}")
+        self.workers = int(workers)
+        self.attempts = int(attempts)
+        self.window = int(window)
+        self._executor: ProcessPoolExecutor | None = None
+
+    def __enter__(self) -> EpisodePool:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close(terminate=exc_type is not None)
+
+    def submit(self, fn: Callable, /, *args, **kwargs) -> Future:
+        """Run ``fn(*args, **kwargs)`` in a worker; its future (no retry)."""
+        return self._pool().submit(fn, *args, **kwargs)
+
+    def imap_unordered(
+        self,
+        fn: Callable,
+        tasks: Iterable[tuple],
+        died: Callable[[int], Any] | None = None,
+    ) -> Iterator[tuple[int, Any]]:
+        """``(index, fn(*tasks[index]))`` for every task, as the tasks finish.
+
+        An exception raised by ``fn`` is raised here (the generator then ends). A
+        task whose worker process died ``attempts`` times gives ``died(index)``, or
+        raises :class:`WorkerDied` if ``died`` is None. The tasks are submitted in
+        order, those of a dead pool again before the others.
+        """
+        tasks = list(tasks)
+        tries = [0] * len(tasks)
+        pending = list(reversed(range(len(tasks))))  # pop() takes them in order.
+        futures: dict[Future, int] = {}
+
+        def retry(index: int) -> Iterator[tuple[int, Any]]:
+            if tries[index] < self.attempts:
+                pending.append(index)
+            elif died is None:
+                raise WorkerDied(
+                    f"the worker process of task {index} died ({tries[index]} attempts)"
+                )
+            else:
+                yield index, died(index)
+
+        try:
+            while pending or futures:
+                pool = self._pool()
+                broken = False
+                while pending and len(futures) < self.window:
+                    try:
+                        future = pool.submit(fn, *tasks[pending[-1]])
+                    except BrokenProcessPool:  # Broke since the last wait: its futures say so.
+                        broken = True
+                        break
+                    index = pending.pop()
+                    tries[index] += 1
+                    futures[future] = index
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED) if futures else ((), ())
+                for future in finished:
+                    index = futures.pop(future)
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        broken = True
+                        yield from retry(index)
+                        continue
+                    yield index, result
+                if broken:
+                    # Every unfinished task of a broken pool has failed with it.
+                    for future, index in futures.items():
+                        future.cancel()
+                        yield from retry(index)
+                    futures.clear()
+                    self.close(terminate=True)
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self, terminate: bool = False) -> None:
+        """End the workers: wait for them to finish their work, or (``terminate``)
+        cancel the queued tasks, terminate the workers and join them (killed after
+        :data:`JOIN_TIMEOUT_S`). The next task starts new workers."""
+        executor, self._executor = self._executor, None
+        if executor is None:
+            return
+        if not terminate:
+            executor.shutdown(wait=True)
+            return
+        # No public handle on the workers before Python 3.14's terminate_workers().
+        processes = list((executor._processes or {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            with contextlib.suppress(OSError, ValueError):
+                process.terminate()
+        for process in processes:
+            with contextlib.suppress(OSError, ValueError):
+                process.join(JOIN_TIMEOUT_S)
+                if process.is_alive():
+                    process.kill()
+                    process.join(JOIN_TIMEOUT_S)
+
+    def _pool(self) -> ProcessPoolExecutor:
+        if self._executor is None:
+            self._executor = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=get_context("spawn"),
+                initializer=_start_worker,
+            )
+        return self._executor
 
 
 def balanced_workers(tasks: int, cores: int) -> int:

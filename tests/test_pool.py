@@ -1,0 +1,121 @@
+"""The one process pool (qp_servo.runs.pool): results as they finish, a dead worker's
+tasks submitted again, workers ended on the way out, signals left to the parent."""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import pytest
+
+from qp_servo.runs.pool import (
+    EXIT_TERMINATED,
+    EpisodePool,
+    Terminated,
+    WorkerDied,
+    sigterm_as_interrupt,
+)
+
+
+def _square(x: int) -> int:
+    return x * x
+
+
+def _square_dying_once(x: int, flags: str) -> int:
+    """Kills its worker process the first time it runs ``x == 2``."""
+    flag = Path(flags) / str(x)
+    if x == 2 and not flag.exists():
+        flag.touch()
+        os._exit(1)
+    return x * x
+
+
+def _die() -> None:
+    os._exit(1)
+
+
+def _fail(x: int) -> int:
+    raise ValueError(f"bad {x}")
+
+
+def _dispositions() -> tuple[int, int]:
+    return int(signal.getsignal(signal.SIGINT)), int(signal.getsignal(signal.SIGTERM))
+
+
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_results_come_with_their_index_and_workers_leave_signals_to_the_parent():
+    with EpisodePool(2) as pool:
+        results = dict(pool.imap_unordered(_square, [(x,) for x in range(5)]))
+        dispositions = pool.submit(_dispositions).result()
+    assert results == {x: x * x for x in range(5)}
+    # SIGINT ignored (Ctrl-C is for the parent), SIGTERM's default action: it ends them.
+    assert dispositions == (int(signal.SIG_IGN), int(signal.SIG_DFL))
+
+
+def test_a_dead_worker_restarts_the_pool_and_its_tasks_run_again(tmp_path):
+    """Task 2 kills its worker once: the pool is started again, task 2 and the task
+    that was waiting with it (3) are submitted again, every result arrives."""
+    with EpisodePool(1, window=2) as pool:
+        results = dict(
+            pool.imap_unordered(_square_dying_once, [(x, str(tmp_path)) for x in range(5)])
+        )
+    assert results == {x: x * x for x in range(5)}
+    assert (tmp_path / "2").exists()
+
+
+def test_a_task_whose_worker_always_dies_gives_up_after_its_attempts():
+    with EpisodePool(1, attempts=2) as pool:
+        rows = list(pool.imap_unordered(_die, [()], died=lambda i: f"task {i} died"))
+        assert rows == [(0, "task 0 died")]
+        with pytest.raises(WorkerDied, match=r"task 0 died \(2 attempts\)"):
+            list(pool.imap_unordered(_die, [()]))
+
+
+def test_an_exception_in_a_task_is_raised_here():
+    with pytest.raises(ValueError, match="bad 1"):
+        with EpisodePool(1) as pool:
+            list(pool.imap_unordered(_fail, [(1,)]))
+
+
+def test_an_interrupt_ends_the_workers_at_once():
+    """Leaving the block on an exception terminates and joins the workers, also one
+    busy with a long task: none is left."""
+    start = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        with EpisodePool(2) as pool:
+            pids = {pid for _, pid in pool.imap_unordered(os.getpid, [(), ()])}
+            pool.submit(time.sleep, 60)
+            time.sleep(0.5)  # The sleep has started in a worker.
+            raise KeyboardInterrupt
+    assert time.monotonic() - start < 30
+    assert all(_gone(pid) for pid in pids)
+
+
+def test_bad_sizes_are_refused():
+    for kwargs in ({"workers": 0}, {"workers": 1, "attempts": 0}, {"workers": 1, "window": 0}):
+        with pytest.raises(ValueError, match="must be >= 1"):
+            EpisodePool(**kwargs)
+
+
+def test_sigterm_as_interrupt_raises_terminated_once_and_restores_the_handler():
+    before = signal.getsignal(signal.SIGTERM)
+    assert issubclass(Terminated, KeyboardInterrupt) and EXIT_TERMINATED == 143
+    during_cleanup = None
+    with pytest.raises(Terminated):
+        with sigterm_as_interrupt():
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(10)  # Interrupted at once.
+            finally:
+                during_cleanup = signal.getsignal(signal.SIGTERM)
+    assert during_cleanup == signal.SIG_IGN  # A second SIGTERM cannot cut the clean-up.
+    assert signal.getsignal(signal.SIGTERM) is before
