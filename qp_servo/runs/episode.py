@@ -10,13 +10,17 @@ controller side by side.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from ..laws.presets import make_factory
 from ..loop.closed_loop import ClosedLoop, RunResult
 from ..metrics import METRIC_KEYS, MetricsAccumulator
-from ..scenario import Scenario
+from ..recording import Recorder, close_stream, open_stream
+from ..scenario import Scenario, load_scenario
+from ..scene.contract import load_scene, scene_name
 
 
 @dataclass(frozen=True)
@@ -47,8 +51,6 @@ class SceneSpec:
 
     def load(self, scenario: Scenario):
         """The :class:`~qp_servo.scene.Scene` for ``scenario``."""
-        from ..scene.contract import load_scene, scene_name
-
         return load_scene(
             scene_name(self.name, scenario.scene, self.robot, scenario.target),
             robot=self.robot,
@@ -123,7 +125,6 @@ def run_controller(
 
 def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
     """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
-    from ..recording import Recorder
 
     def build(loop: ClosedLoop) -> list:
         info = loop.info(name)
@@ -134,6 +135,43 @@ def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
         ]
 
     return build
+
+
+def run_recorded(
+    spec: ControllerSpec,
+    scenario: Scenario,
+    rrd: str | os.PathLike | None,
+    image_every: int = 1,
+    scene: SceneSpec | None = None,
+    prefix: str | None = None,
+) -> RunResult:
+    """Run one controller with its Rerun recording in its own file: the task of a
+    worker process (:mod:`qp_servo.runs.pool`).
+
+    Each parallel run writes its own ``.rrd`` (a comparison's part files, a sweep's
+    recorded cells), so no two processes share a stream;
+    :func:`qp_servo.recording.merge_recordings` joins them.
+
+    Args:
+        spec: The controller.
+        scenario: The scenario.
+        rrd: The recording's file (its folder is created); None: no recording.
+        image_every: Record the camera image every this many steps.
+        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        prefix: The run's entity-path prefix (default: the preset's name; ``""``:
+            at the root).
+    """
+    if rrd is None:
+        return run_controller(spec, scenario, scene=scene)
+    Path(rrd).parent.mkdir(parents=True, exist_ok=True)
+    stream = open_stream("qp_servo", rrd=str(rrd))
+    try:
+        observers = recorder_factory(
+            stream, spec.name, spec.name if prefix is None else prefix, image_every
+        )
+        return run_controller(spec, scenario, observers, keep_images=True, scene=scene)
+    finally:
+        close_stream(stream)
 
 
 def run_episode(
@@ -161,8 +199,6 @@ def run_episode(
         result = qp_servo.run_episode("qp", "circle", "panda_sphere", duration_s=6)
         result.metrics["center_error_px_steady"]
     """
-    from ..scenario import load_scenario
-
     spec = controller if isinstance(controller, ControllerSpec) else ControllerSpec(controller)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.with_overrides(**overrides)
