@@ -1,4 +1,4 @@
-"""TODO."""
+"""Several controllers on one scenario, side by side: :func:`compare`."""
 
 from __future__ import annotations
 
@@ -6,43 +6,24 @@ import json
 import os
 import sys
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
 from ..loop.closed_loop import RunResult
 from ..outputs.figure import plot_comparison
 from ..outputs.progress import Progress
 from ..outputs.table import format_table
+from ..recording import merge_recordings
 from ..scenario import Scenario
-from .episode import ControllerSpec, SceneSpec, recorder_factory, run_controller
-from .pool import worker_count
+from .episode import ControllerSpec, SceneSpec, run_recorded
+from .pool import EpisodePool, worker_count
 
 #: The controllers of the reference comparison (``qp-servo compare`` without
 #: ``--controllers``): the paper's three laws, the QP and the QP on the paper's triangle.
 DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 
-
-def _worker(
-    spec: ControllerSpec,
-    scenario: Scenario,
-    rrd_part: str | None,
-    image_every: int,
-    scene: SceneSpec | None = None,
-):
-    """One controller in a worker process; its recording goes to its own part file."""
-    if rrd_part is None:
-        result = run_controller(spec, scenario, scene=scene)
-    else:
-        from ..recording import close_stream, open_stream
-
-        stream = open_stream("qp_servo", rrd=rrd_part)
-        try:
-            observers = recorder_factory(stream, spec.name, spec.name, image_every)
-            result = run_controller(spec, scenario, observers, keep_images=True, scene=scene)
-        finally:
-            close_stream(stream)
-    return result.metrics, result.series
+#: The task of compare's worker processes; tests/test_recording.py imports it by this
+#: name (remove once that test imports :func:`~qp_servo.runs.episode.run_recorded`).
+_worker = run_recorded
 
 
 def compare(
@@ -82,39 +63,38 @@ def compare(
     for stale in out_dir.glob(".part-*.rrd"):
         stale.unlink()
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
+    tasks = [
+        (spec, scenario, part, image_every, scene) for spec, part in zip(specs, parts, strict=True)
+    ]
     results: dict[int, RunResult] = {}
     bar = Progress(len(specs), "controllers", enabled=show_progress)
     bar(0)  # A line at once: the first controller takes a while.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {
-            pool.submit(_worker, spec, scenario, part, image_every, scene): i
-            for i, (spec, part) in enumerate(zip(specs, parts, strict=True))
-        }
-        for future in as_completed(futures):
-            index = futures[future]
-            metrics, series = future.result()
-            results[index] = RunResult(metrics, series)
-            bar.advance(f"{specs[index].name} done")
-        bar.close()
-        runs = [results[i] for i in range(len(specs))]
-        payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
-        (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
-        # A worker draws the figure while this process merges the recordings: they
-        # take about as long each (0.4 to 0.8 s), so they overlap.
-        figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)
-        if record:
-            from ..recording import merge_recordings
-
-            merge_recordings(
-                [p for p in parts if p],
-                str(out_dir / "comparison.rrd"),
-                "qp_servo",
-                joint_names=(scene or SceneSpec()).load(scenario).joints,
-            )
-            for part in parts:
-                if part:
-                    Path(part).unlink(missing_ok=True)
-        figure.result()
+    try:
+        with EpisodePool(workers) as pool:
+            for index, result in pool.imap_unordered(run_recorded, tasks):
+                results[index] = result
+                bar.advance(f"{specs[index].name} done")
+            bar.close()
+            runs = [results[i] for i in range(len(specs))]
+            payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
+            (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
+            # A worker draws the figure while this process merges the recordings: they
+            # take about as long each (0.4 to 0.8 s), so they overlap.
+            figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)
+            if record:
+                merge_recordings(
+                    [p for p in parts if p],
+                    str(out_dir / "comparison.rrd"),
+                    "qp_servo",
+                    joint_names=(scene or SceneSpec()).load(scenario).joints,
+                )
+            figure.result()
+    finally:
+        # After the pool has ended its workers: none writes a part any more, also
+        # when a run failed or the comparison was interrupted (Ctrl-C, SIGTERM).
+        for part in parts:
+            if part:
+                Path(part).unlink(missing_ok=True)
     return runs
 
 
