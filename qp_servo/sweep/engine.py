@@ -7,9 +7,10 @@ sweep goes on.
 
 Engines (``cluster``):
 
-- ``None``: a pool of ``jobs`` spawned processes (default: the CPU count), no server.
-  A worker that dies (segfault, OOM kill) breaks the pool: a new one is started and
-  the unfinished cells are submitted again (each at most :data:`MAX_ATTEMPTS` times).
+- ``None``: ``jobs`` spawned processes (default: the CPU count), no server: the
+  :class:`~qp_servo.runs.pool.EpisodePool` of every local run. A worker that dies
+  (segfault, OOM kill) breaks the pool: a new one is started and the unfinished cells
+  are submitted again (each at most :data:`MAX_ATTEMPTS` times).
 - ``"local:N"``: a Dask ``LocalCluster`` of N worker processes, one thread each.
 - ``"tcp://HOST:PORT"`` (or any Dask scheduler address): a running Dask cluster. The
   scheduler reschedules the tasks of a worker that dies on the other workers
@@ -25,6 +26,8 @@ Each run renders in its worker process with its own renderer (one per run).
 from __future__ import annotations
 
 import contextlib
+import json
+import logging
 import os
 import socket
 import sys
@@ -32,18 +35,16 @@ import time
 import traceback
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from ..outputs.progress import Progress
+from ..runs.episode import run_recorded
+from ..runs.pool import MAX_ATTEMPTS, EpisodePool
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
 
-#: Attempts per cell when local worker processes die.
-MAX_ATTEMPTS = 3
 #: Seconds to wait for a cluster's scheduler, then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 WORKER_TIMEOUT_S = 60.0
@@ -84,18 +85,15 @@ class SweepResult:
 
 def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one cell (in a worker process) and return its row; never raises for a
-    failing run: the row then has an ``error`` and no metrics."""
-    from ..runs.episode import run_controller
-
+    failing run: the row then has an ``error`` and no metrics. A cell with a
+    ``record`` path writes its recording there (entities at the root)."""
     start = time.perf_counter()
     row: dict[str, Any] = dict(task["labels"])
     metrics: dict[str, Any] = {}
     error = ""
     try:
-        if task.get("record"):
-            metrics = _run_recorded(task)
-        else:
-            metrics = run_controller(task["controller_spec"], task["scenario"]).metrics
+        spec, scenario = task["controller_spec"], task["scenario"]
+        metrics = run_recorded(spec, scenario, task.get("record"), prefix="").metrics
     except Exception as exc:  # A failing run is a row, not the end of the sweep.
         error = _one_line(exc)
         if os.environ.get("QP_SERVO_SWEEP_TRACEBACK"):
@@ -111,21 +109,6 @@ def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
         cell_index=task["cell_index"],
     )
     return row
-
-
-def _run_recorded(task: Mapping[str, Any]) -> dict[str, Any]:
-    from ..recording import close_stream, open_stream
-    from ..runs.episode import recorder_factory, run_controller
-
-    path = Path(task["record"])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stream = open_stream("qp_servo", rrd=str(path))
-    try:
-        spec = task["controller_spec"]
-        observers = recorder_factory(stream, spec.name, "", 1)
-        return run_controller(spec, task["scenario"], observers, keep_images=True).metrics
-    finally:
-        close_stream(stream)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -148,62 +131,21 @@ def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
 
 
 def _local(tasks: list[dict], jobs: int | None) -> Iterator[dict[str, Any]]:
-    """Rows of ``tasks`` as they finish, from a pool of spawned processes."""
+    """Rows of ``tasks`` as they finish, from spawned worker processes; a cell whose
+    worker died :data:`MAX_ATTEMPTS` times is a row with that error."""
     jobs = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
-    attempts = {t["cell_id"]: 0 for t in tasks}
-    pending = list(reversed(tasks))  # pop() takes them in order.
-    window = 2 * jobs  # Submitted but unfinished at most: Ctrl-C stops quickly.
-    while pending:
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
-        futures: dict = {}
-        broken = False
-        try:
-            while pending or futures:
-                while pending and len(futures) < window and not broken:
-                    task = pending.pop()
-                    attempts[task["cell_id"]] += 1
-                    futures[pool.submit(run_cell, task)] = task
-                if not futures:
-                    break
-                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    task = futures.pop(future)
-                    try:
-                        yield future.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        if attempts[task["cell_id"]] >= MAX_ATTEMPTS:
-                            yield _error_row(task, "worker process died (3 attempts)")
-                        else:
-                            pending.append(task)
-                if broken:
-                    for future, task in futures.items():
-                        future.cancel()
-                        if attempts[task["cell_id"]] >= MAX_ATTEMPTS:
-                            yield _error_row(task, "worker process died (3 attempts)")
-                        else:
-                            pending.append(task)
-                    futures.clear()
-                    break
-        finally:
-            _stop_pool(pool)
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """End the workers now: queued runs are cancelled, running ones killed."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.terminate()
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.join(timeout=5)
+    died = f"worker process died ({MAX_ATTEMPTS} attempts)"
+    with EpisodePool(jobs, attempts=MAX_ATTEMPTS) as pool:
+        rows = pool.imap_unordered(
+            run_cell, [(t,) for t in tasks], died=lambda i: _error_row(tasks[i], died)
+        )
+        for _, row in rows:
+            yield row
 
 
 def _import_distributed():
     try:
-        import distributed
+        import distributed  # Lazy: Dask is the optional extra qp_servo[cluster].
     except ImportError:
         raise ClusterError(
             "--cluster needs Dask: pip install 'qp_servo[cluster]' (dask and distributed)"
@@ -243,8 +185,6 @@ def connect(cluster: str):
     """
     kind, value = parse_cluster(cluster)
     distributed = _import_distributed()
-    import logging
-
     local = None
     try:
         if kind == "local":
@@ -282,7 +222,7 @@ def connect(cluster: str):
 
 def _dask(tasks: list[dict], client) -> Iterator[dict[str, Any]]:
     """Rows of ``tasks`` as they finish on a Dask cluster."""
-    from distributed import as_completed
+    from distributed import as_completed  # Lazy: Dask is the optional extra.
 
     session = uuid.uuid4().hex[:8]
     futures = {}
@@ -347,8 +287,6 @@ def check_record(spec: SweepSpec, record: Sequence[Mapping[str, Any]]) -> None:
 
 
 def _progress_bar(total: int) -> Callable[[SweepStatus], None]:
-    from ..outputs.progress import Progress
-
     bar = Progress(total, "cells")
     # Off a terminal, a line each tenth of the sweep (and for each failure) is enough.
     every = 1 if bar._tty else max(1, total // 10)
@@ -404,8 +342,6 @@ def run_sweep(
             not cells of ``spec``, a bad ``record``.
         ClusterError: The cluster cannot be used; raised before any run starts.
     """
-    import json
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     check_record(spec, record)
