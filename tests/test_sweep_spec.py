@@ -7,7 +7,7 @@ import textwrap
 import pytest
 
 from qp_servo.cli import sweep as command
-from qp_servo.sweep import InvalidSweep, engine, load_spec, parse_spec
+from qp_servo.sweep import InvalidSweep, engine, load_spec, parse_spec, run_sweep
 
 BASE = """\
 controllers = ["paper-c", "qp"]
@@ -101,14 +101,16 @@ def test_missing_spec_file(tmp_path, capsys):
     assert "sweep spec not found" in capsys.readouterr().err
 
 
-def test_bad_cluster_values(tmp_path, capsys, monkeypatch):
+def test_bad_cluster_values(tmp_path, capsys):
     line = _fail(tmp_path, capsys, BASE, "--cluster", "local:0")
     assert "worker count" in line
     line = _fail(tmp_path, capsys, BASE, "--cluster", "somewhere")
     assert "scheduler address" in line
-    monkeypatch.setattr(engine, "CONNECT_TIMEOUT_S", 1.0)
-    line = _fail(tmp_path, capsys, BASE, "--cluster", "tcp://127.0.0.1:9")
-    assert "cannot reach the cluster at tcp://127.0.0.1:9" in line
+    # Through the library, so as not to wait the command's 10 s for nobody.
+    spec = load_spec(_write(tmp_path, BASE))
+    with pytest.raises(engine.ClusterError, match="cannot reach the cluster at tcp://127.0.0.1:9"):
+        run_sweep(spec, tmp_path / "out", "tcp://127.0.0.1:9", connect_timeout_s=1.0)
+    assert not (tmp_path / "out" / "runs").exists()  # Nothing ran.
 
 
 def test_record_selector_must_match(tmp_path, capsys):

@@ -45,7 +45,7 @@ from ..runs.pool import MAX_ATTEMPTS, EpisodePool
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
 
-#: Seconds to wait for a cluster's scheduler, then for its first worker.
+#: Default seconds to wait for a cluster's scheduler, then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 WORKER_TIMEOUT_S = 60.0
 
@@ -175,13 +175,22 @@ def parse_cluster(cluster: str) -> tuple[str, int | str]:
 
 
 @contextlib.contextmanager
-def connect(cluster: str):
+def connect(
+    cluster: str,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
+):
     """A ``distributed.Client`` for ``cluster`` (``local:N`` starts a LocalCluster of N
     worker processes with one thread each), closed on exit.
 
+    Args:
+        cluster: ``local:N`` or a scheduler address (:func:`parse_cluster`).
+        connect_timeout_s: Seconds to wait for the scheduler at an address.
+        worker_timeout_s: Seconds to wait for the cluster's first worker.
+
     Raises:
         ClusterError: Dask missing, address unreachable or no worker within
-            :data:`WORKER_TIMEOUT_S`.
+            ``worker_timeout_s``.
     """
     kind, value = parse_cluster(cluster)
     distributed = _import_distributed()
@@ -197,7 +206,7 @@ def connect(cluster: str):
             )
             client = distributed.Client(local)
         else:
-            client = distributed.Client(value, timeout=CONNECT_TIMEOUT_S)
+            client = distributed.Client(value, timeout=connect_timeout_s)
     except ClusterError:
         raise
     except Exception as exc:
@@ -206,10 +215,10 @@ def connect(cluster: str):
         raise ClusterError(f"cannot reach the cluster at {cluster}: {_one_line(exc)}") from None
     try:
         try:
-            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+            client.wait_for_workers(1, timeout=worker_timeout_s)
         except Exception:
             raise ClusterError(
-                f"the cluster at {cluster} has no worker (waited {WORKER_TIMEOUT_S:g} s)"
+                f"the cluster at {cluster} has no worker (waited {worker_timeout_s:g} s)"
             ) from None
         yield client
     finally:
@@ -321,6 +330,8 @@ def run_sweep(
     jobs: int | None = None,
     record: Sequence[Mapping[str, Any]] = (),
     client=None,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
 ) -> SweepResult:
     """Run the sweep's cells and write their rows to ``out_dir`` (see the module doc).
 
@@ -336,6 +347,8 @@ def run_sweep(
         record: Selectors (column -> value): matching cells also write a Rerun
             recording ``DIR/recordings/CELL_ID.rrd`` (on the worker's file system).
         client: An existing ``distributed.Client`` to use instead of ``cluster``.
+        connect_timeout_s: Seconds to wait for ``cluster``'s scheduler (:func:`connect`).
+        worker_timeout_s: Seconds to wait for ``cluster``'s first worker.
 
     Raises:
         InvalidSweep: Rows already in ``out_dir`` without ``resume``, rows there that are
@@ -373,7 +386,8 @@ def run_sweep(
         elif client is not None:
             rows = _dask(tasks, client)
         elif cluster is not None:
-            rows = _dask(tasks, stack.enter_context(connect(cluster)))
+            connected = connect(cluster, connect_timeout_s, worker_timeout_s)
+            rows = _dask(tasks, stack.enter_context(connected))
         else:
             rows = _local(tasks, jobs)
         try:
