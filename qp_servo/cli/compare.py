@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+
+from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
 from .args import UsageError, _scenario, _scene_spec, _specs, _writable_dir
 
 
@@ -20,16 +23,21 @@ def _cmd_compare(args) -> int:
         raise UsageError("--controllers names a controller twice")
     specs = _specs(list(names), args, scenario)
     out = _writable_dir(args.out)
-    runs = compare(
-        specs,
-        scenario,
-        out,
-        record=not args.no_rrd,
-        jobs=args.jobs,
-        image_every=args.image_every,
-        show_progress=not args.quiet,
-        scene=_scene_spec(args),
-    )
+    try:
+        with sigterm_as_interrupt():  # Ctrl-C's clean-up on SIGTERM too (workers, parts).
+            runs = compare(
+                specs,
+                scenario,
+                out,
+                record=not args.no_rrd,
+                jobs=args.jobs,
+                image_every=args.image_every,
+                show_progress=not args.quiet,
+                scene=_scene_spec(args),
+            )
+    except Terminated:
+        print("qp-servo: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     print_table([r.metrics for r in runs], args.format)
     written = [n for n in OUTPUTS if not (args.no_rrd and n.endswith(".rrd"))]
     print("wrote " + ", ".join(str(out / w) for w in written))

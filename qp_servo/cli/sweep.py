@@ -13,6 +13,7 @@ import argparse
 import sys
 
 from ..exceptions import QpServoError
+from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
@@ -127,18 +128,19 @@ def main(args: argparse.Namespace | list[str] | None = None) -> int:
     try:
         if not isinstance(args, argparse.Namespace):
             args = build_parser().parse_args(["sweep", *(args or [])])
-        return _run(args)
+        with sigterm_as_interrupt():  # Ctrl-C's clean-up on SIGTERM too.
+            return _run(args)
     except QpServoError as exc:
         print(f"qp-servo: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         out = getattr(args, "out", "DIR")
         print(
             f"qp-servo: interrupted; every finished row is in {out}/runs.parquet "
             "(rerun with --resume to complete the sweep)",
             file=sys.stderr,
         )
-        return EXIT_INTERRUPTED
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

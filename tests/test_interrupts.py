@@ -1,0 +1,124 @@
+"""SIGTERM and Ctrl-C on ``qp-servo compare`` and ``sweep``: the command exits (143 or
+130), no process of its group outlives it, compare leaves no part file and the sweep
+keeps its finished rows. Each command runs in its own session (its own process group,
+as a shell's job is) and is signalled once its runs have started."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from qp_servo.sweep import read_rows
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = ["--duration", "2", "--kinematic", "--width", "160", "--height", "120"]
+#: Seconds the command may take to exit once signalled (two shared cores).
+EXIT_WITHIN_S = 10.0
+#: Seconds its group may take to empty: the resource tracker exits with the workers,
+#: and is reaped by PID 1.
+GONE_WITHIN_S = 5.0
+
+
+def _start(tmp_path: Path, *argv: str) -> subprocess.Popen:
+    env = dict(os.environ, MUJOCO_GL="egl")
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    # Files, not pipes: a worker left alive would hold a pipe open.
+    return subprocess.Popen(
+        [sys.executable, "-m", "qp_servo", *argv],
+        env=env,
+        stdout=(tmp_path / "stdout").open("w"),
+        stderr=(tmp_path / "stderr").open("w"),
+        start_new_session=True,
+    )
+
+
+def _wait_for(found, proc: subprocess.Popen, timeout: float = 120.0) -> None:
+    end = time.monotonic() + timeout
+    while not found():
+        if proc.poll() is not None:
+            pytest.fail(f"the command ended before the signal: {proc.returncode}")
+        if time.monotonic() > end:
+            os.killpg(proc.pid, signal.SIGKILL)
+            pytest.fail("the runs did not start in time")
+        time.sleep(0.05)
+
+
+def _signal(proc: subprocess.Popen, sig: int, group: bool) -> tuple[int, float, float]:
+    """Send ``sig`` (to the group, as Ctrl-C does, or to the command alone, as
+    ``kill PID`` does); the exit code, the seconds to exit, then to an empty group."""
+    start = time.monotonic()
+    (os.killpg if group else os.kill)(proc.pid, sig)
+    try:
+        code = proc.wait(timeout=EXIT_WITHIN_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        pytest.fail(f"no exit within {EXIT_WITHIN_S} s")
+    exited = time.monotonic() - start
+    while True:
+        try:
+            os.killpg(proc.pid, 0)
+        except ProcessLookupError:
+            return code, exited, time.monotonic() - start
+        if time.monotonic() - start > exited + GONE_WITHIN_S:
+            os.killpg(proc.pid, signal.SIGKILL)
+            pytest.fail(f"processes of the group alive {GONE_WITHIN_S} s after the exit")
+        time.sleep(0.05)
+
+
+def _parts(out: Path) -> list[str]:
+    return sorted(p.name for p in out.glob(".part-*.rrd"))
+
+
+@pytest.mark.parametrize(
+    ("sig", "group", "code"),
+    [(signal.SIGTERM, False, 143), (signal.SIGINT, True, 130)],
+    ids=["sigterm", "ctrl-c"],
+)
+def test_a_signalled_compare_ends_its_workers_and_removes_its_parts(tmp_path, sig, group, code):
+    out = tmp_path / "out"
+    proc = _start(tmp_path, "compare", "--out", str(out), "--jobs", "2", "--quiet", *SMALL)
+    _wait_for(lambda: _parts(out), proc)
+    started = _parts(out)
+    got, exited, gone = _signal(proc, sig, group)
+    err = (tmp_path / "stderr").read_text()
+    print(f"{sig.name} after {started}: exit {got} in {exited:.2f} s, group gone in {gone:.2f} s")
+    assert got == code, err
+    assert _parts(out) == []
+    assert not (out / "metrics.json").exists()
+
+
+def test_a_sigterm_ends_the_sweep_and_keeps_its_finished_rows(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        textwrap.dedent(
+            """\
+            controllers = ["qp"]
+            scenarios = ["circle"]
+            seeds = 12
+            [set]
+            duration_s = 0.5
+            kinematic = true
+            width = 160
+            height = 120
+            """
+        )
+    )
+    out = tmp_path / "out"
+    proc = _start(tmp_path, "sweep", str(spec), "--out", str(out), "--jobs", "2", "--quiet")
+    _wait_for(lambda: len(list((out / "runs").glob("*.parquet"))) >= 2, proc)
+    got, exited, gone = _signal(proc, signal.SIGTERM, group=False)
+    err = (tmp_path / "stderr").read_text()
+    rows = read_rows(out)
+    print(f"SIGTERM: exit {got} in {exited:.2f} s, group gone in {gone:.2f} s, {len(rows)} rows")
+    assert got == 143, err
+    assert "--resume" in err.strip().splitlines()[-1]
+    assert 2 <= len(rows) < 12
+    assert len(pq.read_table(out / "runs.parquet")) == len(rows)
