@@ -12,18 +12,20 @@ Markdown table per case goes to stdout (the tables of docs/markers.md).
 
 Usage::
 
-    python benchmarks/marker_cases.py [--json out.json] [--cases marker_textbook,...]
+    python benchmarks/marker_cases.py [--json out.json] [--cases marker_textbook,...] [--jobs N]
+
+The runs go to ``--jobs`` spawned worker processes (default: the CPU count).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
+from qp_servo.runs.pool import EpisodePool, worker_count
 from qp_servo.scenario import load_scenario
 
 CASES = ("marker_textbook", "marker_rotation_180", "marker_tilt", "marker_circle")
@@ -76,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="also write every run's metrics here")
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
+    parser.add_argument("--jobs", type=int, help="worker processes (default: the CPU count)")
     args = parser.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
     jobs = [
@@ -84,11 +87,14 @@ def main(argv: list[str] | None = None) -> int:
         for robot in ROBOTS
         for label, preset, options in CONTROLLERS
     ]
-    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
-        rows = []
-        for row in pool.map(run, jobs):
-            rows.append(row)
+    cores = os.cpu_count() or 1
+    workers = worker_count(len(jobs), cores, args.jobs or cores)
+    found: dict[int, dict] = {}
+    with EpisodePool(workers) as pool:
+        for index, row in pool.imap_unordered(run, [(job,) for job in jobs]):
+            found[index] = row
             print(f"{row['case']} {row['robot']} {row['controller']} done", file=sys.stderr)
+    rows = [found[i] for i in range(len(jobs))]
     for case in cases:
         print(f"{case}:\n\n{table(rows, case)}\n")
     if args.json:

@@ -6,26 +6,27 @@
   commanded joint speed, velocity-bound and joint-limit steps, mean centre error.
 
 Each run is one :func:`qp_servo.run_controller` with an observer keeping the step
-records; runs go to 2 spawned processes. Markdown tables go to stdout.
+records; runs go to ``--jobs`` spawned processes (default: the CPU count). Markdown
+tables go to stdout.
 
 Usage::
 
     python benchmarks/reliability.py                 # both scenarios, every preset
-    python benchmarks/reliability.py --json out.json
+    python benchmarks/reliability.py --json out.json --jobs 4
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 
 import numpy as np
 
 from qp_servo.runs.compare import DEFAULT_CONTROLLERS
 from qp_servo.runs.episode import ControllerSpec, run_controller
+from qp_servo.runs.pool import EpisodePool, worker_count
 from qp_servo.scenario import load_scenario
 
 PRESETS = (*DEFAULT_CONTROLLERS, "qp-image")
@@ -91,15 +92,21 @@ def wrist_table(runs: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", help="also write the per-run metrics here")
+    parser.add_argument("--jobs", type=int, help="worker processes (default: the CPU count)")
     args = parser.parse_args(argv)
     jobs = [(n, "lost_and_found") for n in PRESETS] + [
         (n, "wrist_singularity") for n in WRIST_PRESETS
     ]
-    runs: dict[str, dict] = {"lost_and_found": {}, "wrist_singularity": {}}
-    with ProcessPoolExecutor(max_workers=2, mp_context=get_context("spawn")) as pool:
-        for name, scenario, run in pool.map(episode, jobs):
-            runs[scenario][name] = run
+    cores = os.cpu_count() or 1
+    workers = worker_count(len(jobs), cores, args.jobs or cores)
+    found: dict[int, tuple[str, str, dict]] = {}
+    with EpisodePool(workers) as pool:
+        for index, (name, scenario, run) in pool.imap_unordered(episode, [(j,) for j in jobs]):
+            found[index] = name, scenario, run
             print(f"{scenario}: {name} done", file=sys.stderr)
+    runs: dict[str, dict] = {"lost_and_found": {}, "wrist_singularity": {}}
+    for name, scenario, run in (found[i] for i in range(len(jobs))):  # In the jobs' order.
+        runs[scenario][name] = run
     print("lost_and_found:\n\n" + lost_table(runs["lost_and_found"]) + "\n")
     print("wrist_singularity:\n\n" + wrist_table(runs["wrist_singularity"]))
     if args.json:
