@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..outputs.table import print_table
 from ..runs.compare import DEFAULT_CONTROLLERS, OUTPUTS, compare
+from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
 from .args import (
     add_controller_flags,
     add_format,
@@ -60,16 +62,21 @@ def main(args: argparse.Namespace) -> int:
     )
     specs = controller_specs(presets, args, scenario)
     out = writable_dir(args.out)
-    runs = compare(
-        specs,
-        scenario,
-        out,
-        record=not args.no_rrd,
-        jobs=args.jobs,
-        image_every=args.image_every,
-        show_progress=not args.quiet,
-        scene=scene_spec(args),
-    )
+    try:
+        with sigterm_as_interrupt():  # Ctrl-C's clean-up on SIGTERM too (workers, parts).
+            runs = compare(
+                specs,
+                scenario,
+                out,
+                record=not args.no_rrd,
+                jobs=args.jobs,
+                image_every=args.image_every,
+                show_progress=not args.quiet,
+                scene=scene_spec(args),
+            )
+    except Terminated:
+        print("qp-servo: terminated", file=sys.stderr)
+        return EXIT_TERMINATED
     print_table([r.metrics for r in runs], args.format)
     written = [n for n in OUTPUTS if not (args.no_rrd and n.endswith(".rrd"))]
     print("wrote " + ", ".join(str(out / w) for w in written))
