@@ -5,6 +5,7 @@ import json
 import pytest
 
 from qp_servo.cli.main import main
+from qp_servo.metrics import METRIC_KEYS
 
 COMMANDS = ["list", "demo", "run", "compare"]
 
@@ -136,32 +137,7 @@ def test_run_writes_metrics_json(tmp_path, capsys):
     )
     assert code == 0
     metrics = json.loads(out.read_text())
-    for key in (
-        "controller",
-        "descriptor",
-        "law",
-        "trajectory",
-        "seed",
-        "duration_s",
-        "rate_hz",
-        "steps",
-        "mae_px",
-        "mae_px_steady",
-        "center_error_px",
-        "center_error_px_steady",
-        "depth_error_m",
-        "depth_error_m_steady",
-        "jitter_rad_s2",
-        "chatter_hz",
-        "settling_time_s",
-        "joint_limit_violations",
-        "velocity_limit_violations",
-        "target_lost_steps",
-        "step_time_us_median",
-        "step_time_us_p99",
-        "wall_time_s",
-    ):
-        assert key in metrics
+    assert list(metrics)[: len(METRIC_KEYS)] == list(METRIC_KEYS)  # The one list, in order.
     assert metrics["steps"] == 20 and metrics["controller"] == "paper-a"
     table = capsys.readouterr().out.split("metrics written")[0]
     assert "paper-a" in table and max(len(line) for line in table.splitlines()) <= 100

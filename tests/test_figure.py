@@ -6,9 +6,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt
 import numpy as np
-import pytest
 
 from qp_servo.loop.closed_loop import RunResult
 from qp_servo.outputs import figure
@@ -33,24 +31,15 @@ def _run(name: str, final_px: float, accel: bool = True) -> RunResult:
     return RunResult({"controller": name}, series)
 
 
-@pytest.fixture
-def captured(monkeypatch):
-    """The figure plot_comparison draws, kept open for inspection."""
-    figures = []
-    monkeypatch.setattr(plt, "close", lambda fig=None: figures.append(fig))
-    return figures
-
-
 def _runs(accel: bool = True) -> list[RunResult]:
     finals = {"paper-a": 18.0, "paper-b": 18.0, "qp": 0.3, "qp-triangle": 18.0}
     return [_run(n, finals[n], accel) for n in NAMES]
 
 
-def test_writes_a_png_with_panels_and_legend(tmp_path, captured) -> None:
+def test_writes_a_png_with_panels_and_legend(tmp_path) -> None:
     path = tmp_path / "cmp.png"
-    plot_comparison(_runs(), path, load_scenario("circle"))
+    fig = plot_comparison(_runs(), path, load_scenario("circle"))
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    (fig,) = captured
     axes = fig.axes
     assert len(axes) == 4  # MAE, centre, depth, jitter
     titles = [ax.get_title(loc="left") for ax in axes]
@@ -65,9 +54,8 @@ def test_writes_a_png_with_panels_and_legend(tmp_path, captured) -> None:
     assert "circle:center" not in fig._suptitle.get_text()
 
 
-def test_one_colour_per_controller_and_distinct_styles(tmp_path, captured) -> None:
-    plot_comparison(_runs(), tmp_path / "cmp.png", load_scenario("circle"))
-    (fig,) = captured
+def test_one_colour_per_controller_and_distinct_styles(tmp_path) -> None:
+    fig = plot_comparison(_runs(), tmp_path / "cmp.png", load_scenario("circle"))
     expected = {n: hex_color(c) for n, c in controller_colors(NAMES).items()}
     for ax in fig.axes:
         lines = {line.get_label(): line for line in ax.get_lines()}
@@ -79,9 +67,8 @@ def test_one_colour_per_controller_and_distinct_styles(tmp_path, captured) -> No
         assert widths == sorted(widths, reverse=True)  # Widest drawn first (underneath).
 
 
-def test_sub_pixel_errors_are_visible_with_plain_log_ticks(tmp_path, captured) -> None:
-    plot_comparison(_runs(), tmp_path / "cmp.png", load_scenario("circle"))
-    (fig,) = captured
+def test_sub_pixel_errors_are_visible_with_plain_log_ticks(tmp_path) -> None:
+    fig = plot_comparison(_runs(), tmp_path / "cmp.png", load_scenario("circle"))
     ax = fig.axes[0]
     assert ax.get_yscale() == "log"
     lo, hi = ax.get_ylim()
@@ -92,9 +79,8 @@ def test_sub_pixel_errors_are_visible_with_plain_log_ticks(tmp_path, captured) -
     assert not any("10^" in s or "$" in s for s in labels)
 
 
-def test_jitter_panel_only_when_the_series_exists(tmp_path, captured) -> None:
-    plot_comparison(_runs(accel=False), tmp_path / "cmp.png", load_scenario("circle"))
-    (fig,) = captured
+def test_jitter_panel_only_when_the_series_exists(tmp_path) -> None:
+    fig = plot_comparison(_runs(accel=False), tmp_path / "cmp.png", load_scenario("circle"))
     assert len(fig.axes) == 3
 
 

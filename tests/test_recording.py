@@ -653,9 +653,27 @@ def test_connect_check_accepts_a_listening_port() -> None:
 # --------------------------------------------------------------------------- several runs
 
 
+def _views(container) -> list:
+    """Every view below a container (views have an ``origin``, containers do not)."""
+    found = []
+    for child in container.contents:
+        found.extend([child] if hasattr(child, "origin") else _views(child))
+    return found
+
+
 def test_blueprint_layouts() -> None:
-    assert blueprint(["qp"]) is not None
-    assert blueprint(["paper-a", "paper-b", "qp"]) is not None
+    """One run: views of its own entities; several: a side-by-side tab, a comparison tab
+    whose plots overlay every run, and one tab per run."""
+    one = blueprint(["qp"]).root_container
+    entities = [str(v.origin) + " " + str(v.contents) for v in _views(one)]
+    assert entities and all("/qp" in e for e in entities)
+    several = blueprint(["paper-a", "paper-b", "qp"]).root_container
+    names = [str(c.name) for c in several.contents]
+    assert names == ["side by side", "comparison", "paper-a", "paper-b", "qp"]
+    overlays = [list(map(str, v.contents)) for v in _views(several.contents[1])]
+    runs = ("paper-a", "paper-b", "qp")
+    assert overlays and all(len(o) == 3 for o in overlays)
+    assert all(any(f"/{run}/" in e for e in o) for o in overlays for run in runs)
 
 
 def test_two_recorders_share_one_stream(tmp_path) -> None:

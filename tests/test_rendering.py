@@ -134,9 +134,8 @@ def test_context_failure_is_one_line_rendering_error(model, monkeypatch, gl):
         monkeypatch.delenv("MUJOCO_GL", raising=False)
     else:
         monkeypatch.setenv("MUJOCO_GL", gl)
-    monkeypatch.setattr(mujoco, "Renderer", fail)
     with pytest.raises(RenderingError) as info:
-        EyeRenderer(model)
+        EyeRenderer(model, make_renderer=fail)
     message = str(info.value)
     assert "\n" not in message
     assert ("MUJOCO_GL='egl'" if gl else "MUJOCO_GL=unset") in message

@@ -52,7 +52,9 @@ def test_every_shipped_scenario_loads(name: str) -> None:
 
 @pytest.mark.parametrize("name", available_scenarios())
 def test_every_scenario_file_loads(name: str) -> None:
-    load_scenario(name)
+    scenario = load_scenario(name)
+    assert scenario.name == name and scenario.description  # Each says what it is for.
+    assert Scenario.from_dict(scenario.to_dict()) == scenario
 
 
 def test_circle_is_the_reference() -> None:

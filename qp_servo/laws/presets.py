@@ -16,7 +16,7 @@ chosen:
   needs 1.9 mm of camera motion; lambda * 1.9e-3 ~ 0.004).
 - ``qp``: lambda = 4 /s with the target feed-forward from the world-frame target
   estimator (a constant-acceleration Kalman filter of the sphere's centre in the world
-  frame with an innovation gate for jumps, ``target_estimator.py``), smoothness 400,
+  frame with an innovation gate for jumps, ``qp/estimators/world_filter.py``), smoothness 400,
   damping 60 and the depth coordinate weighted 8x its pixel scale: the point chosen
   from the Pareto front of ``benchmarks/specs/qp_pareto.toml`` (docs/qp.md). On the
   reference circle with 0.5 px of noise over 10 seeds it keeps ``qp-image``'s centre
@@ -25,8 +25,8 @@ chosen:
   velocity up (joint travel 1.85 rad; 6.7 without the gate, 2.33 for ``qp-image``).
   Its null-space velocity decays with tau ~ T rho / mu ~ 0.9 s (0.2 s for
   ``qp-image``); the jump sweep (docs/qp.md) shows it travels no further for that.
-- ``qp-image``: the former ``qp``: the image-space feed-forward filter
-  (``feedforward.py``), smoothness 200, depth weight 4. Chosen from sweeps on the
+- ``qp-image``: the image-space feed-forward filter
+  (``qp/estimators/image_filter.py``), smoothness 200, depth weight 4. Chosen from sweeps on the
   reference circle with and without 0.5 px noise and on a 0.5 m jump (docs/qp.md):
   the damping must stay within a few times the smoothness or null-space velocity
   outlives every transient and the arm drifts; with plain pixel weights the depth
@@ -39,8 +39,7 @@ chosen:
   ``qp-image``'s smoothness (200) and depth weight (4, for ``--descriptor pose|2.5d``),
   lambda = 8 /s: what is left of the lag behind a
   moving marker falls as 1/lambda. On the Puma's ``marker_circle`` the exact corners'
-  mean error is 0.65 px at lambda = 4, 0.52 at 6 and 0.45 at 8 (issue 11 asks for
-  <= 0.5), with 0.17, 0.27 and 0.47 rad/s^2 of jitter; ``marker_textbook`` settles in
+  mean error is 0.65 px at lambda = 4, 0.52 at 6 and 0.45 at 8, with 0.17, 0.27 and 0.47 rad/s^2 of jitter; ``marker_textbook`` settles in
   2.4 s instead of 4.3 (free camera 2.2 instead of 3.2).
 """
 

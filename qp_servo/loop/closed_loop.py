@@ -81,13 +81,13 @@ class ClosedLoop:
         scenario: Start configuration, trajectory, duration, rate, faults...
         law_factory: Builds the law from the robot's kinematics (a private model
             without the target), the intrinsics, the target radius and the period
-            (e.g. :func:`~qp_servo.controllers.presets.make_factory`).
+            (e.g. :func:`~qp_servo.laws.presets.make_factory`).
         scene: A :class:`~qp_servo.scene.Scene`, a built-in scene name or an MJCF path;
             None: the scenario's scene, else the default of ``robot``.
         robot: ``arm`` or ``free-camera`` (when ``scene`` is not a Scene).
         detector: Image -> detection (default: the target's,
-            :func:`~qp_servo.vision.detect_sphere` or a
-            :class:`~qp_servo.marker_vision.MarkerDetector`).
+            :func:`~qp_servo.targets.sphere.detection.detect_sphere` or a
+            :class:`~qp_servo.targets.marker.detector.MarkerDetector`).
         faults: The camera fault model (default: the scenario's noise, drops and
             latency).
         velocity_limit: Velocity bound for joints without an actuator ctrlrange in

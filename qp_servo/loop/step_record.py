@@ -1,6 +1,6 @@
 """What the closed loop reports at every control step.
 
-The loop (:mod:`qp_servo.sim`) builds one :class:`StepRecord` per control step and
+The loop (:mod:`qp_servo.loop.closed_loop`) builds one :class:`StepRecord` per control step and
 hands it to its observers: the metrics accumulator and, when a sink is set, the
 Rerun recorder. :class:`RunInfo` holds what does not change during a run.
 """
@@ -71,7 +71,7 @@ class StepRecord:
         qdot: Measured joint velocities (n,).
         qdot_cmd: Commanded joint velocities (n,).
         law_time_us: The law's own computation time this step, in microseconds.
-        solver_status: The law's status (:class:`~qp_servo.controllers.base.Command`).
+        solver_status: The law's status (:class:`~qp_servo.laws.base.Command`).
         target_position: Sphere centre in the world frame (ground truth), (3,) m.
         camera_rotation: World-from-optical rotation (3, 3).
         camera_position: Optical centre in the world (3,) m.

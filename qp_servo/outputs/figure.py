@@ -10,7 +10,7 @@
   acceleration ``||qdot_cmd,k - qdot_cmd,k-1|| / T`` in rad/s^2, as its RMS over a
   sliding :data:`JITTER_WINDOW_S` (the jitter metric, over time): claim (c).
 
-Each controller keeps its palette colour (:mod:`qp_servo.palette`, the same as in the
+Each controller keeps its palette colour (:mod:`qp_servo.outputs.palette`, the same as in the
 recording) and gets its own line style, width and markers, drawn widest first, so
 overlapping curves stay visible. The legend sits above the panels, covering none, and
 the title names the scenario and its key parameters.
@@ -23,6 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..loop.closed_loop import RunResult
 from ..scenario import Scenario
@@ -84,8 +86,6 @@ def _tick_label(value: float, _pos=None) -> str:
 def _log_axis(ax, values: list[np.ndarray], floor: float) -> None:
     """Log scale with plain major labels and 2, 5 minor ticks (labelled when the axis
     spans few decades), limits from the data."""
-    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
-
     finite = np.concatenate([v[np.isfinite(v)] for v in values]) if values else np.zeros(0)
     ax.set_yscale("log")
     if finite.size:
@@ -144,25 +144,20 @@ def sliding_rms(values: np.ndarray, window: int) -> np.ndarray:
     return np.sqrt((cumulative[idx] - cumulative[start]) / (idx - start))
 
 
-def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -> None:
-    """Errors (and jitter) over time of each run on one scenario, written to ``path``.
+def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -> Figure:
+    """Errors (and jitter) over time of each run on one scenario, written to ``path``;
+    returns the figure (matplotlib's object API: no pyplot, no global backend).
 
     Args:
         runs: The runs, in the order of their colours (as in the recording).
         path: The PNG to write.
         scenario: The scenario they ran (for the title).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     names = [str(r.metrics.get("controller", f"run {i}")) for i, r in enumerate(runs)]
     colors = controller_colors(names)
     panels = _panels(runs)
-    fig, axes = plt.subplots(
-        len(panels), 1, figsize=(9, 2.6 * len(panels) + 1.2), sharex=True, squeeze=False
-    )
+    fig = Figure(figsize=(9, 2.6 * len(panels) + 1.2))
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)
     axes = axes[:, 0]
     n = max(len(runs), 1)
     rate = float(scenario.rate_hz)
@@ -213,4 +208,4 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
     )
     fig.tight_layout(rect=(0, 0, 1, 1.0 - 0.6 / fig.get_figheight()))
     fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig

@@ -1,6 +1,6 @@
 """How a run's series look: one colour per controller, one naming scheme.
 
-Every series of a run is drawn in its controller's colour (:mod:`qp_servo.palette`,
+Every series of a run is drawn in its controller's colour (:mod:`qp_servo.outputs.palette`,
 the same as in ``comparison.png``): the series that compare controllers (errors, step
 time, joint commands) in the colour itself, the ones that only share a plot with the
 same controller's other series (the feature errors, the measured joint velocity, the

@@ -26,9 +26,18 @@ from __future__ import annotations
 
 import importlib
 import os
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
+
+try:  # Where this MuJoCo keeps the GLContext its Renderer uses (it moved in 3.x).
+    from mujoco.rendering.classic import gl_context as _GL_CONTEXT
+except ImportError:  # pragma: no cover - older or other MuJoCo layouts.
+    try:
+        from mujoco import gl_context as _GL_CONTEXT
+    except ImportError:
+        _GL_CONTEXT = None
 
 from ..camera import EYE_CAMERA, CameraIntrinsics, optical_pose
 from ..exceptions import RenderingError, SceneError
@@ -37,14 +46,7 @@ from .culling import camera_is_pinhole, cull_geoms, culling_is_exact
 
 def _gl_context_module():
     """MuJoCo's module holding the ``GLContext`` class its Renderer uses, or None."""
-    try:
-        from mujoco.rendering.classic import gl_context
-    except ImportError:  # pragma: no cover - older or other MuJoCo layouts.
-        try:
-            from mujoco import gl_context
-        except ImportError:
-            return None
-    return gl_context
+    return _GL_CONTEXT
 
 
 def _backend_in_use() -> str:
@@ -68,8 +70,11 @@ def _switch_backend(name: str) -> bool:
     return True
 
 
-def _create_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
-    """A ``mujoco.Renderer``, first repairing a backend chosen before MUJOCO_GL was set.
+def _create_renderer(
+    model: mujoco.MjModel, width: int, height: int, make: Callable[..., mujoco.Renderer]
+) -> mujoco.Renderer:
+    """``make(model, height=, width=)`` (a ``mujoco.Renderer``), first repairing a backend
+    chosen before MUJOCO_GL was set.
 
     The repair must come first: after a failed ``mjr_makeContext`` MuJoCo cannot
     create a context any more in the same process (a second try aborts it).
@@ -79,7 +84,7 @@ def _create_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.R
     if requested in ("egl", "osmesa") and loaded == "glfw":  # GLFW: MuJoCo's default.
         _switch_backend(requested)  # The supported path (mujoco imported first): silent.
     try:
-        return mujoco.Renderer(model, height=height, width=width)
+        return make(model, height=height, width=width)
     except Exception as exc:
         cause = str(exc).strip().splitlines()
         detail = f"{type(exc).__name__}: {cause[0]}" if cause else type(exc).__name__
@@ -111,10 +116,12 @@ class EyeRenderer:
         width: Image width in pixels (default: the camera's resolution).
         height: Image height in pixels (default: the camera's resolution).
         camera: Name of the camera to render.
-        cull: Skip the geoms wholly outside the view (:mod:`qp_servo.culling`): the
+        cull: Skip the geoms wholly outside the view (:mod:`qp_servo.rendering.culling`): the
             same image, without the vertex work of geoms that draw nothing. It is
             off by itself for a scene with shadows or reflections, and for an
             orthographic camera or one with a ``sensorsize``.
+        make_renderer: What creates MuJoCo's renderer (``mujoco.Renderer``; a test may
+            pass one that fails, to see the error a user would get).
 
     Raises:
         SceneError: If the camera is not in the model.
@@ -130,6 +137,7 @@ class EyeRenderer:
         camera: str = EYE_CAMERA,
         *,
         cull: bool = True,
+        make_renderer: Callable[..., mujoco.Renderer] = mujoco.Renderer,
     ) -> None:
         self._renderer: mujoco.Renderer | None = None
         self.cull = bool(cull)
@@ -153,7 +161,7 @@ class EyeRenderer:
         saved = int(vis.offwidth), int(vis.offheight)
         vis.offwidth, vis.offheight = self.width, self.height
         try:
-            self._renderer = _create_renderer(model, self.width, self.height)
+            self._renderer = _create_renderer(model, self.width, self.height, make_renderer)
         finally:
             vis.offwidth, vis.offheight = saved
 

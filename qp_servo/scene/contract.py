@@ -9,7 +9,7 @@ The contract (nothing else is named in code):
   from its fovy and the image size.
 - **Target**: the mocap body ``target_body`` (default ``target``): a sphere (its
   first sphere geom gives the radius) or a square marker declared by
-  ``<custom><numeric name="marker_size"/>`` (:mod:`qp_servo.target`).
+  ``<custom><numeric name="marker_size"/>`` (:mod:`qp_servo.targets`).
 - **Start pose**: the keyframe ``home`` if the file has one, else ``qpos0``.
 - **Dynamic mode**: one velocity actuator (``<velocity>``) per controlled joint; its
   ``ctrlrange`` is that joint's velocity bound (whether or not ``ctrllimited``
@@ -92,7 +92,7 @@ class Scene:
         joints: Controlled joint names (the twist components for a free camera).
         camera: The eye camera's name.
         target_body: The target's mocap body name.
-        target: The target's geometry, read from the model (:mod:`qp_servo.target`).
+        target: The target's geometry, read from the model (:mod:`qp_servo.targets`).
         home: The start configuration (n,).
         actuators: One velocity actuator id per controlled joint, or None if some
             joint has none (then only kinematic mode is possible).

@@ -1,6 +1,6 @@
 """Sweeps: grids of closed-loop runs, run locally or on a Dask cluster, with statistics.
 
-Library first; ``qp-servo sweep`` (:mod:`qp_servo.sweep.command`) only calls these::
+Library first; ``qp-servo sweep`` (:mod:`qp_servo.cli.sweep`) only calls these::
 
     from qp_servo.sweep import load_spec, run_sweep, summarise
 
@@ -18,7 +18,7 @@ paired differences), :mod:`.report` and :mod:`.plots`.
 import importlib
 
 #: Public name -> its module. Loaded on first use, so that ``qp_servo.cli`` can import
-#: :mod:`qp_servo.sweep.command` without importing MuJoCo, SciPy or pyarrow.
+#: :mod:`qp_servo.cli.sweep` without importing MuJoCo, SciPy or pyarrow.
 _EXPORTS = {
     "ClusterError": "engine",
     "SweepResult": "engine",

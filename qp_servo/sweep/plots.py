@@ -17,7 +17,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from .report import MAIN_METRICS
+from matplotlib.figure import Figure
+
+from .stats import MAIN_METRICS
 
 MAX_PANELS = 6
 HEATMAP_METRICS = ("success", "center_error_px_steady")
@@ -55,11 +57,6 @@ def _others(cond: Mapping[str, Any], keys) -> str:
 
 def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
     """Write the line plots and heat maps; return their paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out_dir = Path(out_dir)
     keys = _numeric_keys(summary)
     ctrls = summary["controllers"]
@@ -72,7 +69,7 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             panels.setdefault(_others(c["condition"], {key}), []).append(c)
         panel_items = list(panels.items())[:MAX_PANELS]
         for metric in metrics:
-            fig, axes = plt.subplots(
+            fig, axes = _subplots(
                 1, len(panel_items), figsize=(4.5 * len(panel_items), 3.6), squeeze=False
             )
             for ax, (label, items) in zip(axes[0], panel_items, strict=True):
@@ -93,7 +90,6 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             fig.tight_layout()
             path = out_dir / f"{_safe(metric)}__vs__{_safe(key)}.png"
             fig.savefig(path, dpi=90)
-            plt.close(fig)
             written.append(path)
     for kx, ky in itertools.combinations(keys, 2):
         xs = sorted({c["condition"][kx] for c in conds})
@@ -104,7 +100,7 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             rows.setdefault(_others(c["condition"], {kx, ky}), {})[cell] = c
         row_items = list(rows.items())[: MAX_PANELS // 2 or 1]
         for metric in [m for m in HEATMAP_METRICS if m in metrics]:
-            fig, axes = plt.subplots(
+            fig, axes = _subplots(
                 len(row_items),
                 len(ctrls),
                 figsize=(3.8 * len(ctrls), 3.2 * len(row_items)),
@@ -146,7 +142,6 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             fig.tight_layout()
             path = out_dir / f"heatmap__{_safe(metric)}__{_safe(kx)}__{_safe(ky)}.png"
             fig.savefig(path, dpi=90)
-            plt.close(fig)
             written.append(path)
     return written
 
@@ -155,3 +150,10 @@ def _enumerate2(grid):
     for yi, row in enumerate(grid):
         for xi, v in enumerate(row):
             yield (yi, xi), v
+
+
+def _subplots(*args, figsize=None, **kwargs):
+    """``pyplot.subplots`` on a new :class:`~matplotlib.figure.Figure`, without pyplot's
+    global figure manager or backend."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*args, **kwargs)

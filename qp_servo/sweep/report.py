@@ -14,17 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from . import stats
+from .plots import plot_summary
+from .spec import InvalidSweep
+from .stats import MAIN_METRICS
 from .store import read_rows
-
-#: Metrics of the markdown tables (summary.json has every numeric metric), with labels.
-MAIN_METRICS = {
-    "center_error_px_steady": "steady centre error (px)",
-    "depth_error_m_steady": "steady depth error (m)",
-    "mae_px_steady": "steady MAE of own descriptor (px)",
-    "jitter_rad_s2": "jitter (rad/s²)",
-    "settling_time_s": "settling time (s)",
-    "joint_travel_rad": "joint travel (rad)",
-}
 
 
 def _spec_info(out: Path, rows: Sequence[Mapping]) -> dict[str, Any]:
@@ -211,8 +204,6 @@ def summarise(out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
     Raises:
         InvalidSweep: The folder has no rows.
     """
-    from .spec import InvalidSweep
-
     out = Path(out_dir)
     rows = read_rows(out)
     if not rows:
@@ -230,7 +221,5 @@ def summarise(out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
         title += f": {info['description']}"
     (out / "summary.md").write_text(markdown(summary, title))
     if plots:
-        from .plots import plot_summary
-
         summary["plots"] = [str(p) for p in plot_summary(summary, out)]
     return summary

@@ -3,7 +3,7 @@
 ::
 
     description = "optional, for humans"
-    controllers = ["paper-c", "qp"]      # presets (qp_servo.controllers.presets.PRESETS)
+    controllers = ["paper-c", "qp"]      # presets (qp_servo.laws.presets.PRESETS)
     scenarios = ["circle"]               # shipped names, or TOML paths (relative to the spec)
     seeds = 5                            # 0..4, or a list such as [3, 7, 11]
     [set]                                # fixed overrides, one value each
@@ -60,7 +60,7 @@ class Cell:
         scenario: The scenario's name (the ``scenario`` column).
         seed: The run's seed.
         params: ``(key, value)`` of the grid, in the spec's order (one column each).
-        controller_spec: What :func:`qp_servo.compare.run_controller` runs.
+        controller_spec: What :func:`qp_servo.runs.episode.run_controller` runs.
         scenario_obj: The scenario with every override and the seed applied.
         index: Position in the sweep's order.
     """

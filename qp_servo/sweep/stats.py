@@ -24,6 +24,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from scipy.stats import bootstrap, norm
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
@@ -59,8 +60,6 @@ NOT_METRICS = frozenset(
 
 def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
     """The Wilson score interval of a proportion ``k / n`` (``(nan, nan)`` for n = 0)."""
-    from scipy.stats import norm
-
     if n <= 0:
         return (math.nan, math.nan)
     if not 0 <= k <= n:
@@ -91,8 +90,6 @@ def bootstrap_ci(
     seed: int = BOOTSTRAP_SEED,
 ) -> tuple[float, float]:
     """The BCa bootstrap interval of the mean of ``values`` (finite ones only)."""
-    from scipy.stats import bootstrap
-
     x = finite(values)
     if x.size < 2:
         return (math.nan, math.nan)
@@ -180,3 +177,14 @@ def paired_differences(
 
 def _num(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else float(x)
+
+
+#: Metrics of the markdown tables (summary.json has every numeric metric), with labels.
+MAIN_METRICS = {
+    "center_error_px_steady": "steady centre error (px)",
+    "depth_error_m_steady": "steady depth error (m)",
+    "mae_px_steady": "steady MAE of own descriptor (px)",
+    "jitter_rad_s2": "jitter (rad/s²)",
+    "settling_time_s": "settling time (s)",
+    "joint_travel_rad": "joint travel (rad)",
+}

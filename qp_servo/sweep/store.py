@@ -18,6 +18,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
+import pyarrow as pa
+import pyarrow.parquet as pq
+
 RUNS_DIR = "runs"
 RUNS_FILE = "runs.parquet"
 #: Columns that depend on the machine and load, not on the run's definition.
@@ -29,8 +32,6 @@ TIMING_KEYS = frozenset(
 def _table(rows: Sequence[dict[str, Any]]):
     """A pyarrow table of rows with possibly different keys (union, first-seen order);
     a column whose values do not share a type is stored as JSON text."""
-    import pyarrow as pa
-
     columns: dict[str, None] = {}
     for row in rows:
         for key in row:
@@ -48,8 +49,6 @@ def _table(rows: Sequence[dict[str, Any]]):
 
 
 def _write_atomic(table, path: Path) -> None:
-    import pyarrow.parquet as pq
-
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(table, tmp)
     os.replace(tmp, path)
@@ -68,8 +67,6 @@ def read_rows(out_dir: str | Path) -> list[dict[str, Any]]:
     """Every finished row of a sweep folder: the per-run files of ``DIR/runs/`` (the
     source of truth), or ``DIR/runs.parquet`` alone if the folder has no ``runs/``.
     Rows are in file-name order; :func:`compact` sorts them by the sweep's order."""
-    import pyarrow.parquet as pq
-
     out = Path(out_dir)
     folder = out / RUNS_DIR
     if folder.is_dir():

@@ -24,6 +24,7 @@ from .registry import (
     target_from_model,
     target_kind,
     target_kinds,
+    unregister,
 )
 from .sphere import SphereTarget
 
@@ -46,4 +47,5 @@ __all__ = [
     "target_from_model",
     "target_kind",
     "target_kinds",
+    "unregister",
 ]

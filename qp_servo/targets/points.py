@@ -1,4 +1,16 @@
-"""TODO."""
+r"""The interaction matrix of an image point (paper eq. 1, erratum 1 corrected), shared
+by every kind's point descriptors.
+
+In centred pixels :math:`\bar u = u - c_x`, :math:`\bar v = v - c_y`, for a point at
+depth :math:`Z` and a camera twist :math:`(v, \omega)` (optical frame):
+
+.. math::
+
+    L_p = \begin{bmatrix}
+      -f/Z & 0 & \bar u/Z & \bar u \bar v/f & -(f^2 + \bar u^2)/f & \bar v \\
+      0 & -f/Z & \bar v/Z & (f^2 + \bar v^2)/f & -\bar u \bar v/f & -\bar u
+    \end{bmatrix}
+"""
 
 from __future__ import annotations
 

@@ -36,6 +36,11 @@ def register(kind: type[Target]) -> type[Target]:
     return kind
 
 
+def unregister(name: str) -> None:
+    """Remove the kind called ``name`` (e.g. one a test registered); no error if absent."""
+    _KINDS.pop(name, None)
+
+
 def target_kinds() -> tuple[str, ...]:
     """The registered kinds' names."""
     return tuple(_KINDS)

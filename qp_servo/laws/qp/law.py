@@ -228,7 +228,7 @@ class QPLaw(Law):
 
     def _world_estimate(self, state, image_q, observation, pose_now):
         """The features of the world-filtered target seen from the camera now (pose
-        ``pose_now``), and the target's own feature velocity (:mod:`.target_estimator`).
+        ``pose_now``), and the target's own feature velocity (:mod:`.estimators.world_filter`).
         ``image_q``: the joints when the image was taken, None if they are q's."""
         d = self.descriptor
         rot_now, pos_now = pose_now

@@ -1,15 +1,15 @@
 r"""Feature descriptors of a square marker (Chaumette & Hutchinson 2006, "Visual servo
 control, Part I"; Malis, Chaumette & Boudet 1999) and their interaction matrices.
 
-Each descriptor turns a :class:`~qp_servo.marker.MarkerDetection` (four corners in
-pixels, in :data:`~qp_servo.marker.CORNER_NAMES` order) into a feature vector
+Each descriptor turns a :class:`~qp_servo.targets.marker.detection.MarkerDetection` (four corners in
+pixels, in :data:`~qp_servo.targets.marker.geometry.CORNER_NAMES` order) into a feature vector
 :math:`s`, gives the desired vector :math:`s^*` and the interaction matrix :math:`L`
 with :math:`\dot s = L \xi` for a static marker, :math:`\xi = (v, \omega)` the camera
 twist in the optical frame (m/s, rad/s). They offer the interface of
-:class:`qp_servo.features.Descriptor` (duck-typed), so every law takes them.
+:class:`qp_servo.targets.base.FeatureDescriptor` (duck-typed), so every law takes them.
 
 Frames and the desired pose. The marker frame :math:`o` is that of
-:mod:`qp_servo.marker` (origin at the centre, x right, y down as printed, z into the
+:mod:`qp_servo.targets.marker.geometry` (origin at the centre, x right, y down as printed, z into the
 marker). The pose of the marker in the current camera frame :math:`c` is
 :math:`({}^c R_o, {}^c t_o)`: a marker point :math:`P_o` is at
 :math:`P_c = {}^c R_o P_o + {}^c t_o` (m). The desired camera :math:`c^*` faces the
@@ -59,7 +59,7 @@ Descriptors:
 
 - ``points`` (:class:`MarkerPointsDescriptor`, 8): the corners in pixels,
   :math:`(u_1, v_1, \ldots, u_4, v_4)`, each with the point matrix
-  :func:`~qp_servo.features.point_interaction_matrix`.
+  :func:`~qp_servo.targets.points.point_interaction_matrix`.
 - ``pose`` (:class:`MarkerPoseDescriptor`, 6, PBVS): :math:`s = ({}^c t_o, \theta u)`.
 - ``2.5d`` (:class:`Marker25DDescriptor`, 6): :math:`s = (u, v, \log Z, \theta u)` of
   the marker centre.
@@ -127,7 +127,7 @@ class MarkerDescriptor(FeatureDescriptor):
 
     def measure(self, detection, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
         """Features s and the marker centre's estimated depth Z (m) of a
-        :class:`~qp_servo.marker.MarkerDetection`; None if the detection is ``partial``
+        :class:`~qp_servo.targets.marker.detection.MarkerDetection`; None if the detection is ``partial``
         (its corners are not trustworthy).
 
         Raises:

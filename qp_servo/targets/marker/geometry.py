@@ -1,4 +1,16 @@
-"""TODO."""
+r"""A square fiducial marker's frame and its corners, in the one order every part of
+qp_servo uses.
+
+Marker frame: origin at the marker's centre, :math:`x` to its right and :math:`y`
+towards its bottom as printed, :math:`z` into the marker (away from a camera that faces
+it). A camera facing the marker upright at distance :math:`Z^*` therefore has the
+identity rotation to it, and the marker centre at :math:`(0, 0, Z^*)` in the optical
+frame (x right, y down, z forward).
+
+Corners (ArUco's order): top-left, top-right, bottom-right, bottom-left as printed, i.e.
+in the marker frame :math:`(-a, -a)`, :math:`(a, -a)`, :math:`(a, a)`, :math:`(-a, a)`
+with :math:`a` = half the side.
+"""
 
 from __future__ import annotations
 

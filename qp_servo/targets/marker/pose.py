@@ -1,4 +1,14 @@
-"""TODO."""
+r"""The marker's pose from its four image corners, and the rotation features' maths.
+
+- :func:`estimate_marker_pose`: ``cv2.solvePnP(..., SOLVEPNP_IPPE_SQUARE)`` converted to
+  the marker frame of :mod:`.geometry`, then :func:`refine_marker_pose` (Gauss-Newton on
+  the reprojection error, keeping the rotation a matrix);
+- :func:`theta_u_interaction`: :math:`L_{\theta u}` of the angle-axis of
+  :math:`{}^{c^*} R_c` (the derivation is in :mod:`.descriptors`);
+- :func:`rotation_exp`, :func:`rotation_log`: SO(3)'s exponential and logarithm
+  (``scipy.spatial.transform.Rotation``);
+- :func:`diagonal_intersection`: the exact image of the marker's centre.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +16,7 @@ import functools
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from ...camera import CameraIntrinsics
 from ...exceptions import GeometryError
@@ -22,44 +33,16 @@ _SMALL_ANGLE = 1e-2
 
 
 def rotation_exp(theta_u: np.ndarray) -> np.ndarray:
-    r"""The rotation matrix :math:`\exp([\theta u]_\times)` (Rodrigues), rad in."""
-    w = np.asarray(theta_u, dtype=float)
-    theta = float(np.linalg.norm(w))
-    wx = skew(w)
-    if theta < 1e-6:
-        return np.eye(3) + wx + 0.5 * wx @ wx
-    return np.eye(3) + (np.sin(theta) / theta) * wx + ((1.0 - np.cos(theta)) / theta**2) * wx @ wx
+    r"""The rotation matrix :math:`\exp([\theta u]_\times)` of an angle-axis (rad)."""
+    return Rotation.from_rotvec(np.asarray(theta_u, dtype=float)).as_matrix()
 
 
 def rotation_log(rotation: np.ndarray) -> np.ndarray:
     r"""The angle-axis :math:`\theta u` (rad, :math:`\theta \in [0, \pi]`) of a rotation
-    matrix, through its unit quaternion :math:`(w, q)` with :math:`w \ge 0` (Shepperd's
-    method): :math:`\theta = 2 \operatorname{atan2}(\|q\|, w)`,
-    :math:`u = q / \|q\|`. Accurate near :math:`\theta = 0` and near :math:`\pi`, where
-    the trace formula :math:`\cos\theta = (\operatorname{tr} R - 1)/2` is not. At
-    :math:`\theta = \pi` the sign of :math:`u` is arbitrary (both are the same
-    rotation)."""
-    r = np.asarray(rotation, dtype=float)
-    trace = r[0, 0] + r[1, 1] + r[2, 2]
-    diagonal = np.array([trace, r[0, 0], r[1, 1], r[2, 2]])
-    k = int(np.argmax(diagonal))
-    if k == 0:
-        w = 0.5 * np.sqrt(1.0 + trace)
-        q = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (4.0 * w)
-    else:
-        i = k - 1
-        j, m = (i + 1) % 3, (i + 2) % 3
-        q = np.empty(3)
-        q[i] = 0.5 * np.sqrt(1.0 + 2.0 * r[i, i] - trace)
-        w = (r[m, j] - r[j, m]) / (4.0 * q[i])
-        q[j] = (r[j, i] + r[i, j]) / (4.0 * q[i])
-        q[m] = (r[m, i] + r[i, m]) / (4.0 * q[i])
-    if w < 0.0:
-        w, q = -w, -q
-    n = float(np.linalg.norm(q))
-    if n < 1e-12:
-        return 2.0 * q / w  # theta ~ 2 n / w: exact to O(n^3).
-    return (2.0 * np.arctan2(n, w) / n) * q
+    matrix. SciPy goes through the unit quaternion, so it is accurate near
+    :math:`\theta = 0` and near :math:`\pi` (where the trace formula is not); at
+    :math:`\theta = \pi` the sign of :math:`u` is arbitrary (both are the same rotation)."""
+    return Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_rotvec()
 
 
 def theta_u_interaction(theta_u: np.ndarray) -> np.ndarray:
@@ -103,7 +86,7 @@ def estimate_marker_pose(
     gives the starting pose instead.
 
     Args:
-        corners: Image corners (4, 2) px in :data:`~qp_servo.marker.CORNER_NAMES` order.
+        corners: Image corners (4, 2) px in :data:`~qp_servo.targets.marker.geometry.CORNER_NAMES` order.
         marker_size: The marker's side in metres.
         intrinsics: The camera (no distortion).
 

@@ -5,7 +5,7 @@ dictionary (:func:`marker_image`) surrounded by a white quiet zone, as printed t
 have (a detector finds the black square by its contrast with white around it). The
 scenes' texture ``scenes/marker_apriltag36h11_0.png`` is committed, so that an MJCF
 file loads by name like every other scene, *and* is reproducible: ``python -m
-qp_servo.marker_texture`` rewrites it with :func:`write_scene_texture`, and a test
+qp_servo.targets.marker.texture`` rewrites it with :func:`write_scene_texture`, and a test
 checks that regenerating gives the same pixels.
 
 Layout of a texture (square, ``pixels`` = the black square's side in texels):
@@ -15,7 +15,7 @@ Layout of a texture (square, ``pixels`` = the black square's side in texels):
   cell edge falls on a texel edge (``pixels`` must be a multiple of ``cells``);
 - around it, :data:`QUIET_ZONE_CELLS` cells of white on every side.
 
-The black square's side is the marker size of :mod:`qp_servo.marker` (its corners);
+The black square's side is the marker size of :mod:`qp_servo.targets.marker.geometry` (its corners);
 the textured face is ``(cells + 2 quiet_zone) / cells`` times bigger (1.25 for
 AprilTag 36h11 with the default quiet zone). Row 0 of the image is the top of the
 printed marker and column 0 its left, i.e. marker-frame :math:`x` runs along the
@@ -170,17 +170,12 @@ def texture_name(dictionary: str = DEFAULT_DICTIONARY, marker_id: int = DEFAULT_
     return f"marker_{short}_{marker_id}.png"
 
 
-def write_scene_texture(folder: str | Path | None = None) -> Path:
+def write_scene_texture(folder: str | Path) -> Path:
     """(Re)write the shipped scenes' texture, AprilTag 36h11 id 0 with
-    :data:`SCENE_CELL_PX` texels per cell, into ``folder`` (default: the scene
-    folder)."""
-    if folder is None:
-        from ...scene.files import scenes_dir
-
-        folder = scenes_dir()
+    :data:`SCENE_CELL_PX` texels per cell, into ``folder``."""
     name = "DICT_APRILTAG_36h11"
     return write_marker_texture(Path(folder) / texture_name(name, 0), name, 0)
 
 
-if __name__ == "__main__":  # pragma: no cover - the regeneration step.
-    print(write_scene_texture())
+if __name__ == "__main__":  # pragma: no cover - the regeneration step, in a source tree.
+    print(write_scene_texture(Path(__file__).resolve().parents[3] / "scenes"))

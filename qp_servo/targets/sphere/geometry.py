@@ -1,4 +1,13 @@
-"""TODO."""
+r"""The exact image of a sphere seen by the pinhole camera, and its inverse.
+
+The image of a sphere of radius :math:`R` centred at :math:`P_0` (optical frame) is the
+ellipse cut from the image plane by the cone of rays tangent to it. A ray :math:`r` is
+on that cone iff :math:`(P_0 \cdot r)^2 = (\|P_0\|^2 - R^2)\|r\|^2`, i.e.
+:math:`r^T A r = 0` with :math:`A = \beta I - P_0 P_0^T`, :math:`\beta = \|P_0\|^2 - R^2`
+(negative inside the silhouette). :func:`sphere_image` computes that ellipse and
+:func:`sphere_from_ellipse` inverts it exactly; :func:`sphere_centre_covariance` is the
+noise of the recovered centre.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""TODO."""
+"""DAQP called directly: qpsolvers' wrapper costs as much as DAQP's solve itself on these
+small problems (6-7 variables, 40 inequalities: about 10 us)."""
 
 from __future__ import annotations
 

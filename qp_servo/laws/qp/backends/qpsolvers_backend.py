@@ -1,4 +1,4 @@
-"""TODO."""
+"""Any backend of ``qpsolvers.solve_problem``, by name (osqp, quadprog, proxqp, ...)."""
 
 from __future__ import annotations
 

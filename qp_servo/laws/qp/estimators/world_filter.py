@@ -1,7 +1,7 @@
 r"""The target's motion estimated in the world frame (the design notes' estimator).
 
 The camera's pose is known exactly from the joint encoders; only the target moves
-unknown. The image-space filter (:mod:`.feedforward`) filters the features, which mixes
+unknown. The image-space filter (:mod:`.image_filter`) filters the features, which mixes
 the two: smoothing the noise also lags the arm's own motion. Here the target's position
 is recovered from each frame and the camera pose at that frame,
 

@@ -1,4 +1,9 @@
-"""TODO."""
+"""A limit whose inequalities depend on the control period only, computed once.
+
+mink evaluates every limit every step; a joint velocity limit's (G, h) is the same at
+every step of a run with a fixed period, so :class:`ConstantLimit` computes it once
+per period and reuses it.
+"""
 
 from __future__ import annotations
 

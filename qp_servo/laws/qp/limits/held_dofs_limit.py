@@ -1,4 +1,8 @@
-"""TODO."""
+r"""The dofs of the law's model that the law does not control, held: :math:`\Delta q_i = 0`.
+
+A law's model may have more dofs than controlled joints (``--joints a,b`` on a longer
+arm); their rows keep the QP from moving them.
+"""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 r"""Visibility: keep the target's image points inside the image, minus a margin.
 
 The descriptor names the points that must stay in view
-(:meth:`~qp_servo.features.Descriptor.visibility_points`: for the sphere, the four
+(:meth:`~qp_servo.targets.base.FeatureDescriptor.visibility_points`: for the sphere, the four
 extreme points of its blob at the centre's depth). Each point :math:`p_i` moves as
 :math:`\dot p_i = L_{p_i} J_c \dot q` (point interaction matrix). Linearised over one
 step, like mink's configuration limit, it may approach each border :math:`b` at most
@@ -80,7 +80,7 @@ class VisibilityLimit(mink.Limit):
                 if self.borders is not None and not self.borders[4 * i + b]:
                     continue
                 # The u row (left/right) or v row (top/bottom) of the point interaction
-                # matrix (qp_servo.features.point_interaction_matrix), towards border b.
+                # matrix (qp_servo.targets.points.point_interaction_matrix), towards border b.
                 if b < 2:
                     row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
                     distance = pu - limits[0] if b == 0 else limits[1] - pu

@@ -1,0 +1,124 @@
+"""The package's import graph: no cycles, and imports at the top of modules.
+
+mink and qpsolvers import at the top and have no cycles; an import inside a function
+usually hides one. The graph is read from the source (AST), so this test sees every
+import, including those inside functions, without importing anything.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent / "qp_servo"
+#: Optional extras imported where they are used, so that the package works without
+#: them (each such import carries a comment saying why).
+OPTIONAL = ("dask", "distributed", "franky")
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _resolve(node: ast.ImportFrom, module: str, is_package: bool) -> str:
+    if node.level == 0:
+        return node.module or ""
+    base = module.split(".") if is_package else module.split(".")[:-1]
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _graph() -> tuple[dict[str, set[str]], list[str]]:
+    """Module -> the qp_servo modules it imports (at any depth), and the imports of
+    qp_servo modules made inside functions."""
+    modules = {_module_name(p): p for p in ROOT.rglob("*.py")}
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    inner: list[str] = []
+    for name, path in modules.items():
+        tree = ast.parse(path.read_text())
+        functions = [
+            n for n in ast.walk(tree) if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef)
+        ]
+        in_function = {id(i) for f in functions for i in ast.walk(f)}
+        typing_only = {
+            id(i)
+            for n in ast.walk(tree)
+            if isinstance(n, ast.If) and "TYPE_CHECKING" in ast.unparse(n.test)
+            for i in ast.walk(n)
+        }
+        for node in ast.walk(tree):
+            if id(node) in typing_only:  # Never executed: annotations only.
+                continue
+            targets: list[str] = []
+            if isinstance(node, ast.ImportFrom):
+                base = _resolve(node, name, path.name == "__init__.py")
+                submodules = [f"{base}.{a.name}" for a in node.names]
+                # ``from . import sub`` imports the submodule, not the package's names.
+                targets = submodules if all(s in modules for s in submodules) else [base]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            found = [t for t in targets if t in modules]
+            graph[name].update(found)
+            if found and id(node) in in_function:
+                inner.append(f"{name}: {', '.join(sorted(set(found)))}")
+    return graph, inner
+
+
+def test_no_import_cycle():
+    graph, _ = _graph()
+    state: dict[str, int] = {}
+    cycles: list[list[str]] = []
+
+    def visit(node: str, stack: list[str]) -> None:
+        state[node] = 1
+        for dep in sorted(graph[node]):
+            if dep == node:
+                continue
+            # A package's __init__ importing its own submodules is not a cycle unless a
+            # submodule imports the package back.
+            if state.get(dep) == 1:
+                cycles.append(stack[stack.index(dep) :] + [dep])
+            elif dep not in state:
+                visit(dep, [*stack, dep])
+        state[node] = 2
+
+    for module in sorted(graph):
+        if module not in state:
+            visit(module, [module])
+    assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(c) for c in cycles[:10])
+
+
+def test_qp_servo_modules_are_imported_at_the_top():
+    _, inner = _graph()
+    assert not inner, "imports of qp_servo modules inside functions:\n" + "\n".join(inner)
+
+
+def test_optional_extras_are_the_only_lazy_third_party_imports():
+    """Imports inside functions are for optional extras only, each with a comment."""
+    lazy = []
+    for path in ROOT.rglob("*.py"):
+        lines = path.read_text().splitlines()
+        tree = ast.parse("\n".join(lines))
+        for function in ast.walk(tree):
+            if not isinstance(function, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            for node in ast.walk(function):
+                if isinstance(node, ast.Import) or (
+                    isinstance(node, ast.ImportFrom) and node.level == 0
+                ):
+                    names = (
+                        [node.module]
+                        if isinstance(node, ast.ImportFrom)
+                        else [a.name for a in node.names]
+                    )
+                    top = {(n or "").split(".")[0] for n in names}
+                    if top & {"qp_servo"}:
+                        continue
+                    if not top <= set(OPTIONAL) or "#" not in lines[node.lineno - 1] + (
+                        lines[node.lineno - 2] if node.lineno > 1 else ""
+                    ):
+                        lazy.append(f"{path.relative_to(ROOT.parent)}:{node.lineno}: {names}")
+    assert not lazy, "function-level imports that are not optional extras (with a why):\n" + (
+        "\n".join(lazy)
+    )
