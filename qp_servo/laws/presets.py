@@ -36,11 +36,12 @@ chosen:
   (2 /s), ``qp-image``'s smoothness (200), no feed-forward: it isolates what the
   optimisation (limits, smoothness) does from what the descriptor and feed-forward do.
 - ``qp-points``: the QP on a marker's four corners (no 3-D point: the image filter),
-  ``qp-image``'s smoothness (200) and depth weight (4, for ``--descriptor pose|2.5d``),
-  lambda = 8 /s: what is left of the lag behind a
-  moving marker falls as 1/lambda. On the Puma's ``marker_circle`` the exact corners'
-  mean error is 0.65 px at lambda = 4, 0.52 at 6 and 0.45 at 8, with 0.17, 0.27 and 0.47 rad/s^2 of jitter; ``marker_textbook`` settles in
-  2.4 s instead of 4.3 (free camera 2.2 instead of 3.2).
+  ``qp-image``'s smoothness (200) and depth weight (4, for ``--descriptor
+  pose|2.5d``), lambda = 8 /s: what is left of the lag behind a moving marker falls as
+  1/lambda. On the Puma's ``marker_circle`` the exact corners' mean error is 0.65 px
+  at lambda = 4, 0.52 at 6 and 0.45 at 8, with 0.17, 0.27 and 0.47 rad/s^2 of jitter;
+  ``marker_textbook`` settles in 2.4 s instead of 4.3 (free camera 2.2 instead of
+  3.2).
 """
 
 from __future__ import annotations

@@ -27,8 +27,9 @@ class CameraFaults:
     Attributes:
         pixel_noise_px: Std of the Gaussian noise, px, added by the detection's own
             ``with_pixel_noise(sigma_px, rng)``: on a sphere's ellipse centre and
-            semi-axes (:func:`~qp_servo.targets.sphere.detection.with_pixel_noise`), on each coordinate of
-            a marker's corners (:func:`~qp_servo.targets.marker.detection.with_corner_noise`).
+            semi-axes (:func:`~qp_servo.targets.sphere.detection.with_pixel_noise`), on
+            each coordinate of a marker's corners
+            (:func:`~qp_servo.targets.marker.detection.with_corner_noise`).
         drop_frames: Probability in [0, 1) that a frame is lost.
         latency_steps: Frames reach the law this many control steps late.
     """

@@ -1,15 +1,15 @@
 r"""Feature descriptors of a square marker (Chaumette & Hutchinson 2006, "Visual servo
 control, Part I"; Malis, Chaumette & Boudet 1999) and their interaction matrices.
 
-Each descriptor turns a :class:`~qp_servo.targets.marker.detection.MarkerDetection` (four corners in
-pixels, in :data:`~qp_servo.targets.marker.geometry.CORNER_NAMES` order) into a feature vector
+Each descriptor turns a :class:`~.detection.MarkerDetection` (four corners in
+pixels, in :data:`~.geometry.CORNER_NAMES` order) into a feature vector
 :math:`s`, gives the desired vector :math:`s^*` and the interaction matrix :math:`L`
 with :math:`\dot s = L \xi` for a static marker, :math:`\xi = (v, \omega)` the camera
 twist in the optical frame (m/s, rad/s). They offer the interface of
 :class:`qp_servo.targets.base.FeatureDescriptor` (duck-typed), so every law takes them.
 
 Frames and the desired pose. The marker frame :math:`o` is that of
-:mod:`qp_servo.targets.marker.geometry` (origin at the centre, x right, y down as printed, z into the
+:mod:`.geometry` (origin at the centre, x right, y down as printed, z into the
 marker). The pose of the marker in the current camera frame :math:`c` is
 :math:`({}^c R_o, {}^c t_o)`: a marker point :math:`P_o` is at
 :math:`P_c = {}^c R_o P_o + {}^c t_o` (m). The desired camera :math:`c^*` faces the
@@ -127,7 +127,7 @@ class MarkerDescriptor(FeatureDescriptor):
 
     def measure(self, detection, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
         """Features s and the marker centre's estimated depth Z (m) of a
-        :class:`~qp_servo.targets.marker.detection.MarkerDetection`; None if the detection is ``partial``
+        :class:`~.detection.MarkerDetection`; None if the detection is ``partial``
         (its corners are not trustworthy).
 
         Raises:

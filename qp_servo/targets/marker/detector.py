@@ -5,7 +5,7 @@ Pipeline of :class:`MarkerDetector` (and :func:`detect_marker`):
 1. **Detection** with :class:`cv2.aruco.ArucoDetector` on the grey image: candidate
    quads, their bits read and matched to the dictionary; the wanted id is kept (the
    largest if it appears twice). ArUco reports the corners in the fixed order of
-   :mod:`qp_servo.targets.marker.geometry` (top-left, top-right, bottom-right, bottom-left as printed),
+   :mod:`.geometry` (top-left, top-right, bottom-right, bottom-left as printed),
    whatever the marker's in-plane rotation. Its own sub-pixel refinement
    (``CORNER_REFINE_SUBPIX``) gives the starting corners.
 2. **Edge refinement** (ours): the corners of a square are the intersections of its
@@ -49,12 +49,12 @@ Pipeline of :class:`MarkerDetector` (and :func:`detect_marker`):
    at ``+0.5``. Corners are returned in ours (OpenCV's + 0.5; measured: with that
    offset the mean error against the exact projection is 0.000 px in u and v).
 4. **Partial**: a corner within ``border_px`` (default :data:`DEFAULT_BORDER_PX`) of
-   the image border sets :attr:`~qp_servo.targets.marker.detection.MarkerDetection.partial`.
+   the image border sets :attr:`~.detection.MarkerDetection.partial`.
 
 Measured on rendered views of ``scenes/free_camera_marker.xml`` (AprilTag 36h11,
 0.10 m, 640x480, fovy 60 deg; distance 0.4-1.5 m, tilt up to 50 deg about a random
 axis, any in-plane rotation, all corners 15 px inside the image), corner error
-against the exact projection of :func:`qp_servo.targets.marker.geometry.marker_corners` at the target
+against the exact projection of :func:`.geometry.marker_corners` at the target
 body's pose: over the 120 seeded views of tests/test_marker_vision.py median 0.005 px,
 max 0.18 px (without the model fit: 0.014 / 0.15 px); over 3 x 200 views (seeds 11, 1,
 2) median 0.005 px, p99 0.06-0.08 px, max 0.13-0.18 px (without: 0.013-0.015, p99
@@ -136,7 +136,7 @@ class MarkerDetector:
     closed loop can take it as its ``detector``.
 
     Args:
-        dictionary: Dictionary name (see :func:`qp_servo.targets.marker.texture.dictionary_constant`).
+        dictionary: Dictionary name (see :func:`.texture.dictionary_constant`).
         marker_id: The id to report; other markers are ignored.
         border_px: Margin of the ``partial`` flag, px (>= 0).
         refine: Edge refinement (step 2 of the module docstring); ``False`` keeps
@@ -251,7 +251,7 @@ def detect_marker(
     built once per argument set and reused).
 
     Returns:
-        The detection, corners in :data:`qp_servo.targets.marker.geometry.CORNER_NAMES` order in px
+        The detection, corners in :data:`.geometry.CORNER_NAMES` order in px
         (pixel-corner origin), or None if the marker is not found.
 
     Raises:

@@ -86,7 +86,7 @@ def estimate_marker_pose(
     gives the starting pose instead.
 
     Args:
-        corners: Image corners (4, 2) px in :data:`~qp_servo.targets.marker.geometry.CORNER_NAMES` order.
+        corners: Image corners (4, 2) px in :data:`~.geometry.CORNER_NAMES` order.
         marker_size: The marker's side in metres.
         intrinsics: The camera (no distortion).
 

@@ -15,7 +15,7 @@ Layout of a texture (square, ``pixels`` = the black square's side in texels):
   cell edge falls on a texel edge (``pixels`` must be a multiple of ``cells``);
 - around it, :data:`QUIET_ZONE_CELLS` cells of white on every side.
 
-The black square's side is the marker size of :mod:`qp_servo.targets.marker.geometry` (its corners);
+The black square's side is the marker size of :mod:`.geometry` (its corners);
 the textured face is ``(cells + 2 quiet_zone) / cells`` times bigger (1.25 for
 AprilTag 36h11 with the default quiet zone). Row 0 of the image is the top of the
 printed marker and column 0 its left, i.e. marker-frame :math:`x` runs along the

@@ -1,6 +1,6 @@
 r"""Feature descriptors of the sphere and their interaction matrices.
 
-A descriptor turns a :class:`~qp_servo.targets.sphere.detection.SphereDetection` into a feature vector
+A descriptor turns a :class:`~.detection.SphereDetection` into a feature vector
 :math:`s`, gives the desired vector :math:`s^*` for the desired relative pose (the
 sphere centred in the image at depth :math:`Z^*`, 0.8 m by default), and the
 interaction matrix :math:`L` with :math:`\dot s = L \, \xi`, where
@@ -25,7 +25,7 @@ Point descriptors (the paper's): the feature vector stacks pixel coordinates
   triangle around the circumference (3.3).
 
 The depth :math:`Z` in :math:`L_p` is the sphere centre's, estimated from the
-apparent size (known radius :math:`R`, :func:`~qp_servo.targets.sphere.geometry.sphere_from_ellipse`).
+apparent size (known radius :math:`R`, :func:`~.geometry.sphere_from_ellipse`).
 Silhouette points are not fixed 3-D points (design erratum 5), so for them
 :math:`L_p` is the paper's approximation, not the exact derivative.
 
@@ -66,7 +66,7 @@ class Descriptor(FeatureDescriptor):
 
     Attributes:
         sphere_radius: The sphere's known radius R in metres (read from the scene:
-            :attr:`qp_servo.targets.sphere.target.SphereTarget.radius`).
+            :attr:`.target.SphereTarget.radius`).
         desired_depth: Desired depth Z* of the sphere centre in metres.
     """
 
@@ -97,7 +97,7 @@ class Descriptor(FeatureDescriptor):
         """Feature vector s of a sphere whose image is ``ellipse``."""
 
     def features(self, detection, intrinsics: CameraIntrinsics) -> np.ndarray:
-        """Feature vector s of a :class:`~qp_servo.targets.sphere.detection.SphereDetection`."""
+        """Feature vector s of a :class:`~.detection.SphereDetection`."""
         return self.features_from_ellipse(detection.ellipse, intrinsics)
 
     def measure_ellipse(
@@ -107,7 +107,7 @@ class Descriptor(FeatureDescriptor):
         return self.features_from_ellipse(ellipse, intrinsics), self.depth(ellipse, intrinsics)
 
     def measure(self, detection, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
-        """Features s and depth Z (m) of a :class:`~qp_servo.targets.sphere.detection.SphereDetection`;
+        """Features s and depth Z (m) of a :class:`~.detection.SphereDetection`;
         None when the detection cannot be used (cut by the image border: its
         silhouette points and moments are not trustworthy).
 

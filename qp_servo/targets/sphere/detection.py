@@ -22,17 +22,17 @@ Pipeline of :func:`detect_sphere`:
    - the centre is the centroid :math:`\bar u = \frac{1}{N}\sum_k u_k`;
    - the covariance :math:`\Sigma = \frac{1}{N}\sum_k (u_k - \bar u)(u_k - \bar u)^T`
      gives the ellipse with the same second moments,
-     :math:`S = \Sigma^{-1}/4` (:meth:`qp_servo.targets.sphere.geometry.Ellipse.from_moments`);
+     :math:`S = \Sigma^{-1}/4` (:meth:`.geometry.Ellipse.from_moments`);
    - the radius is the equal-area radius :math:`\sqrt{N/\pi}`.
 
    Without multisampling a pixel is the sphere's exactly when its centre is inside
    the rendered silhouette, so these are unbiased estimates of the centre, moments
    and area of that silhouette (pixel sums as midpoint-rule integrals). MuJoCo's
    sphere mesh makes it ~0.8 % smaller in area than the exact
-   :func:`qp_servo.targets.sphere.geometry.sphere_image`. Measured on ~190 rendered whole views
+   :func:`.geometry.sphere_image`. Measured on ~190 rendered whole views
    (radius 11-54 px): centre within 0.13 px, radius -0.24..+0.01 px, area
    -1.9..+0.2 % of the exact image; the centre recovered by
-   :func:`qp_servo.targets.sphere.geometry.sphere_from_ellipse` within 1.2 % of the distance (depth
+   :func:`.geometry.sphere_from_ellipse` within 1.2 % of the distance (depth
    biased ~+0.4 % by the mesh). About 1 ms per 640x480 frame.
 4. **Truncation**: if the blob touches the image border, its moments describe only
    the visible part. The ellipse is then fitted (``cv2.fitEllipse``, least squares
@@ -185,7 +185,7 @@ class SphereDetection:
         r"""Points of the silhouette ellipse at image angles ``angles`` (rad).
 
         Counter-clockwise as seen in the image, :math:`\pi/2` straight up; see
-        :meth:`qp_servo.targets.sphere.geometry.Ellipse.point_at`. Shape (2,) for a scalar angle,
+        :meth:`.geometry.Ellipse.point_at`. Shape (2,) for a scalar angle,
         (n, 2) for n angles.
         """
         return self.ellipse.point_at(angles)
