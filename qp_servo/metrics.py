@@ -15,7 +15,8 @@ Over a run: means of those (``*_steady``: over the second half of the run; steps
 where the quantity is undefined are left out), and
 
 - ``jitter_rad_s2``: RMS over the run of :math:`\|\dot q_{cmd,k} - \dot q_{cmd,k-1}\|/T`
-  (the commanded joint acceleration);
+  (the commanded joint acceleration); ``jitter_rad_s2_steady``: the same over the second
+  half (the tables' and the figure's jitter, steady like their errors);
 - ``chatter_hz``: sign reversals of each joint's commanded acceleration per second,
   averaged over joints (changes below 1e-9 rad/s are not counted as a sign);
 - ``center_error_px_max``: the largest centre error of the run;
@@ -26,9 +27,12 @@ where the quantity is undefined are left out), and
   with :math:`Z_k` the target's depth in the camera frame (0 if it never grows; point
   IBVS on a 180 degree rotation retreats);
 - ``settling_time_s``: the first time from which the centre error stays at or below
-  ``SETTLING_THRESHOLD_PX`` for the rest of the run (null if never);
+  ``SETTLING_THRESHOLD_PX``, with the target detected, for the rest of the run (null if
+  never: a run whose camera never saw its target never settled);
 - ``joint_limit_violations``: steps where the measured q is outside its limits;
-  ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound;
+  ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound
+  (or is not a finite number); ``nonfinite_commands``: steps where the law's command
+  held NaN or infinity (the loop then sends zero instead);
   ``target_lost_steps``: steps where the law had a frame without usable features;
   ``dropped_frames``: steps without a new frame (dropped, or a delayed camera's first
   steps), where the law held its command; ``relaxed_steps``: QP steps solved without
@@ -48,6 +52,11 @@ from .robots import ArmLimits
 
 SETTLING_THRESHOLD_PX = 2.0
 _SIGN_EPS = 1e-9
+
+
+def _rms_norm(rows: np.ndarray) -> float:
+    """RMS over rows of their Euclidean norm (0 for no row)."""
+    return float(np.sqrt(np.mean(np.sum(rows**2, axis=1)))) if len(rows) else 0.0
 
 
 def _max(values: np.ndarray) -> float | None:
@@ -78,6 +87,8 @@ class MetricsAccumulator:
         self.joint_violation: list[bool] = []
         self.velocity_violation: list[bool] = []
         self.status: list[str] = []
+        self.detected: list[bool] = []
+        self.nonfinite: list[bool] = []
 
     def __call__(self, record: StepRecord) -> None:
         self.time.append(record.time_s)
@@ -94,6 +105,8 @@ class MetricsAccumulator:
         self.joint_violation.append(self.limits.position_violation(record.q))
         self.velocity_violation.append(self.limits.velocity_violation(record.qdot_cmd))
         self.status.append(record.solver_status)
+        self.detected.append(bool(record.detected))
+        self.nonfinite.append(not bool(np.all(np.isfinite(record.qdot_cmd))))
 
     def series(self) -> dict[str, list[float]]:
         """Per-step time series (for plots): time_s, mae_px, center_error_px,
@@ -118,7 +131,9 @@ class MetricsAccumulator:
         mae, center, depth = (np.array(x, dtype=float) for x in (self.mae, self.center, self.depth))
         qdot = np.array(self.qdot_cmd)
         accel = np.diff(qdot, axis=0) / self.period if n > 1 else np.zeros((0, qdot.shape[1]))
-        jitter = float(np.sqrt(np.mean(np.sum(accel**2, axis=1)))) if len(accel) else 0.0
+        jitter = _rms_norm(accel)
+        # The steady half: the differences between the second half's commands.
+        jitter_steady = _rms_norm(accel[max(half - 1, 0) :]) if n > 1 else 0.0
         duration = n * self.period
         reversals = []
         for joint in accel.T:
@@ -136,6 +151,7 @@ class MetricsAccumulator:
             "depth_error_m": _mean(depth),
             "depth_error_m_steady": _mean(depth[half:]),
             "jitter_rad_s2": jitter,
+            "jitter_rad_s2_steady": jitter_steady,
             "chatter_hz": chatter,
             "settling_time_s": self._settling_time(center),
             "joint_travel_rad": float(np.abs(np.diff(np.array(self.q), axis=0)).sum()),
@@ -145,6 +161,7 @@ class MetricsAccumulator:
             "retreat_m": float(max(max(self.target_depth) - self.target_depth[0], 0.0)),
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
+            "nonfinite_commands": int(np.sum(self.nonfinite)),
             "target_lost_steps": self.status.count("lost"),
             "dropped_frames": self.status.count("held"),
             "relaxed_steps": self.status.count("relaxed"),
@@ -154,7 +171,8 @@ class MetricsAccumulator:
         }
 
     def _settling_time(self, center: np.ndarray) -> float | None:
-        outside = ~(center <= SETTLING_THRESHOLD_PX)  # NaN (lost) counts as outside.
+        # NaN, and a target the camera did not detect, count as outside.
+        outside = ~(center <= SETTLING_THRESHOLD_PX) | ~np.array(self.detected, dtype=bool)
         if outside[-1]:
             return None
         last_outside = np.flatnonzero(outside)
@@ -180,10 +198,12 @@ METRIC_KEYS = (
     "depth_error_m",
     "depth_error_m_steady",
     "jitter_rad_s2",
+    "jitter_rad_s2_steady",
     "chatter_hz",
     "settling_time_s",
     "joint_limit_violations",
     "velocity_limit_violations",
+    "nonfinite_commands",
     "target_lost_steps",
     "solver_failures",
     "step_time_us_median",

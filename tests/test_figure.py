@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 
 import numpy as np
 
+from qp_servo.laws.presets import PRESETS
 from qp_servo.loop.closed_loop import RunResult
 from qp_servo.outputs import figure
 from qp_servo.outputs.figure import describe_scenario, plot_comparison, sliding_rms
@@ -58,8 +59,10 @@ def test_one_colour_per_controller_and_distinct_styles(tmp_path) -> None:
     fig = plot_comparison(_runs(), tmp_path / "cmp.png", load_scenario("circle"))
     expected = {n: hex_color(c) for n, c in controller_colors(NAMES).items()}
     for ax in fig.axes:
-        lines = {line.get_label(): line for line in ax.get_lines()}
+        # Each entry says what the controller is: "paper-a: paper 3.1: eq. 5, centroid".
+        lines = {line.get_label().split(":")[0]: line for line in ax.get_lines()}
         assert set(lines) == set(NAMES)
+        assert lines["paper-a"].get_label() == f"paper-a: {PRESETS['paper-a'].description}"
         assert {n: matplotlib.colors.to_hex(lines[n].get_color()) for n in NAMES} == expected
         styles = {(str(line.get_linestyle()), line.get_marker()) for line in lines.values()}
         assert len(styles) == len(NAMES)
@@ -87,7 +90,11 @@ def test_jitter_panel_only_when_the_series_exists(tmp_path) -> None:
 def test_title_names_the_key_parameters() -> None:
     scenario = load_scenario("circle").with_overrides(duration_s=6.0, pixel_noise_px=0.5)
     title = describe_scenario(scenario)
-    assert title.startswith("scenario circle: circle (")
+    # Not "scenario circle: circle (": the scenario is named after its trajectory.
+    assert title.startswith("scenario circle (")
+    assert describe_scenario(scenario.with_overrides(name="orbit")).startswith(
+        "scenario orbit: circle ("
+    )
     assert "radius 15 cm" in title and "period 8 s" in title
     assert "50 Hz, 6 s" in title and "noise 0.5 px" in title
     assert ";" in title and "center" not in title and len(title) < 110
@@ -104,3 +111,23 @@ def test_tick_labels_and_sliding_rms() -> None:
     ]
     rms = sliding_rms(np.array([3.0, 4.0, 0.0, 0.0]), 2)
     assert np.allclose(rms, [3.0, np.sqrt(12.5), np.sqrt(8.0), 0.0])
+
+
+def test_labels_come_from_the_target_kind_and_the_robot(tmp_path) -> None:
+    """A marker on a free camera: a corner error, and a twist (not joints) in (d)."""
+    runs = _runs()
+    for run in runs:
+        run.metrics.update(target="marker", robot="free-camera")
+    fig = plot_comparison(runs, tmp_path / "cmp.png", load_scenario("marker_circle"))
+    titles = [ax.get_title(loc="left") for ax in fig.axes]
+    assert "marker corner error" in titles[1] and "sphere" not in " ".join(titles)
+    assert "twist" in titles[3] and "joint" not in titles[3]
+    assert "twist" in fig.axes[3].get_ylabel()
+    spheres = _runs()
+    for run in spheres:
+        run.metrics.update(target="sphere", robot="arm")
+    sphere = plot_comparison(spheres, tmp_path / "s.png", load_scenario("circle"))
+    assert "sphere centre error" in sphere.axes[1].get_title(loc="left")
+    assert "joint" in sphere.axes[3].get_title(loc="left")
+    unknown = plot_comparison(_runs(), tmp_path / "u.png", load_scenario("circle"))
+    assert "target image error" in unknown.axes[1].get_title(loc="left")  # No kind given.

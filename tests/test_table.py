@@ -92,3 +92,15 @@ def test_csv_and_json_carry_full_precision() -> None:
 def test_unknown_format() -> None:
     with pytest.raises(ValueError, match="unknown table format 'html'"):
         format_table(RUNS, "html")
+
+
+def test_the_image_error_column_is_named_for_the_target_kind() -> None:
+    """A marker's runs show a corner error, a sphere's a centre error (not 'centre' for
+    both); mixed kinds say 'image'."""
+    sphere = {"controller": "qp", "target": "sphere", "center_error_px_steady": 0.4}
+    marker = {"controller": "qp-points", "target": "marker", "center_error_px_steady": 0.5}
+    assert format_table([marker]).splitlines()[0].split()[2] == "corner"
+    assert format_table([sphere]).splitlines()[0].split()[2] == "centre"
+    assert format_table([sphere, marker]).splitlines()[0].split()[2] == "image"
+    assert "corner, depth, jitter: steady state" in format_table([marker])
+    assert "| corner px |" in format_table([marker], "markdown")

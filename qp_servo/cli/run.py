@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from ..json_files import write_json
 from ..outputs.progress import Progress
 from ..outputs.table import print_table
 from ..recording import close_stream
@@ -64,6 +64,6 @@ def main(args: argparse.Namespace) -> int:
     if args.rrd:
         print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
     if metrics_path is not None:
-        metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
+        write_json(metrics_path, result.metrics)
         print(f"metrics written to {metrics_path}")
     return 0

@@ -2,18 +2,21 @@
 
 :func:`plot_comparison` draws one panel per quantity, sharing the time axis:
 
-- (a) MAE of each controller's own descriptor and (b) the sphere-centre error, in px
-  on log axes with plain tick labels down to 0.001 px, so qp's sub-pixel errors sit
-  next to the paper laws' 30 px;
+- (a) MAE of each controller's own descriptor and (b) the target's image error (the
+  kind's: a sphere's centre error, a marker's corner error), in px on log axes with
+  plain tick labels down to 0.001 px, so qp's sub-pixel errors sit next to the paper
+  laws' 30 px;
 - (c) the depth error ``|Z - Z*|`` in cm (as in the tables), log axis;
 - (d) when the runs have it (series ``accel_rad_s2``), the commanded joint
-  acceleration ``||qdot_cmd,k - qdot_cmd,k-1|| / T`` in rad/s^2, as its RMS over a
-  sliding :data:`JITTER_WINDOW_S` (the jitter metric, over time): claim (c).
+  acceleration ``||qdot_cmd,k - qdot_cmd,k-1|| / T`` in rad/s^2 (on a free camera the
+  change of its twist), as its RMS over a sliding :data:`JITTER_WINDOW_S` (the jitter
+  metric over time; the tables' jitter is its RMS over the second half): claim (c).
 
 Each controller keeps its palette colour (:mod:`qp_servo.outputs.palette`, the same as in the
 recording) and gets its own line style, width and markers, drawn widest first, so
 overlapping curves stay visible. The legend sits above the panels, covering none, and
-the title names the scenario and its key parameters.
+the title names the scenario and its key parameters; each legend entry says what the
+controller is (its preset's description).
 """
 
 from __future__ import annotations
@@ -26,8 +29,10 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
+from ..laws.presets import PRESETS
 from ..loop.closed_loop import RunResult
 from ..scenario import Scenario
+from ..targets.registry import target_kind, target_kinds
 from ..trajectories import parse_trajectory
 from .palette import controller_colors, hex_color
 
@@ -63,7 +68,10 @@ def describe_scenario(scenario: Scenario) -> str:
             words.append(f"{key} {value:g} {unit}")
         else:
             words.append(f"{key} {value}")
-    parts.append(f"{params.get('kind', '?')} ({', '.join(words)})" if words else params["kind"])
+    kind = str(params.get("kind", "?"))
+    # The trajectory's kind, unless the scenario is named after it ("circle: circle").
+    head = f"scenario {scenario.name}" + ("" if kind == scenario.name else f": {kind}")
+    parts.append(f"{head} ({', '.join(words)})" if words else head)
     parts.append(f"{scenario.rate_hz:g} Hz, {scenario.duration_s:g} s")
     if scenario.pixel_noise_px:
         parts.append(f"noise {scenario.pixel_noise_px:g} px")
@@ -73,7 +81,7 @@ def describe_scenario(scenario: Scenario) -> str:
         parts.append(f"drops {100 * scenario.drop_frames:g}%")
     if scenario.kinematic:
         parts.append("kinematic")
-    return f"scenario {scenario.name}: " + "; ".join(parts)
+    return "; ".join(parts)
 
 
 def _tick_label(value: float, _pos=None) -> str:
@@ -106,26 +114,39 @@ def _log_axis(ax, values: list[np.ndarray], floor: float) -> None:
     ax.grid(True, which="minor", alpha=0.12)
 
 
+def _one(runs: Sequence[RunResult], key: str, default: str) -> str:
+    """The value of metric ``key`` if every run has the same one, else ``default``."""
+    values = {str(r.metrics.get(key, default)) for r in runs}
+    return values.pop() if len(values) == 1 else default
+
+
 def _panels(runs: Sequence[RunResult]) -> list[tuple[str, str, str, str, float]]:
-    """(series key, title, y label, unit, scale) of each panel; jitter only when every
-    run has its series."""
+    """(series key, title, y label, unit, scale) of each panel, worded for the runs'
+    target kind and robot; jitter only when every run has its series."""
+    kind = _one(runs, "target", "target")
+    name = target_kind(kind).image_error_name if kind in target_kinds() else "image error"
     panels = [
         ("mae_px", "MAE of each controller's own descriptor", "MAE (px)", "px", 1.0),
-        ("center_error_px", "sphere-centre error", "centre error (px)", "px", 1.0),
+        ("center_error_px", f"{kind} {name}", f"{name} (px)", "px", 1.0),
         ("depth_error_m", "depth error |Z - Z*|", "depth error (cm)", "cm", 100.0),
     ]
     if runs and all(ACCEL_KEY in r.series for r in runs):
+        if _one(runs, "robot", "arm") == "free-camera":
+            what = "commanded twist change ||Δξ_cmd|| / T (m/s² and rad/s², one norm)"
+            label = "twist accel. (m/s², rad/s²)"
+        else:
+            what = "commanded joint acceleration ||Δqdot_cmd|| / T"
+            label = "joint accel. (rad/s²)"
         panels.append(
-            (
-                ACCEL_KEY,
-                f"jitter: commanded joint acceleration ||Δqdot_cmd|| / T, "
-                f"RMS over {JITTER_WINDOW_S:g} s",
-                "accel. (rad/s²)",
-                "rad/s^2",
-                1.0,
-            )
+            (ACCEL_KEY, f"jitter: {what}, RMS over {JITTER_WINDOW_S:g} s", label, "rad/s^2", 1.0)
         )
     return panels
+
+
+def legend_label(name: str) -> str:
+    """A controller's legend entry: its name and, for a preset, what it is."""
+    preset = PRESETS.get(name)
+    return f"{name}: {preset.description}" if preset is not None else name
 
 
 def _values(run: RunResult, key: str, scale: float) -> np.ndarray:
@@ -187,7 +208,7 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
                 ms=5,
                 mfc="white",
                 mew=1.2,
-                label=name,
+                label=legend_label(name),
                 zorder=2 + i,
             )
         _log_axis(ax, drawn, floor)
@@ -201,7 +222,8 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
         handles,
         labels,
         loc="upper center",
-        ncol=min(len(labels), 5),
+        ncol=min(len(labels), 2),
+        fontsize=8,
         frameon=False,
         bbox_to_anchor=(0.5, 0.975),
         handlelength=3.5,

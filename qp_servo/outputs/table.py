@@ -1,7 +1,7 @@
 """The comparison table of several runs, as aligned text, Markdown, CSV or JSON.
 
 :func:`format_table` shows the main metrics of each run (one row per controller):
-steady-state pixel and depth errors, jitter, chatter, settling time, limit violations,
+steady-state pixel and depth errors and jitter, chatter, settling time, limit violations,
 lost-target steps, solver failures and the median step time. ``text`` (the default)
 is aligned plain text with a two-line header that fits 100 columns for the usual
 controller names; ``markdown`` is the same table for a README; ``csv`` and ``json``
@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+
+from ..json_files import dumps
+from ..targets.registry import target_kind, target_kinds
 
 #: The formats :func:`format_table` writes.
 FORMATS = ("text", "markdown", "csv", "json")
@@ -60,7 +62,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("mae_px_steady", "MAE", "px"),
     Column("center_error_px_steady", "centre", "px"),
     Column("depth_error_m_steady", "depth", "cm", scale=100.0),
-    Column("jitter_rad_s2", "jitter", "rad/s^2", fmt=".3f"),
+    Column("jitter_rad_s2_steady", "jitter", "rad/s^2", fmt=".3f"),
     Column("chatter_hz", "chatter", "Hz", fmt=".1f"),
     Column("settling_time_s", "settle", "s"),
     Column("joint_limit_violations", "joint", "viol.", fmt="d"),
@@ -70,7 +72,27 @@ COLUMNS: tuple[Column, ...] = (
     Column("step_time_us_median", "step", "us", fmt=".0f"),
 )
 
-_NOTE = "MAE, centre, depth: steady state (second half of the run); step: median law time."
+_NOTE = "MAE, {image}, depth, jitter: steady state (second half of the run); step: median law time."
+
+
+def image_error_title(runs: Sequence[Mapping[str, object]]) -> str:
+    """The image-error column's title: what the runs' target kind measures (``centre``
+    for a sphere, ``corner`` for a marker), ``image`` for mixed kinds."""
+    kinds = {str(m.get("target", "sphere")) for m in runs}
+    if len(kinds) != 1:
+        return "image"
+    kind = kinds.pop()
+    if kind not in target_kinds():
+        return "image"
+    return target_kind(kind).image_error_name.split()[0]
+
+
+def _columns(runs: Sequence[Mapping[str, object]]) -> tuple[Column, ...]:
+    """:data:`COLUMNS`, the image error titled for the runs' target kind."""
+    title = image_error_title(runs)
+    return tuple(
+        replace(c, title=title) if c.key == "center_error_px_steady" else c for c in COLUMNS
+    )
 
 
 def format_table(runs: Sequence[Mapping[str, object]], fmt: str = "text") -> str:
@@ -96,10 +118,11 @@ def format_table(runs: Sequence[Mapping[str, object]], fmt: str = "text") -> str
 
 
 def _text(runs: Sequence[Mapping[str, object]]) -> str:
-    cells = [[c.text(m) for c in COLUMNS] for m in runs]
+    columns = _columns(runs)
+    cells = [[c.text(m) for c in columns] for m in runs]
     widths = [
         max([len(c.title), len(c.unit)] + [len(row[i]) for row in cells])
-        for i, c in enumerate(COLUMNS)
+        for i, c in enumerate(columns)
     ]
 
     def line(parts: Sequence[str]) -> str:
@@ -109,11 +132,11 @@ def _text(runs: Sequence[Mapping[str, object]]) -> str:
 
     rule = "  ".join("-" * w for w in widths)
     lines = [
-        line([c.title for c in COLUMNS]),
-        line([c.unit for c in COLUMNS]),
+        line([c.title for c in columns]),
+        line([c.unit for c in columns]),
         rule,
         *(line(row) for row in cells),
-        _NOTE,
+        _NOTE.format(image=image_error_title(runs)),
     ]
     return "\n".join(lines)
 
@@ -122,11 +145,12 @@ def _markdown(runs: Sequence[Mapping[str, object]]) -> str:
     def head(c: Column) -> str:
         return f"{c.title} {c.unit}".strip()
 
+    columns = _columns(runs)
     lines = [
-        "| " + " | ".join(head(c) for c in COLUMNS) + " |",
-        "|" + "|".join(":---" if i == 0 else "---:" for i in range(len(COLUMNS))) + "|",
+        "| " + " | ".join(head(c) for c in columns) + " |",
+        "|" + "|".join(":---" if i == 0 else "---:" for i in range(len(columns))) + "|",
     ]
-    lines += ["| " + " | ".join(c.text(m) for c in COLUMNS) + " |" for m in runs]
+    lines += ["| " + " | ".join(c.text(m) for c in columns) + " |" for m in runs]
     return "\n".join(lines)
 
 
@@ -146,7 +170,7 @@ def _csv(runs: Sequence[Mapping[str, object]]) -> str:
 
 def _json(runs: Sequence[Mapping[str, object]]) -> str:
     rows = [{_header(c): c.value(m) for c in COLUMNS} for m in runs]
-    return json.dumps(rows, indent=2)
+    return dumps(rows, indent=2)
 
 
 def print_table(runs: Sequence[dict], fmt: str = "text", file=None) -> None:

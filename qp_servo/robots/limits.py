@@ -52,5 +52,6 @@ class ArmLimits:
         return bool(np.any(q < self.q_min - tol) or np.any(q > self.q_max + tol))
 
     def velocity_violation(self, qdot: np.ndarray, tol: float = 1e-6) -> bool:
-        """Whether any |qdot_i| exceeds its bound by more than ``tol`` (relative)."""
-        return bool(np.any(np.abs(qdot) > self.qdot_max * (1.0 + tol)))
+        """Whether any |qdot_i| exceeds its bound by more than ``tol`` (relative), or is
+        not a number (NaN compares false with any bound: it is not within it)."""
+        return bool(np.any(~(np.abs(qdot) <= self.qdot_max * (1.0 + tol))))

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..json_files import write_json
 from ..loop.closed_loop import RunResult
 from ..outputs.figure import plot_comparison
 from ..outputs.progress import Progress
@@ -75,7 +75,7 @@ def compare(
             bar.close()
             runs = [results[i] for i in range(len(specs))]
             payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
-            (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
+            write_json(out_dir / "metrics.json", payload)
             # A worker draws the figure while this process merges the recordings: they
             # take about as long each (0.4 to 0.8 s), so they overlap.
             figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)

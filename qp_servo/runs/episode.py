@@ -108,6 +108,7 @@ def run_controller(
         "scenario": scenario.name,
         "scene": loop.scene.name,
         "robot": loop.scene.robot,
+        "target": loop.target.kind,
         "kinematic": scenario.kinematic,
         "pixel_noise_px": scenario.pixel_noise_px,
         "latency_steps": scenario.latency_steps,

@@ -44,7 +44,7 @@ from ..robots.base import SimulatedRobot
 from ..robots.free_camera import TWIST_NAMES
 from ..targets.base import Target
 from ..targets.registry import target_from_model, target_kind
-from .files import available_scenes, load_model, scene_path
+from .files import available_scenes, is_path, load_model, scene_path
 
 #: Robot kinds: an arm read from the scene, or the free-flying camera.
 ROBOT_KINDS = ("arm", "free-camera")
@@ -77,7 +77,8 @@ def scene_name(
     return defaults[robot]
 
 
-_SKIP_JOINTS = (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL)
+#: The joint types a law can command one velocity each for.
+_CONTROLLABLE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 @dataclass
@@ -194,7 +195,7 @@ def load_scene(
         raise SceneError(f"unknown robot {robot!r} (choose from: {', '.join(ROBOT_KINDS)})")
     path = scene_path(name)
     if not path.is_file():
-        if path.parent == scene_path("x").parent and not name.endswith(".xml"):
+        if not is_path(name):
             raise SceneError(
                 f"unknown scene {name!r} (built in: {', '.join(available_scenes())}; "
                 f"or give a path to an MJCF file){hint(name, available_scenes())}"
@@ -267,7 +268,7 @@ def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scen
         names = []
         for j in range(model.njnt):
             body = int(model.jnt_bodyid[j])
-            if model.jnt_type[j] in _SKIP_JOINTS or _in_free_or_mocap(model, body):
+            if int(model.jnt_type[j]) not in _CONTROLLABLE or _in_free_or_mocap(model, body):
                 continue
             names.append(model.joint(j).name or f"joint{j}")
         if not names:
@@ -282,7 +283,7 @@ def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scen
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
         if jid < 0:
             raise SceneError(f"scene {scene}: no joint {j!r}")
-        if model.jnt_type[jid] in _SKIP_JOINTS:
+        if int(model.jnt_type[jid]) not in _CONTROLLABLE:
             raise SceneError(f"scene {scene}: joint {j!r} is not a hinge or slide joint")
     return names
 

@@ -28,11 +28,19 @@ def scenes_dir() -> Path:
     raise SceneError("scene folder not found: the qp_servo installation is incomplete")
 
 
-def scene_path(name: str = "sphere_tracking") -> Path:
-    """Path of a scene by name (``sphere_tracking``, ``puma560``) or by file path."""
-    path = Path(name)
-    if path.suffix == ".xml" and (path.is_file() or path.parent != Path(".")):
-        return path
+def is_path(name: str | Path) -> bool:
+    """Whether a scene argument is a file path rather than a built-in scene's name: it
+    has a directory separator or ends in ``.xml`` (or is a :class:`~pathlib.Path`)."""
+    text = str(name)
+    return isinstance(name, Path) or "/" in text or "\\" in text or text.endswith(".xml")
+
+
+def scene_path(name: str | Path = "sphere_tracking") -> Path:
+    """The MJCF file of a scene: a path (:func:`is_path`) as given, resolved against the
+    working directory; else the built-in scene ``name`` (``sphere_tracking``,
+    ``puma560``)."""
+    if is_path(name):
+        return Path(name).expanduser().resolve()
     return scenes_dir() / f"{name}.xml"
 
 
@@ -59,6 +67,8 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:  # MuJoCo reports parse errors as ValueError.
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "parse error"
-        raise SceneError(f"cannot load scene {path}: {first}") from None
+        # Its message spans lines (the error, then the element, file and line): all of
+        # it, on one line.
+        message = " ".join(str(exc).split()) or "parse error"
+        raise SceneError(f"cannot load scene {path}: {message}") from None
     return model

@@ -26,7 +26,6 @@ Each run renders in its worker process with its own renderer (one per run).
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
 import socket
@@ -39,6 +38,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..json_files import write_json
 from ..outputs.progress import Progress
 from ..runs.episode import run_recorded
 from ..runs.pool import MAX_ATTEMPTS, EpisodePool
@@ -376,7 +376,7 @@ def run_sweep(
     finished = store.finished()
     todo = [c for c in cells if c.cell_id not in finished]
     tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
-    (out / "spec.json").write_text(json.dumps(spec.to_dict(), indent=2, default=str) + "\n")
+    write_json(out / "spec.json", spec.to_dict(), default=str)
     callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
     start = time.perf_counter()
     failed = ran = 0

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..json_files import write_json
 from . import stats
 from .plots import plot_summary
 from .spec import InvalidSweep
@@ -215,7 +216,7 @@ def summarise(out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
     summary["spec"] = info
     summary["rows"] = len(rows)
     summary = _json_safe(summary)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     title = f"Sweep {Path(info.get('source') or out.name).stem}"
     if info.get("description"):
         title += f": {info['description']}"
