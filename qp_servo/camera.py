@@ -30,6 +30,11 @@ import numpy as np
 
 from .exceptions import GeometryError, SceneError
 
+#: The vertical fields of view (degrees) a camera may have: below 2 deg a target at
+#: working distance fills no image, above 150 deg the pinhole model (and MuJoCo's
+#: renderer) stretch the image edges beyond use (at 179 deg a 0.05 m sphere at 0.8 m
+#: is under a pixel). Refused outside, with one line.
+FOVY_RANGE_DEG = (2.0, 150.0)
 #: Default name of the eye camera in a scene (``--camera`` chooses another).
 EYE_CAMERA = "eye"
 #: MuJoCo camera axes (x right, y up, looking along -z) to the optical frame
@@ -61,8 +66,11 @@ class CameraIntrinsics:
         principal point at the image centre."""
         if width <= 0 or height <= 0:
             raise GeometryError(f"image size must be positive, got {width}x{height}")
-        if not 0.0 < fovy_deg < 180.0:
-            raise GeometryError(f"fovy must be in (0, 180) degrees, got {fovy_deg}")
+        lo, hi = FOVY_RANGE_DEG
+        if not lo <= fovy_deg <= hi:
+            raise GeometryError(
+                f"camera fovy must be in [{lo:g}, {hi:g}] degrees, got {fovy_deg:g}"
+            )
         f = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2.0)
         return cls(width=width, height=height, f=float(f), cx=width / 2.0, cy=height / 2.0)
 

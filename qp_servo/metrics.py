@@ -132,8 +132,9 @@ class MetricsAccumulator:
         qdot = np.array(self.qdot_cmd)
         accel = np.diff(qdot, axis=0) / self.period if n > 1 else np.zeros((0, qdot.shape[1]))
         jitter = _rms_norm(accel)
-        # The steady half: the differences between the second half's commands.
-        jitter_steady = _rms_norm(accel[max(half - 1, 0) :]) if n > 1 else 0.0
+        # The steady half: differences between two commands of the second half
+        # (accel[i] is command i + 1 minus command i).
+        jitter_steady = _rms_norm(accel[half:])
         duration = n * self.period
         reversals = []
         for joint in accel.T:

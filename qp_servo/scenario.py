@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .camera import FOVY_RANGE_DEG
 from .exceptions import InvalidScenario, InvalidTrajectory, hint
 from .scene.files import scenes_dir
 from .targets.registry import target_kinds
@@ -71,8 +72,8 @@ class Scenario:
             (integrated), instead of the simulated velocity servos.
         width, height: Eye camera image size in pixels, in (0, 4096] (an offscreen
             OpenGL buffer larger than that is not available everywhere).
-        fovy_deg: Vertical field of view in degrees, in (0, 180), or None: the
-            camera's own.
+        fovy_deg: Vertical field of view in degrees, in
+            :data:`~qp_servo.camera.FOVY_RANGE_DEG`, or None: the camera's own.
     """
 
     name: str
@@ -142,8 +143,9 @@ class Scenario:
                 raise InvalidScenario(f"{key} must be >= 0 (got {getattr(self, key)!r})")
         if not 0.0 <= self.drop_frames < 1.0:
             raise InvalidScenario(f"drop_frames must be in [0, 1) (got {self.drop_frames!r})")
-        if self.fovy_deg is not None and not 0.0 < self.fovy_deg < 180.0:
-            raise InvalidScenario(f"fovy_deg must be in (0, 180) (got {self.fovy_deg!r})")
+        lo, hi = FOVY_RANGE_DEG
+        if self.fovy_deg is not None and not lo <= self.fovy_deg <= hi:
+            raise InvalidScenario(f"fovy_deg must be in [{lo:g}, {hi:g}] (got {self.fovy_deg!r})")
         try:
             parse_trajectory(self.trajectory, seed=self.seed)
         except InvalidTrajectory as exc:

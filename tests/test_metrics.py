@@ -11,13 +11,13 @@ LIMITS = ArmLimits(np.full(6, -1.0), np.full(6, 1.0), np.full(6, 0.5))
 RATE = 50.0
 
 
-def record(k, qdot_cmd, center=1.0, mae=1.0, depth=0.01, q=None, status="ok"):
+def record(k, qdot_cmd, center=1.0, mae=1.0, depth=0.01, q=None, status="ok", detected=True):
     zeros = np.zeros(6)
     return StepRecord(
         step=k,
         time_s=k / RATE,
         image=None,
-        detected=True,
+        detected=detected,
         image_points=None,
         desired_image_points=np.zeros((1, 2)),
         error=None,
@@ -89,3 +89,25 @@ def test_violations_and_statuses_are_counted_per_step():
     assert m["target_lost_steps"] == 1 and m["dropped_frames"] == 1
     assert m["relaxed_steps"] == 1 and m["solver_failures"] == 1
     assert m["step_time_us_median"] == pytest.approx(13.0)
+
+
+def test_a_run_that_never_saw_its_target_never_settled():
+    """The ground truth may sit at the goal (a degenerate camera sees nothing there):
+    without a detection it is not settled."""
+    unseen = [record(k, np.zeros(6), center=0.1, detected=False) for k in range(20)]
+    assert summary(unseen)["settling_time_s"] is None
+    seen_late = [record(k, np.zeros(6), center=0.1, detected=k >= 10) for k in range(20)]
+    assert summary(seen_late)["settling_time_s"] == pytest.approx(10 / RATE)
+
+
+def test_non_finite_commands_are_counted_and_are_velocity_violations():
+    """NaN compares false with any bound: it was counted as within it."""
+    cmds = [np.zeros(6), np.full(6, np.nan), np.array([np.inf, 0, 0, 0, 0, 0]), np.zeros(6)]
+    m = summary([record(k, c) for k, c in enumerate(cmds)])
+    assert m["nonfinite_commands"] == 2 and m["velocity_limit_violations"] == 2
+
+
+def test_the_steady_jitter_is_the_second_halfs():
+    cmds = [np.full(6, 0.1 * (k % 2)) for k in range(10)] + [np.zeros(6)] * 10
+    m = summary([record(k, c) for k, c in enumerate(cmds)])
+    assert m["jitter_rad_s2_steady"] == 0.0 and m["jitter_rad_s2"] > 0.0

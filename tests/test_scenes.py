@@ -55,3 +55,56 @@ def test_a_scene_declares_its_acceleration_bounds_and_the_qp_keeps_the_tighter()
     np.testing.assert_allclose(loose._accel, factor * limit)  # The robot's bound stays.
     panda = load_scene("panda_sphere")
     assert panda.acceleration_bounds is None
+
+
+def test_a_scene_path_is_a_path_and_a_broken_scene_says_all_of_mujocos_message(tmp_path):
+    """'nope.xml' and './nope.xml' are files of the working directory (not
+    '.../qp_servo/scenes/nope.xml.xml'); MuJoCo's parse error, element and line number
+    come on one line."""
+    import os
+
+    import pytest
+
+    from qp_servo.exceptions import SceneError
+    from qp_servo.scene import load_scene
+
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        for name in ("nope.xml", "./nope.xml"):
+            with pytest.raises(SceneError) as info:
+                load_scene(name)
+            assert str(info.value) == f"scene file not found: {tmp_path / 'nope.xml'}"
+        (tmp_path / "broken.xml").write_text("<mujoco>\n<worldbody>\n<body>\n</mujoco>\n")
+        with pytest.raises(SceneError) as info:
+            load_scene("broken.xml")
+    finally:
+        os.chdir(cwd)
+    message = str(info.value)
+    assert "\n" not in message and "XML parse error" in message
+    assert "line" in message.lower() and len(message.split("XML parse error", 1)[1]) > 10
+
+
+def test_a_ball_joint_is_not_a_controlled_joint(tmp_path):
+    """np.int32 joint types: 'in (FREE, BALL)' was False for a ball joint, which was then
+    taken for a hinge; it is skipped, and --joints naming it says why."""
+    import pytest
+
+    from qp_servo.exceptions import SceneError
+    from qp_servo.scene import load_scene
+
+    xml = tmp_path / "ball.xml"
+    xml.write_text(
+        """<mujoco><worldbody>
+        <body name="arm"><joint name="swivel" type="ball"/><geom type="sphere" size="0.05"/>
+          <body name="link"><joint name="elbow" type="hinge" axis="0 1 0" range="-1 1"/>
+            <geom type="box" size="0.05 0.05 0.2"/>
+            <camera name="eye" pos="0 0 0.3" xyaxes="0 -1 0 0 0 1"/></body></body>
+        <body name="target" mocap="true" pos="0.8 0 0.3">
+          <geom type="sphere" size="0.05" rgba="0.85 0.05 0.05 1"/></body>
+        </worldbody></mujoco>"""
+    )
+    scene = load_scene(str(xml))
+    assert scene.joints == ("elbow",)
+    with pytest.raises(SceneError, match="joint 'swivel' is not a hinge or slide joint"):
+        load_scene(str(xml), joints=["swivel", "elbow"])

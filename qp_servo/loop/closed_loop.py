@@ -39,6 +39,7 @@ from ..laws.base import Law, Observation
 from ..laws.presets import LawFactory
 from ..metrics import MetricsAccumulator
 from ..rendering.renderer import EyeRenderer
+from ..robots.limits import ArmLimits
 from ..scenario import Scenario
 from ..scene.contract import Scene, load_scene, reset_to_home, scene_name
 from ..scene.files import scene_path
@@ -155,6 +156,7 @@ class ClosedLoop:
                 f"q0 has {len(q0)} values but scene {self.scene.name} controls "
                 f"{self.scene.size} joints ({', '.join(self.scene.joints)})"
             )
+        check_start_pose(q0, self.limits, self.scene.joints)
         return q0
 
     def _reset_state(self) -> None:
@@ -349,6 +351,35 @@ class ClosedLoop:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+#: The largest start coordinate accepted (rad or m), for joints without limits too: a
+#: larger one is an input error (MuJoCo warns and the pose loses all precision).
+MAX_ABS_Q0 = 1e4
+
+
+def check_start_pose(q0: np.ndarray, limits: ArmLimits, joints: Sequence[str]) -> None:
+    """Refuse a start pose that is not finite or lies outside the joints' ranges.
+
+    Raises:
+        InvalidScenario: One line naming the first joint and its range.
+    """
+    q0 = np.asarray(q0, dtype=float)
+    bad = ~(np.abs(q0) <= MAX_ABS_Q0)
+    if bad.any():
+        j = int(np.flatnonzero(bad)[0])
+        raise InvalidScenario(
+            f"q0 of joint {joints[j]} is {q0[j]:.6g}: not a finite number of at most "
+            f"{MAX_ABS_Q0:g} (rad or m)"
+        )
+    tol = 1e-9
+    outside = (q0 < limits.q_min - tol) | (q0 > limits.q_max + tol)
+    if outside.any():
+        j = int(np.flatnonzero(outside)[0])
+        raise InvalidScenario(
+            f"q0 of joint {joints[j]} is {q0[j]:.6g}, outside its range "
+            f"[{limits.q_min[j]:.6g}, {limits.q_max[j]:.6g}]"
+        )
 
 
 def _resolve_scene(scene: Scene | str | None, scenario: Scenario, robot: str) -> Scene:
