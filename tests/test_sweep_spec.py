@@ -34,7 +34,7 @@ def _fail(tmp_path, capsys, text: str, *extra: str) -> str:
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     assert lines[0].startswith("qp-servo: error: ")
-    assert not (tmp_path / "out" / "runs").exists()  # Nothing ran.
+    assert not (tmp_path / "out").exists()  # Nothing ran, nothing was created.
     return lines[0]
 
 
@@ -96,6 +96,13 @@ def test_seed_list_and_scenario_path(tmp_path):
         (BASE + "[grid]\nduration_s = [1.0]\n", "both in [set] and in [grid]"),
         (BASE + "[grid]\nlatency_steps = 2\n", "must be a list"),
         ("controllers = [\n", "cannot parse sweep spec"),
+        (BASE.replace("seeds = 2", "seeds = 200000"), "400000 cells, more than 100000"),
+        (
+            BASE.replace('["paper-c", "qp"]', '["pbvs", "qp"]'),
+            "controller pbvs (descriptor pose) cannot run scenario circle: its target is a "
+            "sphere",
+        ),
+        (BASE + "[grid]\ntrajectory = ['static', 'circel']\n", "[grid] trajectory = 'circel'"),
     ],
 )
 def test_bad_spec_is_one_line_exit_2(tmp_path, capsys, text, needle):
@@ -112,13 +119,17 @@ def test_missing_spec_file(tmp_path, capsys):
 def test_bad_cluster_values(tmp_path, capsys):
     line = _fail(tmp_path, capsys, BASE, "--cluster", "local:0")
     assert "worker count" in line
+    line = _fail(tmp_path, capsys, BASE, "--cluster", "local:100000")
+    assert "100000 worker processes on this machine, more than 64: pass --yes" in line
+    line = _fail(tmp_path, capsys, BASE, "--jobs", "500")
+    assert "--jobs asks for 500 worker processes" in line
     line = _fail(tmp_path, capsys, BASE, "--cluster", "somewhere")
     assert "scheduler address" in line
     # Through the library, so as not to wait the command's 10 s for nobody.
     spec = load_spec(_write(tmp_path, BASE))
     with pytest.raises(engine.ClusterError, match="cannot reach the cluster at tcp://127.0.0.1:9"):
         run_sweep(spec, tmp_path / "out", "tcp://127.0.0.1:9", connect_timeout_s=1.0)
-    assert not (tmp_path / "out" / "runs").exists()  # Nothing ran.
+    assert not (tmp_path / "out").exists()  # It failed before the first run: nothing made.
 
 
 def test_record_selector_must_match(tmp_path, capsys):

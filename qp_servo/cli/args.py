@@ -168,8 +168,9 @@ def writable_file(path: str, flag: str = "output") -> Path:
     return p
 
 
-def writable_dir(path: str, flag: str = "--out") -> Path:
-    """Check that an output directory can be created and written (it is created).
+def writable_dir(path: str, flag: str = "--out", create: bool = True) -> Path:
+    """Check that an output directory can be created and written; create it, or (with
+    ``create=False``) leave it for the command to create when its first output comes.
 
     Raises:
         UsageError: A file in the way, or a directory that cannot be made or written.
@@ -177,6 +178,13 @@ def writable_dir(path: str, flag: str = "--out") -> Path:
     p = Path(path)
     if p.exists() and not p.is_dir():
         raise UsageError(f"{flag} is not a directory: {p}")
+    if not create and not p.exists():
+        ancestor = p.absolute().parent
+        while not ancestor.exists():
+            ancestor = ancestor.parent
+        if not ancestor.is_dir() or not os.access(ancestor, os.W_OK | os.X_OK):
+            raise UsageError(f"cannot create output directory {p}: {ancestor} is not writable")
+        return p
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

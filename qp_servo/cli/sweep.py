@@ -9,13 +9,23 @@ exit 2 and one line ``qp-servo: error: ...`` before any run starts.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 from ..exceptions import QpServoError
 from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
-from ..sweep.engine import parse_cluster, run_sweep
+from ..sweep.engine import (
+    MAX_WORKERS,
+    STEPS_PER_S,
+    check_record,
+    check_workers,
+    parse_cluster,
+    run_sweep,
+)
 from ..sweep.report import summarise
-from ..sweep.spec import load_spec
+from ..sweep.spec import MAX_CELLS, SweepSpec, load_spec
+from ..sweep.store import read_rows
 from .args import EXIT_INTERRUPTED, EXIT_USAGE, Parser, writable_dir
 
 EPILOG = """\
@@ -79,9 +89,36 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="also write a Rerun recording DIR/recordings/CELL_ID.rrd for the cells "
         "matching every pair (repeatable), e.g. controller=qp,seed=0",
     )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help=f"run a spec of more than {MAX_CELLS} cells, or start more than {MAX_WORKERS} "
+        "local workers",
+    )
     p.add_argument("--no-plots", action="store_true", help="no PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def estimate(spec: SweepSpec, jobs: int | None) -> str:
+    """One line before the sweep starts: its cells and about how long they take (at
+    :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a second per worker)."""
+    cells = spec.cells()
+    steps = sum(c.scenario_obj.n_steps for c in cells)
+    workers = jobs or os.cpu_count() or 1
+    seconds = steps / (STEPS_PER_S * workers)
+    if seconds < 120:
+        when = f"{seconds:.0f} s"
+    elif seconds < 7200:
+        when = f"{seconds / 60:.0f} min"
+    else:
+        when = f"{seconds / 3600:.1f} h"
+    settings = len(cells) // max(1, len(spec.controllers) * len(spec.scenarios) * len(spec.seeds))
+    return (
+        f"sweep: {len(cells)} cells ({len(spec.controllers)} controllers x "
+        f"{len(spec.scenarios)} scenarios x {settings} settings x {len(spec.seeds)} seeds), "
+        f"{steps} control steps: about {when} on {workers} workers"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -94,10 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
-    spec = load_spec(args.spec)
+    unlimited = 10**12  # --yes: any number of cells or workers.
+    spec = load_spec(args.spec, max_cells=None if args.yes else MAX_CELLS)
     if args.cluster is not None:
-        parse_cluster(args.cluster)
-    out = writable_dir(args.out)
+        parse_cluster(args.cluster, unlimited if args.yes else None)
+    if args.jobs is not None:
+        check_workers(args.jobs, "--jobs", unlimited if args.yes else None)
+    out = writable_dir(args.out, create=False)
+    check_record(spec, args.record)
+    if not args.quiet:
+        print(estimate(spec, args.jobs if args.cluster is None else None), file=sys.stderr)
     result = run_sweep(
         spec,
         out,
@@ -127,12 +170,15 @@ def main(args: argparse.Namespace | list[str] | None = None) -> int:
         print(f"qp-servo: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt as exc:
-        out = getattr(args, "out", "DIR")
-        print(
-            f"qp-servo: interrupted; every finished row is in {out}/runs.parquet "
-            "(rerun with --resume to complete the sweep)",
-            file=sys.stderr,
-        )
+        out = Path(getattr(args, "out", "DIR"))
+        if out.is_dir() and read_rows(out):
+            said = (
+                f"every finished row is in {out / 'runs.parquet'} "
+                "(rerun with --resume to complete the sweep)"
+            )
+        else:
+            said = f"no run had finished: nothing was written to {out}"
+        print(f"qp-servo: interrupted; {said}", file=sys.stderr)
         return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
 
 

@@ -45,6 +45,12 @@ from ..runs.pool import MAX_ATTEMPTS, EpisodePool
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
 
+#: Most local worker processes a sweep starts unless asked (``--yes``): each renders
+#: with its own OpenGL context and holds a few hundred MB.
+MAX_WORKERS = 64
+#: Rendered control steps a worker runs per second, for the sweep's time estimate
+#: (``benchmarks/loop_rate.py`` measures about 240 on 2 cores with a recording).
+STEPS_PER_S = 200.0
 #: Default seconds to wait for a cluster's scheduler, then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 WORKER_TIMEOUT_S = 60.0
@@ -153,18 +159,36 @@ def _import_distributed():
     return distributed
 
 
-def parse_cluster(cluster: str) -> tuple[str, int | str]:
+def check_workers(count: int, flag: str, max_workers: int | None = None) -> int:
+    """``count`` worker processes on this machine, unless more than ``max_workers``
+    (default :data:`MAX_WORKERS`; None here means that default, use a large number to
+    allow more).
+
+    Raises:
+        ClusterError: Too many (each is a process with its own renderer).
+    """
+    limit = MAX_WORKERS if max_workers is None else max_workers
+    if count > limit:
+        raise ClusterError(
+            f"{flag} asks for {count} worker processes on this machine, more than "
+            f"{limit}: pass --yes to start them all"
+        )
+    return count
+
+
+def parse_cluster(cluster: str, max_workers: int | None = None) -> tuple[str, int | str]:
     """``("local", N)`` for ``local:N``, ``("address", ADDRESS)`` otherwise.
 
     Raises:
-        ClusterError: A malformed value.
+        ClusterError: A malformed value, or ``local:N`` with N above ``max_workers``
+            (:func:`check_workers`).
     """
     text = cluster.strip()
     if text.startswith("local:") or text == "local":
         count = text.partition(":")[2]
         if not count.isdigit() or int(count) < 1:
             raise ClusterError(f"--cluster local:N needs a worker count N >= 1 (got {cluster!r})")
-        return "local", int(count)
+        return "local", check_workers(int(count), "--cluster", max_workers)
     scheme, sep, rest = text.partition("://")
     if not sep or not rest or scheme not in ("tcp", "tls", "inproc", "ucx", "ws", "wss"):
         raise ClusterError(
@@ -356,9 +380,8 @@ def run_sweep(
         ClusterError: The cluster cannot be used; raised before any run starts.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     check_record(spec, record)
-    store = RowStore(out)
+    store = RowStore(out)  # Reads the rows already there; creates nothing.
     if store.rows and not resume:
         raise InvalidSweep(
             f"{out} already holds {len(store.rows)} rows of a sweep: "
@@ -376,9 +399,7 @@ def run_sweep(
     finished = store.finished()
     todo = [c for c in cells if c.cell_id not in finished]
     tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
-    write_json(out / "spec.json", spec.to_dict(), default=str)
     callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
-    start = time.perf_counter()
     failed = ran = 0
     with contextlib.ExitStack() as stack:
         if not tasks:
@@ -390,6 +411,10 @@ def run_sweep(
             rows = _dask(tasks, stack.enter_context(connected))
         else:
             rows = _local(tasks, jobs)
+        # The first run can start (the cluster answered): only now is anything written.
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "spec.json", spec.to_dict(), default=str)
+        start = time.perf_counter()
         try:
             for row in rows:
                 store.add(row)

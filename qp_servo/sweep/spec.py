@@ -37,12 +37,15 @@ from ..exceptions import QpServoError
 from ..laws.presets import PRESETS, check_preset_name
 from ..runs.episode import ControllerSpec
 from ..scenario import Scenario, load_scenario
-from ..targets.registry import check_descriptor_name
+from ..targets.registry import check_descriptor_name, target_kind
 from ..toml_files import read_toml
 
 LAW_PREFIX = "law."
 #: Keys of a spec's top level.
 TOP_KEYS = ("description", "controllers", "scenarios", "seeds", "set", "grid")
+#: Most cells a spec may have unless the caller allows more (``qp-servo sweep --yes``):
+#: 100 000 runs of a 20 s scenario take about four days on 2 cores.
+MAX_CELLS = 100_000
 #: Controller overrides allowed in [set] and [grid] besides ``law.*``.
 CONTROLLER_KEYS = ("gain", "descriptor")
 
@@ -125,8 +128,8 @@ class SweepSpec:
         }
 
 
-def load_spec(path: str | Path) -> SweepSpec:
-    """Read and validate a sweep spec file.
+def load_spec(path: str | Path, max_cells: int | None = MAX_CELLS) -> SweepSpec:
+    """Read and validate a sweep spec file (see :func:`parse_spec`).
 
     Raises:
         InvalidSweep: Missing or unparsable file, or any invalid content (one line).
@@ -134,23 +137,30 @@ def load_spec(path: str | Path) -> SweepSpec:
     p = Path(path)
     data = read_toml(p, InvalidSweep, "sweep spec")
     try:
-        return parse_spec(data, base_dir=p.parent, source=str(p))
+        return parse_spec(data, base_dir=p.parent, source=str(p), max_cells=max_cells)
     except InvalidSweep as exc:
         raise InvalidSweep(f"{p}: {exc}") from None
 
 
 def parse_spec(
-    data: Mapping[str, Any], base_dir: str | Path | None = None, source: str | None = None
+    data: Mapping[str, Any],
+    base_dir: str | Path | None = None,
+    source: str | None = None,
+    max_cells: int | None = MAX_CELLS,
 ) -> SweepSpec:
     """Validate a spec given as a mapping (a parsed TOML file) and expand its cells.
+
+    The grid's axes are validated one value at a time, and the number of cells (their
+    product) is checked against ``max_cells`` before any cell is built.
 
     Args:
         data: The spec's tables and keys.
         base_dir: Folder that relative scenario paths are resolved against.
         source: Where the spec came from (kept in ``summary.json``).
+        max_cells: Refuse a spec of more cells (None: no limit).
 
     Raises:
-        InvalidSweep: Any invalid content (one line).
+        InvalidSweep: Any invalid content, or too many cells (one line).
     """
     if not isinstance(data, Mapping):
         raise InvalidSweep("a sweep spec must be a table")
@@ -188,7 +198,16 @@ def parse_spec(
         if len({json.dumps(v, sort_keys=True, default=str) for v in values}) != len(values):
             raise InvalidSweep(f"[grid] {key} lists a value twice")
     grid_items = tuple((k, tuple(v)) for k, v in grid.items())
+    count = len(controllers) * len(scenarios) * len(seeds)
+    count *= math.prod(len(v) for v in grid.values())
+    if max_cells is not None and count > max_cells:
+        raise InvalidSweep(
+            f"the sweep has {count} cells, more than {max_cells}: shrink the grid, or pass "
+            "--yes to run them all"
+        )
     _check_controllers(controllers, fixed, grid)
+    _check_target_kinds(controllers, scenarios, fixed, grid)
+    _check_scenario_axes(scenarios, fixed, grid)
     cells = _expand(controllers, scenarios, seeds, fixed, grid_items)
     return SweepSpec(
         controllers=controllers,
@@ -317,6 +336,42 @@ def _check_controllers(controllers, fixed: Mapping, grid: Mapping) -> None:
                     preset.with_changes(g, **changes)
                 except QpServoError as exc:
                     raise InvalidSweep(f"{where}, controller {name}: {exc}") from None
+
+
+def _check_target_kinds(controllers, scenarios, fixed: Mapping, grid: Mapping) -> None:
+    """Every controller's descriptor (its preset's, or the spec's) fits every scenario's
+    target kind, before any run (a sphere scenario cannot run PBVS)."""
+    descriptors = grid.get("descriptor", [fixed.get("descriptor")])
+    for name in controllers:
+        for descriptor in descriptors:
+            chosen = descriptor or check_preset_name(name).descriptor
+            for scenario in scenarios:
+                kind = target_kind(scenario.target)
+                if chosen not in kind.descriptor_names:
+                    raise InvalidSweep(
+                        f"controller {name} (descriptor {chosen}) cannot run scenario "
+                        f"{scenario.name}: its target is a {scenario.target} (descriptors: "
+                        f"{', '.join(kind.descriptor_names)})"
+                    )
+
+
+def _check_scenario_axes(scenarios, fixed: Mapping, grid: Mapping) -> None:
+    """Each scenario value of the grid, checked once on every scenario (one axis at a
+    time: a bad value names its key before the product is built)."""
+    overrides, *_ = _split(fixed)
+    for base in scenarios:
+        try:
+            base = base.with_overrides(**overrides)
+        except QpServoError as exc:
+            raise InvalidSweep(f"[set]: {exc}") from None
+        for key, values in grid.items():
+            if key not in _SCENARIO_KEYS:
+                continue
+            for value in values:
+                try:
+                    base.with_overrides(**{key: value})
+                except QpServoError as exc:
+                    raise InvalidSweep(f"[grid] {key} = {value!r}: {exc}") from None
 
 
 def _expand(controllers, scenarios, seeds, fixed: Mapping, grid_items) -> tuple[Cell, ...]:
