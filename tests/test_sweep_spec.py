@@ -99,8 +99,7 @@ def test_seed_list_and_scenario_path(tmp_path):
         (BASE.replace("seeds = 2", "seeds = 200000"), "400000 cells, more than 100000"),
         (
             BASE.replace('["paper-c", "qp"]', '["pbvs", "qp"]'),
-            "controller pbvs (descriptor pose) cannot run scenario circle: its target is a "
-            "sphere",
+            "controller pbvs (descriptor pose) cannot run scenario circle: its target is a sphere",
         ),
         (BASE + "[grid]\ntrajectory = ['static', 'circel']\n", "[grid] trajectory = 'circel'"),
     ],

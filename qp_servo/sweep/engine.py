@@ -320,16 +320,13 @@ def check_record(spec: SweepSpec, record: Sequence[Mapping[str, Any]]) -> None:
 
 
 def _progress_bar(total: int) -> Callable[[SweepStatus], None]:
+    """The sweep's progress line (off a terminal, at most one every few seconds:
+    :class:`~qp_servo.outputs.progress.Progress`)."""
     bar = Progress(total, "cells")
-    # Off a terminal, a line each tenth of the sweep (and for each failure) is enough.
-    every = 1 if bar._tty else max(1, total // 10)
 
     def show(status: SweepStatus) -> None:
         eta = "?" if status.eta_s is None else _duration(status.eta_s)
-        note = f"{status.failed} failed, {status.left} left, ~{eta} left"
-        failed_now = bool(status.last and status.last.get("error"))
-        due = status.done % every == 0 or status.left == 0 or failed_now
-        bar.advance(note if due else "")
+        bar.advance(f"{status.failed} failed, {status.left} left, ~{eta} left")
         if status.left == 0:
             bar.close()
 
