@@ -113,6 +113,8 @@ def test_compare_writes_metrics_and_plot(figure4):
 
     out, runs = figure4
     payload = json.loads((out / "metrics.json").read_text())
+    assert payload["status"] == "complete"  # Rewritten once the figure was written.
+    assert payload["outputs"] == ["metrics.json", "comparison.png"]  # No recording asked.
     assert payload["scenario"]["name"] == "circle"
     assert [r["controller"] for r in payload["runs"]] == ["paper-a", "paper-b", "paper-c"]
     for run in payload["runs"]:

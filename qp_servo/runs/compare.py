@@ -40,7 +40,8 @@ def compare(
     Args:
         specs: The controllers.
         scenario: The scenario they all run.
-        out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed).
+        out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed). Its
+            ``metrics.json`` says whether the comparison is :data:`COMPLETE`.
         record: Write ``comparison.rrd`` (every controller side by side).
         jobs: Cores to use (default: all). The runs go to as many spawned worker
             processes as balance them over those cores (:func:`balanced_workers`:
@@ -74,25 +75,36 @@ def compare(
                 bar.advance(f"{specs[index].name} done")
             bar.close()
             runs = [results[i] for i in range(len(specs))]
-            payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
-            write_json(out_dir / "metrics.json", payload)
+            wanted = [n for n in OUTPUTS if record or n != RECORDING]
+            payload = {
+                "status": INCOMPLETE,
+                "outputs": ["metrics.json"],
+                "scenario": scenario.to_dict(),
+                "runs": [r.metrics for r in runs],
+            }
+            write_json(out_dir / "metrics.json", payload)  # The runs are safe now.
             # A worker draws the figure while this process merges the recordings: they
             # take about as long each (0.4 to 0.8 s), so they overlap.
-            figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)
+            figure = pool.submit(write_figure, runs, out_dir / "comparison.png", scenario)
             if record:
+                partial = out_dir / f".{RECORDING}.merging"
                 merge_recordings(
                     [p for p in parts if p],
-                    str(out_dir / "comparison.rrd"),
+                    str(partial),
                     "qp_servo",
                     joint_names=(scene or SceneSpec()).load(scenario).joints,
                 )
+                os.replace(partial, out_dir / RECORDING)  # Whole, or not there at all.
             figure.result()
+            payload |= {"status": COMPLETE, "outputs": wanted}
+            write_json(out_dir / "metrics.json", payload)
     finally:
         # After the pool has ended its workers: none writes a part any more, also
         # when a run failed or the comparison was interrupted (Ctrl-C, SIGTERM).
         for part in parts:
             if part:
                 Path(part).unlink(missing_ok=True)
+        (out_dir / f".{RECORDING}.merging").unlink(missing_ok=True)
     return runs
 
 
@@ -100,3 +112,16 @@ def compare(
 #: mixes the outputs of two comparisons (e.g. an old ``comparison.rrd`` beside new
 #: metrics after ``--no-rrd``).
 OUTPUTS = ("metrics.json", "comparison.png", "comparison.rrd")
+RECORDING = "comparison.rrd"
+#: ``metrics.json``'s ``status``: written as soon as the runs are done, then rewritten
+#: once the figure and the recording are whole (its ``outputs`` lists what was
+#: written). An interrupted comparison leaves the first.
+INCOMPLETE = "incomplete: interrupted before the figure and the recording were written"
+COMPLETE = "complete"
+
+
+def write_figure(runs: Sequence[RunResult], path: Path, scenario: Scenario) -> Path:
+    """:func:`~qp_servo.outputs.figure.plot_comparison` in a worker: the PNG's path (not
+    the figure, which need not travel back)."""
+    plot_comparison(runs, path, scenario)
+    return path
