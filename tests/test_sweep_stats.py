@@ -104,3 +104,36 @@ def test_summary_conditions_follow_the_grid_values_not_the_finish_order():
         rows.append(row)
     s = summarise_rows(rows, ["a"], ["pixel_noise_px"])
     assert [c["condition"]["pixel_noise_px"] for c in s["conditions"]] == [0.0, 0.5, 2.0, 10.0]
+
+
+def test_seeds_that_cannot_differ_are_said_so_and_plots_use_the_palette(tmp_path):
+    """A noise-free scenario gives every seed the same value: the summary says so
+    instead of an interval [27.1, 27.1]; the plots colour each controller as the
+    comparisons do, and a metric spanning decades gets a log axis."""
+    import matplotlib.colors
+
+    from qp_servo.outputs.palette import controller_colors, hex_color
+    from qp_servo.sweep.plots import plot_summary, summary_figures
+    from qp_servo.sweep.report import markdown
+
+    rows = []
+    for noise, centre in ((0.0, 0.3), (1.0, 30.0), (2.0, 300.0)):
+        for seed in range(3):
+            for name, factor in (("qp", 1.0), ("paper-a", 2.0)):
+                row = _row(name, seed, centre=centre * factor)
+                row["pixel_noise_px"] = noise
+                rows.append(row)
+    s = summarise_rows(rows, ["qp", "paper-a"], ["pixel_noise_px"])
+    s["spec"] = {"grid": {"pixel_noise_px": [0.0, 1.0, 2.0]}}  # As summarise() adds it.
+    text = markdown(s)
+    assert "(all 3 seeds alike)" in text and "[0.3, 0.3]" not in text
+    paths = plot_summary(s, tmp_path)
+    assert paths and all(p.is_file() and p.stat().st_size > 1000 for p in paths)
+    figures = dict(summary_figures(s))
+    (ax,) = figures["center_error_px_steady__vs__pixel_noise_px.png"].axes
+    colors = {line.get_label(): matplotlib.colors.to_hex(line.get_color()) for line in ax.lines}
+    palette = controller_colors(["qp", "paper-a"])
+    assert colors == {n: hex_color(c) for n, c in palette.items()}
+    assert ax.get_yscale() == "log"  # 0.3 to 600 px: three decades.
+    (success,) = figures["success__vs__pixel_noise_px.png"].axes
+    assert success.get_yscale() == "linear"

@@ -13,12 +13,13 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
 from matplotlib.figure import Figure
 
+from ..outputs.palette import controller_colors, hex_color
 from .stats import MAIN_METRICS
 
 MAX_PANELS = 6
@@ -56,13 +57,24 @@ def _others(cond: Mapping[str, Any], keys) -> str:
 
 
 def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
-    """Write the line plots and heat maps; return their paths."""
-    out_dir = Path(out_dir)
+    """Write the line plots and heat maps (:func:`summary_figures`); return their paths."""
+    written = []
+    for name, fig in summary_figures(summary):
+        path = Path(out_dir) / name
+        fig.savefig(path, dpi=90)
+        written.append(path)
+    return written
+
+
+def summary_figures(summary: Mapping[str, Any]) -> Iterator[tuple[str, Figure]]:
+    """(file name, figure) of each plot: a metric against each grid key per controller
+    (in the palette's colours, log axes where values span decades), and heat maps of
+    two keys."""
     keys = _numeric_keys(summary)
     ctrls = summary["controllers"]
     metrics = ["success"] + [m for m in MAIN_METRICS if m in summary["metrics"]]
     conds = summary["conditions"]
-    written: list[Path] = []
+    colors = controller_colors(ctrls)  # The comparisons' and recordings' colours.
     for key in keys:
         panels: dict[str, list] = {}
         for c in conds:
@@ -75,11 +87,18 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             for ax, (label, items) in zip(axes[0], panel_items, strict=True):
                 items = sorted(items, key=lambda c: c["condition"][key])
                 xs = [c["condition"][key] for c in items]
+                drawn = []
                 for name in ctrls:
                     vals = [_value(c["controllers"][name], metric) for c in items]
                     ys, lo, hi = zip(*vals, strict=True)
-                    (line,) = ax.plot(xs, ys, marker="o", label=name)
-                    ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2)
+                    color = hex_color(colors[name])
+                    ax.plot(xs, ys, marker="o", label=name, color=color)
+                    ax.fill_between(xs, lo, hi, color=color, alpha=0.2)
+                    drawn.extend(v for v in (*ys, *lo, *hi) if math.isfinite(v))
+                if metric != "success" and _spans_decades(drawn):
+                    ax.set_yscale("log")  # Values over decades: a linear axis hides the small.
+                if _spans_decades([x for x in xs if isinstance(x, int | float)]):
+                    ax.set_xscale("log")
                 ax.set_xlabel(key)
                 ax.set_title(
                     ", ".join(f"{k}={v}" for k, v in json.loads(label).items()), fontsize=8
@@ -88,9 +107,7 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             axes[0][0].set_ylabel("success rate" if metric == "success" else metric)
             axes[0][0].legend(fontsize=8)
             fig.tight_layout()
-            path = out_dir / f"{_safe(metric)}__vs__{_safe(key)}.png"
-            fig.savefig(path, dpi=90)
-            written.append(path)
+            yield f"{_safe(metric)}__vs__{_safe(key)}.png", fig
     for kx, ky in itertools.combinations(keys, 2):
         xs = sorted({c["condition"][kx] for c in conds})
         ys = sorted({c["condition"][ky] for c in conds})
@@ -140,10 +157,16 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
                     fig.colorbar(im, ax=ax)
             fig.suptitle("success rate" if metric == "success" else metric)
             fig.tight_layout()
-            path = out_dir / f"heatmap__{_safe(metric)}__{_safe(kx)}__{_safe(ky)}.png"
-            fig.savefig(path, dpi=90)
-            written.append(path)
-    return written
+            yield f"heatmap__{_safe(metric)}__{_safe(kx)}__{_safe(ky)}.png", fig
+
+
+def _spans_decades(values, decades: float = 2.0) -> bool:
+    """Whether positive values span more than ``decades`` powers of ten (log axes); a
+    zero or negative value keeps the axis linear."""
+    numbers = [float(v) for v in values if math.isfinite(float(v))]
+    if not numbers or min(numbers) <= 0.0:
+        return False
+    return math.log10(max(numbers) / min(numbers)) > decades
 
 
 def _enumerate2(grid):

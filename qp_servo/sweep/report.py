@@ -119,6 +119,9 @@ def _cond_label(cond: Mapping[str, Any]) -> str:
 def _mean_cell(d: Mapping[str, Any]) -> str:
     if not d or d.get("mean") is None:
         return "—"
+    if d["n"] > 1 and d["ci_low"] == d["ci_high"] == d["mean"]:
+        # Every seed gave the same value: nothing in the run depends on the seed.
+        return f"{_fmt(d['mean'])} (all {d['n']} seeds alike)"
     return (
         f"{_fmt(d['mean'])} [{_fmt(d['ci_low'])}, {_fmt(d['ci_high'])}] "
         f"(med {_fmt(d['median'])}, n {d['n']})"
@@ -136,7 +139,9 @@ def markdown(summary: Mapping[str, Any], title: str = "Sweep") -> str:
         f"Intervals: {d['interval']}. Success: {d['success']}. Paired: {d['paired']}. "
         f"Errors: {d['errors']}.",
         "",
-        "Cells: mean [95 % interval] (median, number of seeds).",
+        "Cells: mean [95 % interval] (median, number of seeds). 'All n seeds alike': every "
+        "seed gave the same value, as a scenario without noise, dropped frames or a random "
+        "trajectory does (the seed changes nothing in it): no interval to give.",
         "",
     ]
     header = "| condition | " + " | ".join(ctrls) + " |"
