@@ -57,3 +57,15 @@ def test_desired_points_and_no_detection(image) -> None:
 def test_rejects_non_rgb() -> None:
     with pytest.raises(ValueError, match="RGB"):
         draw_detection(np.zeros((10, 10), dtype=np.uint8), None)
+
+
+def test_a_key_says_what_the_rings_and_dots_are(image) -> None:
+    """The demo's image explains itself: a green dot and a yellow ring, each with its
+    words, in the bottom-left corner (only for what is drawn)."""
+    det = detect_sphere(image)
+    corner = (slice(H - 40, H), slice(0, 120))
+    both = draw_detection(image, det, desired_points=[[160.0, 120.0]], points=[[200.0, 100.0]])
+    assert _mask(both[corner], DETECTED_COLOR).any() and _mask(both[corner], DESIRED_COLOR).any()
+    assert _mask(both[corner], (255, 255, 255)).sum() > 50  # The words.
+    bare = draw_detection(image, det)
+    assert not _mask(bare[corner], (255, 255, 255)).any()  # No key without points.

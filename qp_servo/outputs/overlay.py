@@ -62,6 +62,7 @@ def draw_detection(
     if points is not None:
         for p in np.asarray(points, dtype=float).reshape(-1, 2):
             cv2.circle(out, _pixel(p), 3 * scale, DETECTED_COLOR, -1, cv2.LINE_AA)
+    _draw_key(out, scale, desired_points is not None, points is not None)
     if caption:
         cv2.putText(
             out,
@@ -74,3 +75,30 @@ def draw_detection(
             cv2.LINE_AA,
         )
     return out
+
+
+def _draw_key(out: np.ndarray, scale: int, desired: bool, measured: bool) -> None:
+    """A key in the bottom-left corner: what the yellow rings and green dots are."""
+    entries = []
+    if measured:
+        entries.append(("measured features", "dot"))
+    if desired:
+        entries.append(("desired features", "ring"))
+    height = out.shape[0]
+    for i, (text, symbol) in enumerate(reversed(entries)):
+        y = height - (6 + 14 * i) * scale
+        centre = (8 * scale, y - 4 * scale)
+        if symbol == "dot":
+            cv2.circle(out, centre, 3 * scale, DETECTED_COLOR, -1, cv2.LINE_AA)
+        else:
+            cv2.circle(out, centre, 5 * scale, DESIRED_COLOR, 2 * scale, cv2.LINE_AA)
+        cv2.putText(
+            out,
+            text,
+            (16 * scale, y),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.4 * scale,
+            CAPTION_COLOR,
+            max(1, scale // 2),
+            cv2.LINE_AA,
+        )
