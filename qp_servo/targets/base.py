@@ -33,6 +33,7 @@ import numpy as np
 
 from ..camera import CameraIntrinsics
 from ..exceptions import InvalidDescriptor
+from ..lens import Lens
 
 if TYPE_CHECKING:  # Annotations only: rerun is imported by the kinds that draw.
     import rerun as rr
@@ -53,6 +54,13 @@ class Detection(Protocol):
     def with_pixel_noise(self, sigma_px: float, rng: np.random.Generator) -> Detection:
         """This detection with Gaussian measurement noise of ``sigma_px`` px, drawn from
         ``rng`` (the camera fault model calls it); itself when ``sigma_px`` is 0."""
+        ...
+
+    def undistorted(self, lens: Lens) -> Detection:
+        """This detection in the law's pinhole pixels (:attr:`Lens.pinhole`), from the
+        real camera's (distorted) ones: what an ideal camera would have seen of the same
+        rays (:mod:`qp_servo.lens`; :class:`~qp_servo.targets.undistortion.
+        UndistortingDetector` applies it to every detection)."""
         ...
 
     def summary(self) -> str:

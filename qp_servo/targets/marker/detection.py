@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from ...camera import pixel_noise_sigma
+from ...lens import Lens
 from ...outputs.palette import DETECTED_COLOR, MARK_COLOR
 
 
@@ -48,6 +49,14 @@ class MarkerDetection:
         """This detection with Gaussian noise on its corners; see :func:`with_corner_noise`
         (every detection type has this method: the camera fault model calls it)."""
         return with_corner_noise(self, sigma_px, rng)
+
+    def undistorted(self, lens: Lens) -> MarkerDetection:
+        """This detection in the pinhole pixels of ``lens`` (:attr:`Lens.pinhole`): each
+        corner undistorted (:meth:`Lens.to_pinhole`, ``cv2.undistortPoints``); exact,
+        the corners being points. ``partial`` is carried over."""
+        corners = lens.to_pinhole(np.asarray(self.corners, dtype=float))
+        corners.setflags(write=False)
+        return MarkerDetection(self.marker_id, corners, self.partial)
 
     def summary(self) -> str:
         """The id and the top-left corner, px (and whether the marker may be cut)."""

@@ -58,8 +58,10 @@ import numpy as np
 
 from ...camera import pixel_noise_sigma
 from ...exceptions import InvalidImage
+from ...lens import Lens
 from ...outputs.palette import DETECTED_COLOR, MARK_COLOR
 from .geometry import Ellipse
+from .undistortion import blob_pixel_centres, local_affine, undistorted_moments
 
 #: Red hue band around 0, in OpenCV units (degrees / 2): hue <= 10 or hue >= 170,
 #: i.e. +-20 degrees. The sphere (rgba 0.85 0.05 0.05, lit by white lights) renders
@@ -194,6 +196,49 @@ class SphereDetection:
         """This detection with Gaussian pixel noise; see :func:`with_pixel_noise`."""
         return with_pixel_noise(self, sigma_px, rng)
 
+    def undistorted(self, lens: Lens) -> SphereDetection:
+        r"""This detection in the pinhole pixels of ``lens`` (:attr:`Lens.pinhole`), as
+        an ideal camera would have measured the same rays.
+
+        From the blob's pixels (:mod:`.undistortion`): centre, moments, ellipse and
+        area of the undistorted blob (the ellipse from its moments, or for a
+        truncated blob fitted to its undistorted boundary off the border). Without
+        pixels (a detection built by hand) the ellipse is mapped through the
+        undistortion's Jacobian at its centre, exact to first order in its size.
+        ``truncated``, ``bbox`` and ``image_size`` stay those of the real image (where
+        the pixels are); the result has no :attr:`boundary` (its pixels are the real
+        image's).
+        """
+        if self.boundary is None:
+            return _undistorted_ellipse(self, lens)
+        pixels = blob_pixel_centres(self.boundary.blob, self.boundary.x0, self.boundary.y0)
+        area, centroid, cov = undistorted_moments(pixels, lens)
+        if np.linalg.det(cov) <= 1e-9 * max(np.trace(cov), 1.0) ** 2:
+            cov = cov + np.eye(2) / 12.0  # A blob one pixel thick, as detect_sphere.
+        ellipse = Ellipse.from_moments(centroid, cov)
+        method = "moments"
+        if self.truncated:
+            width, height = self.image_size
+            contour = self.boundary.crack_points
+            inner = contour[
+                (contour[:, 0] > 0.0)
+                & (contour[:, 0] < width)
+                & (contour[:, 1] > 0.0)
+                & (contour[:, 1] < height)
+            ]
+            fitted = _fit_ellipse(lens.to_pinhole(inner), area) if len(inner) else None
+            if fitted is not None:
+                ellipse, method = fitted, "contour-fit"
+        return replace(
+            self,
+            center=_frozen(centroid),
+            radius=float(np.sqrt(area / np.pi)),
+            area_px=int(round(area)),
+            ellipse=ellipse,
+            ellipse_method=method,
+            boundary=None,
+        )
+
     def summary(self) -> str:
         """The silhouette's centre and radius, px (and whether it is cut by the border)."""
         u, v = self.ellipse.center
@@ -251,6 +296,25 @@ def with_pixel_noise(
         center=_frozen(detection.center + delta),
         radius=float(np.sqrt(semi[0] * semi[1])),
         ellipse=ellipse,
+    )
+
+
+def _undistorted_ellipse(detection: SphereDetection, lens: Lens) -> SphereDetection:
+    r""":meth:`SphereDetection.undistorted` without pixels: the centres mapped exactly,
+    the ellipse's shape through the undistortion's Jacobian :math:`A` at its centre,
+    :math:`S' = A^{-T} S A^{-1}`, and the radius scaled by :math:`\sqrt{\det A}`."""
+    centre = lens.to_pinhole(np.asarray(detection.ellipse.center, dtype=float))
+    affine = local_affine(lens, detection.ellipse.center)
+    inverse = np.linalg.inv(affine)
+    shape = inverse.T @ detection.ellipse.shape @ inverse
+    scale = float(np.sqrt(abs(np.linalg.det(affine))))
+    return replace(
+        detection,
+        center=_frozen(lens.to_pinhole(np.asarray(detection.center, dtype=float))),
+        radius=detection.radius * scale,
+        area_px=int(round(detection.area_px * scale**2)),
+        ellipse=Ellipse(centre, 0.5 * (shape + shape.T)),
+        boundary=None,
     )
 
 
