@@ -73,6 +73,19 @@ class Scenario:
             OpenGL buffer larger than that is not available everywhere).
         fovy_deg: Vertical field of view in degrees, in (0, 180), or None: the
             camera's own.
+        distortion: The eye camera's lens, OpenCV's ``[k1, k2, p1, p2]`` or
+            ``[k1, k2, p1, p2, k3]``, or None: an ideal pinhole. The simulation renders
+            through it (:class:`~qp_servo.rendering.distorted.DistortedRenderer`); the
+            law sees it only through a calibration (``intrinsics``).
+        intrinsics: The law's calibration of the camera, an intrinsics JSON file or
+            OpenCV's YAML (:meth:`qp_servo.lens.Lens.load`), or None: the law uses the
+            MuJoCo camera's pinhole and detections reach it as detected. With a file,
+            every detection is undistorted through it first. A relative path in a
+            scenario file is relative to that file.
+        camera_mount: The law's belief of where the camera sits, a mount JSON file
+            (:func:`qp_servo.calibration.load_mount`: the optical frame in a site or
+            body of the arm), or None: the MJCF's camera. The simulation keeps the
+            MJCF's camera; the law's own model gets this one.
     """
 
     name: str
@@ -92,6 +105,9 @@ class Scenario:
     width: int = 640
     height: int = 480
     fovy_deg: float | None = None
+    distortion: tuple[float, ...] | None = None
+    intrinsics: str | None = None
+    camera_mount: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -121,6 +137,14 @@ class Scenario:
         set_(self, "target_rotation", tuple(_as_float("target_rotation", x) for x in rot))
         if self.fovy_deg is not None:
             set_(self, "fovy_deg", _as_float("fovy_deg", self.fovy_deg))
+        if self.distortion is not None:
+            set_(self, "distortion", _as_distortion(self.distortion))
+        for key in ("intrinsics", "camera_mount"):
+            value = getattr(self, key)
+            if isinstance(value, Path):
+                set_(self, key, str(value))
+            elif value is not None and (not isinstance(value, str) or not value.strip()):
+                raise InvalidScenario(f"{key} must be a file path (got {value!r})")
         for key in _FLOAT_FIELDS:
             set_(self, key, _as_float(key, getattr(self, key)))
         for key in _INT_FIELDS:
@@ -187,6 +211,8 @@ class Scenario:
         out = dataclasses.asdict(self)
         out["q0"] = None if self.q0 is None else list(self.q0)
         out["target_rotation"] = list(self.target_rotation)
+        if self.distortion is not None:
+            out["distortion"] = list(self.distortion)
         return {k: v for k, v in out.items() if v is not None}
 
     @classmethod
@@ -216,6 +242,8 @@ class Scenario:
 
 
 _FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(Scenario))
+#: The fields that name files.
+_PATH_FIELDS = ("intrinsics", "camera_mount")
 
 
 def scenarios_dir() -> Path:
@@ -251,6 +279,10 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"unknown scenario {text!r} (available: {names}){hint(text, available_scenarios())}"
             )
     data = read_toml(path, InvalidScenario, "scenario file")
+    for key in _PATH_FIELDS:  # Relative to the scenario file.
+        value = data.get(key)
+        if isinstance(value, str) and value.strip() and not Path(value).is_absolute():
+            data[key] = str(path.parent / value)
     try:
         return Scenario.from_dict(data, default_name=path.stem)
     except InvalidScenario as exc:
@@ -274,6 +306,21 @@ def _as_int(key: str, value: object) -> int:
     if not isinstance(value, numbers.Integral) or isinstance(value, bool | np.bool_):
         raise InvalidScenario(f"{key} must be an integer (got {value!r})")
     return int(value)
+
+
+def _as_distortion(value: object) -> tuple[float, ...]:
+    """OpenCV's 4 or 5 distortion coefficients, as 5 floats (k3 = 0 when 4 are given)."""
+    if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__len__"):
+        raise InvalidScenario(
+            f"distortion must be [k1, k2, p1, p2] or [k1, k2, p1, p2, k3] (got {value!r})"
+        )
+    items = list(value)  # type: ignore[call-overload]
+    if len(items) not in (4, 5):
+        raise InvalidScenario(
+            f"distortion must be 4 or 5 numbers [k1, k2, p1, p2[, k3]] (got {len(items)})"
+        )
+    values = tuple(_as_float("distortion", x) for x in items)
+    return values + (0.0,) * (5 - len(values))
 
 
 def _as_q0(value: object) -> tuple[float, ...]:

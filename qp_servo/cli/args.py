@@ -15,9 +15,11 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..calibration.files import MountRecord, load_mount
 from ..exceptions import QpServoError
 from ..laws.presets import LAWS, check_preset_name
 from ..laws.qp.backends import available_solvers
+from ..lens import Lens
 from ..loop.closed_loop import ClosedLoop
 from ..outputs.table import FORMATS
 from ..recording import open_stream
@@ -115,6 +117,24 @@ def joint_values(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(f"--q0 values must be numbers, got {text!r}") from None
     if not all(math.isfinite(v) for v in values):
         raise argparse.ArgumentTypeError("--q0 values must be finite")
+    return values
+
+
+def distortion_values(text: str) -> tuple[float, ...]:
+    """``--distortion k1,k2,p1,p2[,k3]``: OpenCV's 4 or 5 coefficients."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--distortion needs numbers k1,k2,p1,p2[,k3], got {text!r}"
+        ) from None
+    if len(values) not in (4, 5):
+        raise argparse.ArgumentTypeError(
+            f"--distortion needs 4 or 5 numbers k1,k2,p1,p2[,k3], got {len(values)}"
+        )
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError("--distortion values must be finite")
     return values
 
 
@@ -224,12 +244,55 @@ def add_scenario_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument("--width", type=integer("--width", 16), help="image width px")
     g.add_argument("--height", type=integer("--height", 16), help="image height px")
     g.add_argument("--fovy", type=number("--fovy", 0.0, maximum=180.0), help="deg")
+    g.add_argument(
+        "--distortion",
+        type=distortion_values,
+        metavar="K1,K2,P1,P2[,K3]",
+        help="render the eye through this lens (OpenCV's coefficients; a negative k1 needs "
+        "the = form: --distortion=-0.25,0.08,0,0); the law sees it only through --intrinsics",
+    )
+
+
+def add_calibration_flags(p: argparse.ArgumentParser) -> None:
+    """``--intrinsics`` and ``--camera-mount``: what the law believes of its camera
+    (``qp-servo calibrate`` writes both files)."""
+    g = p.add_argument_group(
+        "camera calibration (the law's belief; the simulation keeps the truth)"
+    )
+    g.add_argument(
+        "--intrinsics",
+        metavar="FILE",
+        help="the camera's calibration (intrinsics JSON or OpenCV YAML): the law's pinhole, "
+        "detections undistorted through it",
+    )
+    g.add_argument(
+        "--camera-mount",
+        metavar="FILE",
+        help="the camera's mount (JSON: optical frame in a site or body of the arm): the "
+        "law's model of the arm carries the camera there",
+    )
+
+
+def calibration_from_args(args: argparse.Namespace) -> tuple[Lens | None, MountRecord | None]:
+    """The files of :func:`add_calibration_flags`, read (None where not given): for a
+    command without a scenario (the real-arm loop).
+
+    Raises:
+        CalibrationError: A file that cannot be read or is malformed (one line).
+    """
+    lens = None if args.intrinsics is None else Lens.load(args.intrinsics)
+    mount = None if args.camera_mount is None else load_mount(args.camera_mount)
+    return lens, mount
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """The scenario named by ``--scenario`` with the flags' overrides."""
+    """The scenario named by ``--scenario`` with the flags' overrides (the calibration
+    flags included, where the command has them)."""
     scenario = load_scenario(args.scenario)
     return scenario.with_overrides(
+        distortion=args.distortion,
+        intrinsics=getattr(args, "intrinsics", None),
+        camera_mount=getattr(args, "camera_mount", None),
         trajectory=args.trajectory,
         duration_s=args.duration,
         rate_hz=args.rate,

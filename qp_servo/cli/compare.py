@@ -7,6 +7,7 @@ import argparse
 from ..outputs.table import print_table
 from ..runs.compare import DEFAULT_CONTROLLERS, OUTPUTS, compare
 from .args import (
+    add_calibration_flags,
     add_controller_flags,
     add_format,
     add_image_every,
@@ -47,6 +48,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_controller_flags(p)
     add_scene_flags(p)
     add_scenario_flags(p)
+    add_calibration_flags(p)
     return p
 
 

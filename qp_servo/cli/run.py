@@ -10,6 +10,7 @@ from ..outputs.table import print_table
 from ..recording import close_stream
 from ..runs.episode import recorder_factory, run_controller
 from .args import (
+    add_calibration_flags,
     add_controller_flags,
     add_format,
     add_recording_flags,
@@ -34,6 +35,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_controller_flags(p)
     add_scene_flags(p)
     add_scenario_flags(p)
+    add_calibration_flags(p)
     add_recording_flags(p)
     p.add_argument("--metrics-json", help="write the run's metrics to this JSON file")
     add_format(p)

@@ -33,16 +33,20 @@ import mujoco
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..calibration.files import load_mount
 from ..camera import CameraIntrinsics, world_to_camera
 from ..exceptions import GeometryError, InvalidScenario, SceneError
 from ..laws.base import Law, Observation
 from ..laws.presets import LawFactory
+from ..lens import Lens
 from ..metrics import MetricsAccumulator
+from ..rendering.distorted import DistortedRenderer
 from ..rendering.renderer import EyeRenderer
 from ..scenario import Scenario
 from ..scene.contract import Scene, load_scene, reset_to_home, scene_name
 from ..scene.files import scene_path
 from ..targets.base import Detector
+from ..targets.undistortion import UndistortingDetector
 from .faults import CameraFaults
 from .step_record import RunInfo, StepRecord
 
@@ -87,16 +91,25 @@ class ClosedLoop:
         robot: ``arm`` or ``free-camera`` (when ``scene`` is not a Scene).
         detector: Image -> detection (default: the target's,
             :func:`~qp_servo.vision.detect_sphere` or a
-            :class:`~qp_servo.marker_vision.MarkerDetector`).
+            :class:`~qp_servo.marker_vision.MarkerDetector`); with the scenario's
+            ``intrinsics`` its detections are undistorted through them
+            (:class:`~qp_servo.targets.undistortion.UndistortingDetector`).
         faults: The camera fault model (default: the scenario's noise, drops and
             latency).
         velocity_limit: Velocity bound for joints without an actuator ctrlrange in
             kinematic mode (and the free camera's linear bound).
         timing: Called with (stage, seconds) for every stage of every step.
 
+    Camera: the scenario's ``distortion`` is the real camera's lens (the images are
+    rendered through it); its ``intrinsics`` and ``camera_mount`` are what the law
+    believes of the camera (its pinhole, and its own model's camera), from the
+    calibration files. The metrics measure in the MuJoCo camera's pinhole.
+
     Raises:
         SceneError: The scene breaks the contract (one line naming what is missing).
         InvalidScenario: The scenario does not fit the scene (q0's length, its scene).
+        CalibrationError: A calibration file that cannot be read or is for another
+            image size, or a distortion that folds the image.
     """
 
     def __init__(
@@ -121,17 +134,33 @@ class ClosedLoop:
         cam = self.scene.camera
         if scenario.fovy_deg is not None:
             self.model.cam_fovy[self.model.camera(cam).id] = scenario.fovy_deg
+        #: The MuJoCo camera's pinhole: the truth the metrics measure in.
         self.intrinsics = CameraIntrinsics.from_model(
             self.model, cam, scenario.width, scenario.height
         )
+        #: The camera the images come from (the pinhole seen through the scenario's
+        #: distortion).
+        self.camera_lens = Lens.from_intrinsics(self.intrinsics, scenario.distortion)
+        self.camera_lens.check_invertible()
+        law_lens = None if scenario.intrinsics is None else Lens.load(scenario.intrinsics)
+        if law_lens is not None:
+            law_lens.check_size(scenario.width, scenario.height, "the scenario's images")
+        mount = None if scenario.camera_mount is None else load_mount(scenario.camera_mount)
         kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit)
         self.robot = self.scene.simulated_robot(kinematics, scenario.kinematic, steps)
         self.limits = kinematics.limits
         self.q0 = self._start(scenario)
-        # The law gets its own model of the robot alone: it cannot see the target.
+        # The law gets its own model of the robot alone: it cannot see the target. Its
+        # camera is where the calibration says (camera_mount) and as the calibration
+        # says (intrinsics); the simulation keeps the truth.
+        if mount is not None:
+            kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit, mount)
+        #: The camera the law believes in: the calibration's pinhole, else the truth's.
+        self.law_intrinsics = self.intrinsics if law_lens is None else law_lens.pinhole
         self.target = self.scene.target
-        self.law: Law = law_factory(kinematics, self.intrinsics, self.target, self.period)
-        self.detector = self.target.detector() if detector is None else detector
+        self.law: Law = law_factory(kinematics, self.law_intrinsics, self.target, self.period)
+        detector = self.target.detector() if detector is None else detector
+        self.detector = detector if law_lens is None else UndistortingDetector(detector, law_lens)
         self.faults = faults or CameraFaults(
             scenario.pixel_noise_px, scenario.drop_frames, scenario.latency_steps
         )
@@ -144,7 +173,11 @@ class ClosedLoop:
         self.target_quaternion: np.ndarray | None = None
         self.trajectory = self._place_trajectory()
         # Last, so that nothing above can fail with a GL context left open.
-        self.renderer = EyeRenderer(self.model, scenario.width, scenario.height, camera=cam)
+        self.renderer: EyeRenderer | DistortedRenderer = (
+            DistortedRenderer(self.model, scenario.distortion, scenario.width, scenario.height, cam)
+            if self.camera_lens.distorted
+            else EyeRenderer(self.model, scenario.width, scenario.height, camera=cam)
+        )
 
     # ------------------------------------------------------------------ set-up
 
@@ -245,7 +278,7 @@ class ClosedLoop:
         self.law.reset()
         metrics = metrics or MetricsAccumulator(self.limits, sc.rate_hz)
         descriptor = self.law.descriptor
-        desired_points = descriptor.image_points(self.law.s_star, self.intrinsics)
+        desired_points = descriptor.image_points(self.law.s_star, self.law_intrinsics)
         steps = max(1, sc.n_steps)
         buffer = np.empty(self.renderer.shape, dtype=np.uint8)
         wall_start = clock()
@@ -328,14 +361,15 @@ class ClosedLoop:
         descriptor = self.law.descriptor
         if clean is None or not descriptor.usable(clean):
             return float("nan"), None, None
+        intrinsics = self.law_intrinsics  # The detections are in the law's pixels.
         try:
-            mae = float(np.mean(np.abs(descriptor.pixel_error(clean, self.intrinsics))))
+            mae = float(np.mean(np.abs(descriptor.pixel_error(clean, intrinsics))))
             state = command.features
             if state is not None and state.measured and frame is not None and frame[0] is clean:
                 s = state.s
             else:
-                s = descriptor.features(clean, self.intrinsics)
-            points = descriptor.image_points(s, self.intrinsics)
+                s = descriptor.features(clean, intrinsics)
+            points = descriptor.image_points(s, intrinsics)
         except GeometryError:
             return float("nan"), None, None
         return mae, points, s - self.law.s_star

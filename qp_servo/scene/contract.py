@@ -37,6 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..calibration.files import MountRecord
 from ..camera import camera_id
 from ..exceptions import SceneError, hint
 from ..robots import ArmKinematics, ArmRobot, FreeCamera, FreeCameraKinematics, Kinematics
@@ -44,6 +45,7 @@ from ..robots.base import SimulatedRobot
 from ..robots.free_camera import TWIST_NAMES
 from ..targets.base import Target
 from ..targets.registry import target_from_model, target_kind
+from .camera_mount import mount_camera
 from .files import available_scenes, load_model, scene_path
 
 #: Robot kinds: an arm read from the scene, or the free-flying camera.
@@ -141,14 +143,31 @@ class Scene:
         return np.where(self.velocity_bounds > 0.0, self.velocity_bounds, fallback)
 
     def kinematics(
-        self, kinematic: bool = False, velocity_limit: float | None = None
+        self,
+        kinematic: bool = False,
+        velocity_limit: float | None = None,
+        camera_mount: MountRecord | None = None,
     ) -> Kinematics:
-        """What a law may know of the robot: a private model without the target."""
+        """What a law may know of the robot: a private model without the target, its
+        camera at ``camera_mount`` when given (the law's belief of the mount,
+        :mod:`qp_servo.scene.camera_mount`), else the MJCF's.
+
+        Raises:
+            SceneError: A mount for a free camera (whose law commands the optical
+                frame itself), or a mount whose parent the scene does not have.
+        """
         if self.robot == "free-camera":
+            if camera_mount is not None:
+                raise SceneError(
+                    "a camera mount applies to an arm; a free camera's law commands its "
+                    "optical frame directly"
+                )
             linear = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
             return FreeCameraKinematics(linear, DEFAULT_ANGULAR_LIMIT)
         spec = mujoco.MjSpec.from_file(str(self.path))
         spec.delete(spec.body(self.target_body))
+        if camera_mount is not None:
+            mount_camera(spec, self.model, self.camera, camera_mount, self.name)
         return ArmKinematics(
             spec.compile(),
             self.joints,
