@@ -13,6 +13,10 @@ The pipeline, each step in its own module::
                     intrinsics.image_size, intrinsics.rms_px)     # files.py
     save_mount("eye_mount.json", "flange", mount.flange_T_camera)
 
+Or from a folder of images with ``poses.json`` (dataset.py), as ``qp-servo calibrate``
+does: ``folder_intrinsics(folder, board)``, ``folder_hand_eye(folder, K, dist, size,
+board)`` (folder.py).
+
 Conventions: arrays only (``K`` 3x3, distortion ``(k1, k2, p1, p2, k3)``, poses 4x4
 ``a_T_b`` mapping frame *b* to frame *a*, m); the camera frame is the optical frame
 (x right, y down, z forward). Every pixel coordinate and every ``K`` in memory is in
@@ -33,6 +37,16 @@ from .camera_matrix import (
     to_qp_servo_camera_matrix,
     to_qp_servo_pixels,
     to_qp_servo_principal_point,
+)
+from .dataset import (
+    POSES_FILE,
+    Poses,
+    View,
+    image_files,
+    load_poses,
+    read_image,
+    save_poses,
+    write_image,
 )
 from .detection import BoardDetection, detect_board
 from .distortion import (
@@ -55,6 +69,7 @@ from .files import (
     save_mount,
     save_opencv_yaml,
 )
+from .folder import FolderHandEye, FolderIntrinsics, folder_hand_eye, folder_intrinsics
 from .hand_eye import METHODS, HandEyeResult, MethodEstimate, calibrate_hand_eye
 from .intrinsics import IntrinsicsResult, calibrate_intrinsics
 from .synthetic import BoardRenderer, calibration_poses, hand_eye_poses
@@ -62,6 +77,18 @@ from .synthetic import BoardRenderer, calibration_poses, hand_eye_poses
 __all__ = [
     "METHODS",
     "PIXEL_CENTRE_OFFSET",
+    "POSES_FILE",
+    "FolderHandEye",
+    "FolderIntrinsics",
+    "Poses",
+    "View",
+    "folder_hand_eye",
+    "folder_intrinsics",
+    "image_files",
+    "load_poses",
+    "read_image",
+    "save_poses",
+    "write_image",
     "BoardDetection",
     "BoardPose",
     "BoardRenderer",
