@@ -282,7 +282,8 @@ def intrinsics_report(found: FolderIntrinsics) -> str:
         if name in errors:
             rejected = len(result.rejected_corners.get(name, ()))
             note = " OUTLIER" if name in result.outliers else ""
-            note += f" ({rejected} corners rejected)" if rejected else ""
+            plural = "s" if rejected > 1 else ""
+            note += f" ({rejected} corner{plural} rejected)" if rejected else ""
             lines.append(f"  {name:<24} {corners:4d} corners {errors[name]:7.3f} px{note}")
         else:
             lines.append(f"  {name:<24} {corners:4d} corners  skipped: {result.skipped[name]}")
