@@ -339,6 +339,8 @@ class Lens:
         Raises:
             CalibrationError: The lens folds the image (one line).
         """
+        if not self.distorted:
+            return  # A pinhole is one-to-one.
         u = np.linspace(0.0, self.width, samples)
         v = np.linspace(0.0, self.height, samples)
         grid = np.stack(np.meshgrid(u, v), axis=-1).reshape(-1, 2)
