@@ -74,7 +74,8 @@ def test_markdown() -> None:
     lines = format_table(RUNS, "markdown").splitlines()
     assert lines[0].startswith("| controller |") and lines[1].startswith("|:---|")
     assert len(lines) == 2 + len(RUNS)
-    assert all(line.count("|") == len(COLUMNS) + 1 for line in lines)
+    shown = [c for c in COLUMNS if not c.timing]  # The step time stays in the terminal.
+    assert all(line.count("|") == len(shown) + 1 for line in lines)
     assert "| paper-b | 18.18 | 27.80 | - |" in lines[3]
 
 
@@ -104,3 +105,11 @@ def test_the_image_error_column_is_named_for_the_target_kind() -> None:
     assert format_table([sphere, marker]).splitlines()[0].split()[2] == "image"
     assert "corner, depth, jitter: steady state" in format_table([marker])
     assert "| corner px |" in format_table([marker], "markdown")
+
+
+def test_the_markdown_table_has_no_timings() -> None:
+    """A page's table is regenerated and compared: a time of this machine cannot be in it."""
+    run = {"controller": "qp", "step_time_us_median": 187.0, "center_error_px_steady": 0.41}
+    markdown = format_table([run], "markdown")
+    assert "step us" not in markdown and "187" not in markdown
+    assert "187" in format_table([run])  # The terminal's table keeps it.

@@ -4,7 +4,8 @@
 steady-state pixel and depth errors and jitter, chatter, settling time, limit violations,
 lost-target steps, solver failures and the median step time. ``text`` (the default)
 is aligned plain text with a two-line header that fits 100 columns for the usual
-controller names; ``markdown`` is the same table for a README; ``csv`` and ``json``
+controller names; ``markdown`` is the same table for a page, without the timings (they
+differ from run to run; a page's table is checked against its command); ``csv`` and ``json``
 carry the full-precision values under their metric keys. A missing value (``None``,
 e.g. no steady state) is a dash in the text forms, empty in CSV and ``null`` in JSON.
 """
@@ -38,6 +39,9 @@ class Column:
     unit: str
     fmt: str = ".2f"
     scale: float = 1.0
+    #: A time of this machine (differs from run to run): not in the Markdown table,
+    #: the one pages carry and check against their command.
+    timing: bool = False
 
     def value(self, metrics: Mapping[str, object]):
         """The metric scaled to the column's unit, or None."""
@@ -69,7 +73,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("velocity_limit_violations", "vel.", "viol.", fmt="d"),
     Column("target_lost_steps", "lost", "steps", fmt="d"),
     Column("solver_failures", "QP", "fails", fmt="d"),
-    Column("step_time_us_median", "step", "us", fmt=".0f"),
+    Column("step_time_us_median", "step", "us", fmt=".0f", timing=True),
 )
 
 _NOTE = "MAE, {image}, depth, jitter: steady state (second half of the run); step: median law time."
@@ -145,7 +149,7 @@ def _markdown(runs: Sequence[Mapping[str, object]]) -> str:
     def head(c: Column) -> str:
         return f"{c.title} {c.unit}".strip()
 
-    columns = _columns(runs)
+    columns = tuple(c for c in _columns(runs) if not c.timing)
     lines = [
         "| " + " | ".join(head(c) for c in columns) + " |",
         "|" + "|".join(":---" if i == 0 else "---:" for i in range(len(columns))) + "|",
