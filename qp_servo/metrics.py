@@ -1,4 +1,4 @@
-r"""Run metrics, with the same definitions everywhere (design.md section 4).
+r"""Run metrics, with the same definitions everywhere (docs/conventions.md).
 
 Per control step :math:`k`:
 

@@ -73,7 +73,7 @@ def test_sphere_matrix_has_rank_3_and_point_descriptors_are_worse_conditioned():
 
 
 def test_triangle_matrix_is_ill_conditioned_as_design_notes_say():
-    """design.md erratum 5: at Z = 0.8 the triangle's point-formula matrix has a
+    """docs/conventions.md, erratum 5: at Z = 0.8 the triangle's point-formula matrix has a
     condition number of about 1000 (the notes measured 1150 / 1.1 at their f)."""
     desc = make_descriptor("triangle", R)
     s = desc.desired(K)

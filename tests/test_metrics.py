@@ -1,4 +1,4 @@
-"""The metric definitions (design.md section 4) on synthetic step records."""
+"""The metric definitions (docs/conventions.md) on synthetic step records."""
 
 import numpy as np
 import pytest

@@ -146,7 +146,7 @@ def test_qp_never_violates_a_bound_nor_returns_nan(model, kin, solver, seed):
 
 
 def test_a_configuration_past_a_limit_recovers_without_raising(model, kin):
-    """design.md: a q already past a limit makes a naive QP infeasible."""
+    """The design notes' mink gotcha: a q already past a limit makes a naive QP infeasible."""
     limits = kin.limits
     law = make_factory("qp")(kin, K, SphereTarget(R), T)
     q = QN.copy()

@@ -1,4 +1,4 @@
-r"""The paper's resolved-rates law (eq. 6), in the reading of design.md (erratum 4).
+r"""The paper's resolved-rates law (eq. 6), in the reading of docs/conventions.md (erratum 4).
 
 Eq. 6 as printed is ambiguous (taken literally it equals eq. 5). Its text says: the
 direction of motion comes from the end-effector velocity of eq. 5, the magnitude
