@@ -24,8 +24,19 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from .calibration import CalibrationError  # noqa: E402
 from .camera import CameraIntrinsics  # noqa: E402
-from .exceptions import QpServoError, SceneError  # noqa: E402
+from .exceptions import (  # noqa: E402
+    GeometryError,
+    InvalidController,
+    InvalidDescriptor,
+    InvalidImage,
+    InvalidScenario,
+    InvalidTrajectory,
+    QpServoError,
+    RenderingError,
+    SceneError,
+)
 from .laws import (  # noqa: E402
     LAWS,
     PRESETS,
@@ -33,23 +44,31 @@ from .laws import (  # noqa: E402
     FeatureState,
     InvalidLawOption,
     Law,
+    LawFactory,
     LawSettings,
     LawStatus,
     Observation,
     PinvSettings,
+    Preset,
     PseudoInverseLaw,
     QPLaw,
     QPSettings,
     ResolvedRatesLaw,
     ResolvedRatesSettings,
+    SettingSpec,
+    check_preset_name,
     make_factory,
 )
 from .laws.qp.backends import QPBackend, available_solvers  # noqa: E402
+from .lens import Lens  # noqa: E402
 from .loop.closed_loop import ClosedLoop, RunResult  # noqa: E402
 from .loop.faults import CameraFaults  # noqa: E402
 from .metrics import METRIC_KEYS, MetricsAccumulator  # noqa: E402
+from .recording import RecordingError  # noqa: E402
+from .rendering.distorted import DistortedRenderer  # noqa: E402
 from .rendering.renderer import EyeRenderer  # noqa: E402
 from .robots import ArmKinematics, ArmLimits, FreeCameraKinematics, Kinematics  # noqa: E402
+from .robots.driver import DriverError, RobotDriver, RobotState  # noqa: E402
 from .runs.compare import compare  # noqa: E402
 from .runs.episode import ControllerSpec, SceneSpec, run_controller, run_episode  # noqa: E402
 from .scenario import Scenario, load_scenario  # noqa: E402
@@ -63,11 +82,15 @@ from .targets import (  # noqa: E402
     SphereTarget,
     Target,
     register,
+    target_from_model,
     target_kinds,
+    unregister,
 )
 from .targets.marker import MarkerDetection, MarkerDetector, make_marker_descriptor  # noqa: E402
 from .targets.sphere import SphereDetection, SphereDetector, detect_sphere  # noqa: E402
 from .targets.sphere import make_descriptor as make_sphere_descriptor  # noqa: E402
+from .targets.undistortion import UndistortingDetector  # noqa: E402
+from .trajectories import Trajectory, parse_trajectory  # noqa: E402
 
 __version__ = "0.3.0"
 
@@ -78,6 +101,7 @@ __all__ = [
     "PRESETS",
     "ArmKinematics",
     "ArmLimits",
+    "CalibrationError",
     "CameraFaults",
     "CameraIntrinsics",
     "ClosedLoop",
@@ -85,38 +109,57 @@ __all__ = [
     "ControllerSpec",
     "Detection",
     "Detector",
+    "DistortedRenderer",
+    "DriverError",
     "EyeRenderer",
     "FeatureDescriptor",
     "FeatureState",
     "FreeCameraKinematics",
+    "GeometryError",
+    "InvalidController",
+    "InvalidDescriptor",
+    "InvalidImage",
     "InvalidLawOption",
+    "InvalidScenario",
+    "InvalidTrajectory",
     "Kinematics",
     "Law",
+    "LawFactory",
     "LawSettings",
     "LawStatus",
+    "Lens",
     "MarkerDetection",
     "MarkerDetector",
     "MarkerTarget",
     "MetricsAccumulator",
     "Observation",
     "PinvSettings",
+    "Preset",
     "PseudoInverseLaw",
     "QPBackend",
     "QPLaw",
-    "QPSettings",
     "QpServoError",
+    "QPSettings",
+    "RecordingError",
+    "RenderingError",
     "ResolvedRatesLaw",
     "ResolvedRatesSettings",
+    "RobotDriver",
+    "RobotState",
     "RunResult",
     "Scenario",
     "Scene",
     "SceneError",
     "SceneSpec",
+    "SettingSpec",
     "SphereDetection",
     "SphereDetector",
     "SphereTarget",
     "Target",
+    "Trajectory",
+    "UndistortingDetector",
     "available_solvers",
+    "check_preset_name",
     "compare",
     "detect_sphere",
     "load_scenario",
@@ -124,9 +167,12 @@ __all__ = [
     "make_factory",
     "make_marker_descriptor",
     "make_sphere_descriptor",
+    "parse_trajectory",
     "register",
     "reset_to_home",
     "run_controller",
     "run_episode",
+    "target_from_model",
     "target_kinds",
+    "unregister",
 ]

@@ -1,5 +1,4 @@
-r"""The pinhole camera: intrinsics from MuJoCo, the optical frame, projection, and the
-exact image of a sphere.
+r"""The pinhole camera: intrinsics from MuJoCo, the optical frame, and projection.
 
 Conventions (shared by the whole project):
 
@@ -13,12 +12,8 @@ Conventions (shared by the whole project):
 - Projection: :math:`u = f X/Z + c_x`, :math:`v = f Y/Z + c_y`, with the focal length
   :math:`f = (H/2)/\tan(\text{fovy}/2)` in pixels (square pixels).
 
-The image of a sphere of radius :math:`R` centred at :math:`P_0` (optical frame) is the
-ellipse cut from the image plane by the cone of rays tangent to it. A ray
-:math:`r` is on that cone iff :math:`(P_0 \cdot r)^2 = (\|P_0\|^2 - R^2)\|r\|^2`, i.e.
-:math:`r^T A r = 0` with :math:`A = \beta I - P_0 P_0^T`, :math:`\beta = \|P_0\|^2 - R^2`
-(negative inside the silhouette). :func:`sphere_image` computes that ellipse and
-:func:`sphere_from_ellipse` inverts it exactly.
+A real lens (OpenCV's distortion) is :class:`qp_servo.lens.Lens`; the image of a sphere
+is the sphere kind's (:mod:`qp_servo.targets.sphere.geometry`).
 """
 
 from __future__ import annotations

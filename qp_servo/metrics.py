@@ -6,9 +6,11 @@ Per control step :math:`k`:
   controller's own descriptor (the paper's metric), measured on the rendered image
   (without the added pixel noise); for ``sphere``, over the ellipse centre (u, v) and
   its equal-area radius.
-- ``center_error_px``: image distance from the sphere's exact image centre (ground
-  truth) to its desired position, the principal point.
-- ``depth_error_m``: :math:`|Z - Z^*|` of the sphere centre in the optical frame
+- ``center_error_px``: the target's image error from the ground truth, its kind's
+  :meth:`~qp_servo.targets.base.Target.image_error` (the name is the sphere's, the
+  first kind): a sphere's exact image centre to the principal point, a marker's mean
+  distance of its four corners from their desired images;
+- ``depth_error_m``: :math:`|Z - Z^*|` of the target's centre in the optical frame
   (ground truth).
 
 Over a run: means of those (``*_steady``: over the second half of the run; steps
@@ -47,6 +49,7 @@ import math
 
 import numpy as np
 
+from .laws.status import LawStatus
 from .loop.step_record import StepRecord
 from .robots import ArmLimits
 
@@ -163,10 +166,10 @@ class MetricsAccumulator:
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
             "nonfinite_commands": int(np.sum(self.nonfinite)),
-            "target_lost_steps": self.status.count("lost"),
-            "dropped_frames": self.status.count("held"),
-            "relaxed_steps": self.status.count("relaxed"),
-            "solver_failures": self.status.count("fallback"),
+            "target_lost_steps": self.status.count(LawStatus.LOST),
+            "dropped_frames": self.status.count(LawStatus.HELD),
+            "relaxed_steps": self.status.count(LawStatus.RELAXED),
+            "solver_failures": self.status.count(LawStatus.FALLBACK),
             "step_time_us_median": float(np.median(law_us)),
             "step_time_us_p99": float(np.percentile(law_us, 99)),
         }
@@ -182,8 +185,9 @@ class MetricsAccumulator:
         return None if math.isnan(value) else float(value)
 
 
-#: Metric keys of a run's JSON, in order (others read them by these names).
-METRIC_KEYS = (
+#: What a run's metrics say of the run itself (not measurements): its controller, law,
+#: scenario and scene (``qp_servo.runs.episode.run_controller`` writes them).
+RUN_KEYS = (
     "controller",
     "descriptor",
     "law",
@@ -191,23 +195,46 @@ METRIC_KEYS = (
     "seed",
     "duration_s",
     "rate_hz",
+    "scenario",
+    "scene",
+    "robot",
+    "target",
+    "kinematic",
+    "pixel_noise_px",
+    "latency_steps",
+    "drop_frames",
+    "gain",
+    "solver",
+)
+#: The measurements of :meth:`MetricsAccumulator.summary`, in its order, and the run's
+#: wall time.
+SUMMARY_KEYS = (
     "steps",
     "mae_px",
     "mae_px_steady",
     "center_error_px",
     "center_error_px_steady",
+    "center_error_px_max",
     "depth_error_m",
     "depth_error_m_steady",
     "jitter_rad_s2",
     "jitter_rad_s2_steady",
     "chatter_hz",
     "settling_time_s",
+    "joint_travel_rad",
+    "camera_path_m",
+    "retreat_m",
     "joint_limit_violations",
     "velocity_limit_violations",
     "nonfinite_commands",
     "target_lost_steps",
+    "dropped_frames",
+    "relaxed_steps",
     "solver_failures",
     "step_time_us_median",
     "step_time_us_p99",
     "wall_time_s",
 )
+#: The one list of a run's metric keys, in the order a run's JSON has them (others read
+#: them by these names): the run's description first, then its measurements.
+METRIC_KEYS = RUN_KEYS[:7] + SUMMARY_KEYS

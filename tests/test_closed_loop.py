@@ -200,3 +200,44 @@ def test_compare_refuses_no_workers_and_keeps_the_old_outputs(tmp_path):
     with pytest.raises(ValueError, match="workers"):
         compare([ControllerSpec("pinv")], scenario, tmp_path, record=False, workers=0)
     assert (tmp_path / "metrics.json").read_text() == "{}"
+
+
+def test_a_loop_leaves_the_callers_scene_as_it_was():
+    """A loop at 30 Hz with fovy 40 deg sets its model's timestep and fovy: on its own
+    copy, so the next loop on the same Scene is not changed by it (found in review)."""
+    from qp_servo.camera import CameraIntrinsics
+    from qp_servo.laws.presets import make_factory
+    from qp_servo.loop.closed_loop import ClosedLoop
+    from qp_servo.scene import load_scene
+
+    scene = load_scene("sphere_tracking")
+    timestep, fovy = float(scene.model.opt.timestep), float(scene.model.cam_fovy[0])
+    odd = load_scenario("static").with_overrides(rate_hz=30.0, fovy_deg=40.0, duration_s=0.1)
+    with ClosedLoop(odd, make_factory("paper-a"), scene) as loop:
+        assert loop.intrinsics.f != CameraIntrinsics.from_model(scene.model, scene.camera).f
+    assert (float(scene.model.opt.timestep), float(scene.model.cam_fovy[0])) == (timestep, fovy)
+    plain = load_scenario("static").with_overrides(duration_s=0.1)
+    with ClosedLoop(plain, make_factory("paper-a"), scene) as again:
+        fresh = ClosedLoop(plain, make_factory("paper-a"), load_scene("sphere_tracking"))
+        assert again.intrinsics == fresh.intrinsics
+        assert again.model.opt.timestep == fresh.model.opt.timestep
+        fresh.close()
+
+
+def test_compare_takes_names_and_refuses_a_controller_twice(tmp_path):
+    """The Python API as the command line: names for the scenario and the controllers, a
+    str path; one controller twice would share one recording's entities."""
+    from qp_servo.exceptions import InvalidController
+    from qp_servo.runs.episode import ControllerSpec
+
+    with pytest.raises(InvalidController, match="compare runs qp twice"):
+        compare([ControllerSpec("qp"), ControllerSpec("qp", gain=2.0)], "circle", tmp_path)
+    runs = compare(
+        ["paper-a"],
+        load_scenario("static").with_overrides(duration_s=0.2, kinematic=True),
+        str(tmp_path / "out"),
+        record=False,
+        show_progress=False,
+    )
+    assert runs[0].metrics["controller"] == "paper-a"
+    assert ControllerSpec("qp", options={"smoothness": 100.0}).options == (("smoothness", 100.0),)

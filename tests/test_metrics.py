@@ -111,3 +111,13 @@ def test_the_steady_jitter_is_the_second_halfs():
     cmds = [np.full(6, 0.1 * (k % 2)) for k in range(10)] + [np.zeros(6)] * 10
     m = summary([record(k, c) for k, c in enumerate(cmds)])
     assert m["jitter_rad_s2_steady"] == 0.0 and m["jitter_rad_s2"] > 0.0
+
+
+def test_the_one_list_of_keys_is_the_summarys():
+    """SUMMARY_KEYS is what summary() returns, in its order (and the run's wall time):
+    a new metric cannot be left out of the list others read."""
+    from qp_servo.metrics import METRIC_KEYS, RUN_KEYS, SUMMARY_KEYS
+
+    m = summary([record(k, np.zeros(6)) for k in range(4)])
+    assert list(m) == [k for k in SUMMARY_KEYS if k != "wall_time_s"]
+    assert METRIC_KEYS == RUN_KEYS[:7] + SUMMARY_KEYS and len(set(METRIC_KEYS)) == len(METRIC_KEYS)

@@ -840,15 +840,14 @@ def test_a_merged_marker_comparison_is_framed_on_its_camera_and_target(tmp_path)
     recorded as a box, not an ellipsoid, and must be found too (it fell back to the
     default frame)."""
     from qp_servo.recording.merge import _first_frame, _recorded_prefixes
-    from qp_servo.runs.compare import _worker
-    from qp_servo.runs.episode import ControllerSpec
+    from qp_servo.runs.episode import ControllerSpec, run_recorded
     from qp_servo.scenario import load_scenario
 
     scenario = load_scenario("marker_textbook").with_overrides(
         duration_s=0.1, kinematic=True, width=160, height=120
     )
     part = str(tmp_path / "part.rrd")
-    _worker(ControllerSpec("ibvs-points"), scenario, part, 1)
+    run_recorded(ControllerSpec("ibvs-points"), scenario, part, 1, prefix="ibvs-points")
     reader = RrdReader(part)
     frame = _first_frame([reader], list(_recorded_prefixes(reader)))
     assert frame is not None

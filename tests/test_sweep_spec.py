@@ -102,6 +102,12 @@ def test_seed_list_and_scenario_path(tmp_path):
             "controller pbvs (descriptor pose) cannot run scenario circle: its target is a sphere",
         ),
         (BASE + "[grid]\ntrajectory = ['static', 'circel']\n", "[grid] trajectory = 'circel'"),
+        (
+            QP_ONLY.replace("[set]", '[set]\nscene = "marker_tracking"'),
+            "controller qp (descriptor sphere) cannot run scene marker_tracking: its target is "
+            "a marker",
+        ),
+        (QP_ONLY + '[grid]\ntarget = ["sphere", "marker"]\n', "its target is a marker"),
     ],
 )
 def test_bad_spec_is_one_line_exit_2(tmp_path, capsys, text, needle):

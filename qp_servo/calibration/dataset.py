@@ -39,6 +39,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..json_files import dumps
 from .board import CalibrationBoard
 from .errors import CalibrationError
 from .transforms import check_pose
@@ -149,7 +150,7 @@ def save_poses(
         for view in views
     ]
     try:
-        path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+        path.write_text(dumps(data, indent=1) + "\n", encoding="utf-8")
     except OSError as error:
         raise CalibrationError(f"poses file {path}: cannot be written ({error.strerror})") from None
 

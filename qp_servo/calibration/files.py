@@ -59,6 +59,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..json_files import dumps
 from .camera_matrix import (
     PIXEL_CENTRE_OFFSET,
     camera_matrix,
@@ -133,7 +134,7 @@ def _read_json(path: Path, what: str) -> dict:
 
 def _write_json(path: Path, data: dict, what: str) -> None:
     try:
-        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        path.write_text(dumps(data, indent=2) + "\n", encoding="utf-8")
     except OSError as error:
         raise CalibrationError(
             f"{what} file {path}: cannot be written ({error.strerror})"

@@ -288,7 +288,13 @@ def calibrate_hand_eye(
     mounts = {}
     for name, method in METHODS.items():
         rotation, translation = cv2.calibrateHandEye(*arguments, method=method)
-        mounts[name] = pose(rotation, translation)
+        if np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation)):
+            mounts[name] = pose(rotation, translation)  # A method may fail on a set: NaN.
+    if not mounts:
+        raise CalibrationError(
+            f"hand-eye: every method failed on these {len(flanges)} poses (no finite "
+            "result): check that the flange and board poses belong together"
+        )
     median_t = np.median([m[:3, 3] for m in mounts.values()], axis=0)
     medoid = _medoid_rotation([m[:3, :3] for m in mounts.values()])
     estimates, residuals = {}, {}

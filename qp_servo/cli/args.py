@@ -18,7 +18,7 @@ from pathlib import Path
 from ..calibration.files import MountRecord, load_mount
 from ..exceptions import QpServoError
 from ..laws.presets import LAWS, check_preset_name
-from ..laws.qp.backends import available_solvers
+from ..laws.qp.settings import QPSettings
 from ..lens import Lens
 from ..loop.closed_loop import ClosedLoop
 from ..outputs.table import FORMATS
@@ -391,11 +391,8 @@ def controller_specs(
     """
     if args.descriptor is not None:
         check_descriptor_name(args.descriptor)
-    if args.solver is not None and args.solver not in available_solvers():
-        raise UsageError(
-            f"--solver: unknown or uninstalled solver {args.solver!r} "
-            f"(choose from: {', '.join(available_solvers())})"
-        )
+    if args.solver is not None:
+        QPSettings(solver=args.solver)  # The settings' own check names the solvers.
     specs = []
     for name in presets:
         preset = check_preset_name(name)

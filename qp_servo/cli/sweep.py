@@ -100,12 +100,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def estimate(spec: SweepSpec, jobs: int | None) -> str:
+def estimate(spec: SweepSpec, workers: int | None) -> str:
     """One line before the sweep starts: its cells and about how long they take (at
-    :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a second per worker)."""
+    :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a second per worker; a
+    remote cluster's workers are not known here: per worker)."""
     cells = spec.cells()
     steps = sum(c.scenario_obj.n_steps for c in cells)
-    workers = jobs or os.cpu_count() or 1
+    where = "local workers" if workers else "worker (a cluster's: divide by its workers)"
+    workers = workers or 1
     seconds = steps / (STEPS_PER_S * workers)
     if seconds < 120:
         when = f"{seconds:.0f} s"
@@ -117,7 +119,7 @@ def estimate(spec: SweepSpec, jobs: int | None) -> str:
     return (
         f"sweep: {len(cells)} cells ({len(spec.controllers)} controllers x "
         f"{len(spec.scenarios)} scenarios x {settings} settings x {len(spec.seeds)} seeds), "
-        f"{steps} control steps: about {when} on {workers} workers"
+        f"{steps} control steps: about {when} on {workers} {where}"
     )
 
 
@@ -135,12 +137,17 @@ def _run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, max_cells=None if args.yes else MAX_CELLS)
     if args.cluster is not None:
         parse_cluster(args.cluster, unlimited if args.yes else None)
-    if args.jobs is not None:
-        check_workers(args.jobs, "--jobs", unlimited if args.yes else None)
+    if args.cluster is None:  # The local processes, the default (one per core) included.
+        workers = check_workers(
+            args.jobs or os.cpu_count() or 1, "--jobs", None if not args.yes else unlimited
+        )
+    else:
+        kind, value = parse_cluster(args.cluster, unlimited)
+        workers = int(value) if kind == "local" else None
     out = writable_dir(args.out, create=False)
     check_record(spec, args.record)
     if not args.quiet:
-        print(estimate(spec, args.jobs if args.cluster is None else None), file=sys.stderr)
+        print(estimate(spec, workers), file=sys.stderr)
     result = run_sweep(
         spec,
         out,

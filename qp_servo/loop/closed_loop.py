@@ -24,6 +24,8 @@ a benchmark or a test replaces a part by passing another, never by patching.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -85,14 +87,13 @@ class ClosedLoop:
     Args:
         scenario: Start configuration, trajectory, duration, rate, faults...
         law_factory: Builds the law from the robot's kinematics (a private model
-            without the target), the intrinsics, the target radius and the period
+            without the target), the intrinsics, the target and the period
             (e.g. :func:`~qp_servo.laws.presets.make_factory`).
         scene: A :class:`~qp_servo.scene.Scene`, a built-in scene name or an MJCF path;
             None: the scenario's scene, else the default of ``robot``.
         robot: ``arm`` or ``free-camera`` (when ``scene`` is not a Scene).
-        detector: Image -> detection (default: the target's,
-            :func:`~qp_servo.targets.sphere.detection.detect_sphere` or a
-            :class:`~qp_servo.targets.marker.detector.MarkerDetector`); with the scenario's
+        detector: Image -> detection (default: the target's own,
+            :meth:`~qp_servo.targets.base.Target.detector`); with the scenario's
             ``intrinsics`` its detections are undistorted through them
             (:class:`~qp_servo.targets.undistortion.UndistortingDetector`).
         faults: The camera fault model (default: the scenario's noise, drops and
@@ -126,7 +127,10 @@ class ClosedLoop:
         timing: TimingHook | None = None,
     ) -> None:
         self.scenario = scenario
-        self.scene = _resolve_scene(scene, scenario, robot)
+        resolved = _resolve_scene(scene, scenario, robot)
+        # The loop sets the model's timestep (and a scenario's fovy): on its own copy, so
+        # that the caller's Scene, and the next loop built on it, keep theirs.
+        self.scene = dataclasses.replace(resolved, model=copy.copy(resolved.model))
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.period = scenario.dt

@@ -65,7 +65,8 @@ class StepRecord:
         desired_image_points: Desired image points (n, 2) px.
         error: Feature error e = s - s* (descriptor units), or None when lost.
         mae_px: Mean absolute pixel error of the descriptor (NaN when lost).
-        center_error_px: Image distance from sphere centroid to its desired position.
+        center_error_px: The target's image error, px (ground truth): a sphere's centre
+            error, a marker's mean corner error (the kind's ``image_error``).
         depth_error_m: |Z - Z*| of the sphere centre, ground truth (metrics only).
         q: Measured joint positions (n,).
         qdot: Measured joint velocities (n,).

@@ -16,7 +16,7 @@ A :class:`RobotDriver` streams joint velocities to an arm that runs its own cloc
 Every driver refuses, before anything reaches the robot, a command that
 :func:`check_command` rejects: wrong shape, non-finite, or over the velocity bound
 :math:`|\dot q_i| > \dot q_{max,i}(1 + \epsilon)` of :attr:`~RobotDriver.limits`
-(:math:`\epsilon` = :data:`VELOCITY_TOLERANCE`, the tolerance of
+(:math:`\epsilon` = :data:`~qp_servo.robots.limits.VELOCITY_TOLERANCE`, the tolerance of
 :meth:`ArmLimits.velocity_violation`); within that tolerance the command is clipped
 to the bound, so the robot never sees more than its bound.
 """
@@ -29,12 +29,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from ..exceptions import QpServoError
-from .limits import ArmLimits
-
-#: Relative excess over a velocity bound that is clipped rather than refused (the
-#: tolerance of :meth:`ArmLimits.velocity_violation`: a QP solution can exceed its
-#: bound by solver round-off).
-VELOCITY_TOLERANCE = 1e-6
+from .limits import VELOCITY_TOLERANCE, ArmLimits
 
 
 class DriverError(QpServoError):

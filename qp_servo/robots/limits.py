@@ -8,6 +8,10 @@ import numpy as np
 
 from ..exceptions import SceneError
 
+#: Relative tolerance of a velocity bound: a command is over it beyond
+#: ``qdot_max * (1 + VELOCITY_TOLERANCE)`` (a solver's round-off is not a violation).
+VELOCITY_TOLERANCE = 1e-6
+
 
 @dataclass(frozen=True)
 class ArmLimits:
@@ -51,7 +55,7 @@ class ArmLimits:
         """Whether q lies outside [q_min, q_max] by more than ``tol``."""
         return bool(np.any(q < self.q_min - tol) or np.any(q > self.q_max + tol))
 
-    def velocity_violation(self, qdot: np.ndarray, tol: float = 1e-6) -> bool:
+    def velocity_violation(self, qdot: np.ndarray, tol: float = VELOCITY_TOLERANCE) -> bool:
         """Whether any |qdot_i| exceeds its bound by more than ``tol`` (relative), or is
         not a number (NaN compares false with any bound: it is not within it)."""
         return bool(np.any(~(np.abs(qdot) <= self.qdot_max * (1.0 + tol))))

@@ -6,12 +6,13 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from ..exceptions import InvalidController
 from ..json_files import write_json
 from ..loop.closed_loop import RunResult
 from ..outputs.figure import plot_comparison
 from ..outputs.progress import Progress
 from ..recording import merge_recordings
-from ..scenario import Scenario
+from ..scenario import Scenario, load_scenario
 from .episode import ControllerSpec, SceneSpec, run_recorded
 from .pool import EpisodePool, worker_count
 
@@ -20,14 +21,12 @@ from .pool import EpisodePool, worker_count
 DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 
 #: The task of compare's worker processes; tests/test_recording.py imports it by this
-#: name (remove once that test imports :func:`~qp_servo.runs.episode.run_recorded`).
-_worker = run_recorded
 
 
 def compare(
-    specs: Sequence[ControllerSpec],
-    scenario: Scenario,
-    out_dir: Path,
+    specs: Sequence[ControllerSpec | str],
+    scenario: Scenario | str,
+    out_dir: str | Path,
     record: bool = True,
     jobs: int | None = None,
     image_every: int = 1,
@@ -38,8 +37,9 @@ def compare(
     """Run controllers on one scenario; write metrics.json, comparison.png, .rrd.
 
     Args:
-        specs: The controllers.
-        scenario: The scenario they all run.
+        specs: The controllers (preset names or specs), each name once: a run's
+            recording lives under its name.
+        scenario: The scenario they all run (a name, a TOML path or a Scenario).
         out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed). Its
             ``metrics.json`` says whether the comparison is :data:`COMPLETE`.
         record: Write ``comparison.rrd`` (every controller side by side).
@@ -49,12 +49,22 @@ def compare(
             after the other, in one worker.
         image_every: Record the camera image every this many steps.
         show_progress: Print a progress line per finished run.
-        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
         workers: Worker processes, instead of :func:`balanced_workers` of ``jobs``.
 
     Returns the runs in the order of ``specs``.
     """
     # Checked before anything in out_dir is removed.
+    specs = [s if isinstance(s, ControllerSpec) else ControllerSpec(s) for s in specs]
+    names = [s.name for s in specs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InvalidController(
+            f"compare runs {twice[0]} twice: each controller once (its recording and "
+            "its row are under its name)"
+        )
+    scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    out_dir = Path(out_dir)
     workers = worker_count(len(specs), max(1, jobs or os.cpu_count() or 1), workers)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:

@@ -1,17 +1,16 @@
-"""Running controllers on a scenario, one or several side by side.
+"""One episode: a controller on a scenario and scene, by name (the library's front door).
 
-:func:`run_controller` runs one preset and returns its metrics (the keys other tools
-read, see :data:`METRIC_KEYS`) and per-step series. :func:`compare` runs several
-presets on the same scenario, in parallel processes where cores allow (each process
-renders with its own OpenGL context), and writes ``metrics.json``,
-``comparison.png`` and, unless disabled, one ``comparison.rrd`` with every
-controller side by side.
+:func:`run_episode` and :func:`run_controller` run one preset and return its metrics
+(the keys other tools read, :data:`qp_servo.metrics.METRIC_KEYS`) and per-step series;
+:func:`run_recorded` does it with a Rerun recording in its own file (the task of a
+worker process). :class:`ControllerSpec` and :class:`SceneSpec` say which controller
+and scene, picklably. Several controllers side by side: :mod:`.compare`.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,12 +24,22 @@ from ..scene.contract import load_scene, scene_name
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """A preset and its overrides: descriptor, gain and law options."""
+    """A preset and its overrides: descriptor, gain and law settings (``options``: a
+    mapping or ``(key, value)`` pairs of the law's settings, checked with them when the
+    factory is made). Picklable, for worker processes.
+
+    Example: ``ControllerSpec("qp", options={"smoothness": 100.0})``.
+    """
 
     name: str
     descriptor: str | None = None
     gain: float | None = None
     options: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self) -> None:
+        options = self.options
+        items = options.items() if isinstance(options, Mapping) else options
+        object.__setattr__(self, "options", tuple((str(k), v) for k, v in items))
 
     def factory(self):
         return make_factory(self.name, self.descriptor, self.gain, **dict(self.options))
@@ -77,7 +86,7 @@ def run_controller(
         observers_factory: Builds step observers once the loop exists (e.g. a recorder).
         progress: Called with (step, total).
         keep_images: Pass images to the observers.
-        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
         metrics_factory: Builds the run's metrics accumulator once the loop exists
             (default: :class:`~qp_servo.metrics.MetricsAccumulator`).
     """
@@ -155,7 +164,7 @@ def run_recorded(
         scenario: The scenario.
         rrd: The recording's file (its folder is created); None: no recording.
         image_every: Record the camera image every this many steps.
-        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
         prefix: The run's entity-path prefix (default: the preset's name; ``""``:
             at the root).
     """

@@ -15,47 +15,11 @@ processes or Dask), :mod:`.store` (one Parquet file per finished run, compacted 
 paired differences), :mod:`.report` and :mod:`.plots`.
 """
 
-import importlib
-
-#: Public name -> its module. Loaded on first use, so that ``qp_servo.cli`` can import
-#: :mod:`qp_servo.cli.sweep` without importing MuJoCo, SciPy or pyarrow.
-_EXPORTS = {
-    "ClusterError": "engine",
-    "SweepResult": "engine",
-    "SweepStatus": "engine",
-    "connect": "engine",
-    "run_cell": "engine",
-    "run_sweep": "engine",
-    "summarise": "report",
-    "summarise_rows": "report",
-    "Cell": "spec",
-    "InvalidSweep": "spec",
-    "SweepSpec": "spec",
-    "load_spec": "spec",
-    "parse_spec": "spec",
-    "bootstrap_ci": "stats",
-    "is_success": "stats",
-    "paired_differences": "stats",
-    "success_rate": "stats",
-    "wilson_interval": "stats",
-    "TIMING_KEYS": "store",
-    "compact": "store",
-    "comparable": "store",
-    "read_rows": "store",
-}
-
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(list(globals()) + list(_EXPORTS))
-
+from .engine import ClusterError, SweepResult, SweepStatus, connect, run_cell, run_sweep
+from .report import summarise, summarise_rows
+from .spec import Cell, InvalidSweep, SweepSpec, load_spec, parse_spec
+from .stats import bootstrap_ci, is_success, paired_differences, success_rate, wilson_interval
+from .store import TIMING_KEYS, compact, comparable, read_rows
 
 __all__ = [
     "TIMING_KEYS",

@@ -37,6 +37,7 @@ from ..exceptions import QpServoError
 from ..laws.presets import PRESETS, check_preset_name
 from ..runs.episode import ControllerSpec
 from ..scenario import Scenario, load_scenario
+from ..scene.contract import load_scene
 from ..targets.registry import check_descriptor_name, target_kind
 from ..toml_files import read_toml
 
@@ -206,9 +207,9 @@ def parse_spec(
             "--yes to run them all"
         )
     _check_controllers(controllers, fixed, grid)
-    _check_target_kinds(controllers, scenarios, fixed, grid)
     _check_scenario_axes(scenarios, fixed, grid)
     cells = _expand(controllers, scenarios, seeds, fixed, grid_items)
+    _check_target_kinds(cells)
     return SweepSpec(
         controllers=controllers,
         scenarios=scenarios,
@@ -338,21 +339,37 @@ def _check_controllers(controllers, fixed: Mapping, grid: Mapping) -> None:
                     raise InvalidSweep(f"{where}, controller {name}: {exc}") from None
 
 
-def _check_target_kinds(controllers, scenarios, fixed: Mapping, grid: Mapping) -> None:
-    """Every controller's descriptor (its preset's, or the spec's) fits every scenario's
-    target kind, before any run (a sphere scenario cannot run PBVS)."""
-    descriptors = grid.get("descriptor", [fixed.get("descriptor")])
-    for name in controllers:
-        for descriptor in descriptors:
-            chosen = descriptor or check_preset_name(name).descriptor
-            for scenario in scenarios:
-                kind = target_kind(scenario.target)
-                if chosen not in kind.descriptor_names:
-                    raise InvalidSweep(
-                        f"controller {name} (descriptor {chosen}) cannot run scenario "
-                        f"{scenario.name}: its target is a {scenario.target} (descriptors: "
-                        f"{', '.join(kind.descriptor_names)})"
-                    )
+def _check_target_kinds(cells) -> None:
+    """Every cell's descriptor (its preset's, or the spec's) fits its scenario's target
+    kind (the scene's, when a scenario or the grid names one), before any run: a sphere
+    scenario cannot run PBVS. Each distinct scene is read once."""
+    kinds: dict[str | None, str] = {}
+    seen: set[tuple[str, str, str | None]] = set()
+    for cell in cells:
+        scenario = cell.scenario_obj
+        descriptor = (
+            cell.controller_spec.descriptor or check_preset_name(cell.controller).descriptor
+        )
+        key = (descriptor, scenario.target, scenario.scene)
+        if key in seen:
+            continue
+        seen.add(key)
+        if scenario.scene is None:
+            kind = scenario.target
+        else:
+            if scenario.scene not in kinds:
+                try:
+                    kinds[scenario.scene] = load_scene(scenario.scene).target.kind
+                except QpServoError as exc:
+                    raise InvalidSweep(f"scenario {scenario.name}: {exc}") from None
+            kind = kinds[scenario.scene]
+        names = target_kind(kind).descriptor_names
+        if descriptor not in names:
+            where = f"scene {scenario.scene}" if scenario.scene else f"scenario {cell.scenario}"
+            raise InvalidSweep(
+                f"controller {cell.controller} (descriptor {descriptor}) cannot run "
+                f"{where}: its target is a {kind} (descriptors: {', '.join(names)})"
+            )
 
 
 def _check_scenario_axes(scenarios, fixed: Mapping, grid: Mapping) -> None:

@@ -26,36 +26,15 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap, norm
 
+from ..metrics import RUN_KEYS
+
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 #: Metrics whose zero count is required for a success.
 VIOLATION_KEYS = ("joint_limit_violations", "velocity_limit_violations", "target_lost_steps")
 #: Columns that describe a run rather than measure it: no statistics of these.
-NOT_METRICS = frozenset(
-    {
-        "controller",
-        "scenario",
-        "seed",
-        "descriptor",
-        "law",
-        "trajectory",
-        "duration_s",
-        "rate_hz",
-        "steps",
-        "kinematic",
-        "pixel_noise_px",
-        "latency_steps",
-        "drop_frames",
-        "gain",
-        "solver",
-        "host",
-        "pid",
-        "error",
-        "cell_id",
-        "cell_index",
-    }
-)
+NOT_METRICS = frozenset({*RUN_KEYS, "steps", "host", "pid", "error", "cell_id", "cell_index"})
 
 
 def wilson_interval(k: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:

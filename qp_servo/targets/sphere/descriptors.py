@@ -269,6 +269,17 @@ def _desired_ellipse(depth: float, radius: float, intrinsics: CameraIntrinsics) 
     return ellipse
 
 
+#: Each descriptor of the sphere: its class and the fields that make it.
+_DESCRIPTORS: dict[str, tuple[type[Descriptor], dict]] = {
+    "centroid": (PointDescriptor, {"with_centroid": True, "angles_deg": ()}),
+    "line": (PointDescriptor, {"with_centroid": True, "angles_deg": (90.0, 270.0)}),
+    "triangle": (PointDescriptor, {"with_centroid": False, "angles_deg": (90.0, 210.0, 330.0)}),
+    "sphere": (SphereDescriptor, {}),
+}
+#: The sphere's descriptor names, in documentation order.
+DESCRIPTOR_NAMES = tuple(_DESCRIPTORS)
+
+
 def make_descriptor(
     name: str,
     sphere_radius: float,
@@ -281,21 +292,8 @@ def make_descriptor(
         InvalidDescriptor: For an unknown name or invalid R, Z*.
     """
     check_descriptor_name(name)
-    common = {"sphere_radius": sphere_radius, "desired_depth": desired_depth, "name": name}
-    if name == "centroid":
-        return PointDescriptor(**common, with_centroid=True, angles_deg=())
-    if name == "line":
-        return PointDescriptor(**common, with_centroid=True, angles_deg=(90.0, 270.0))
-    if name == "triangle":
-        return PointDescriptor(**common, with_centroid=False, angles_deg=(90.0, 210.0, 330.0))
-    if name == "sphere":
-        return SphereDescriptor(**common)
-    raise InvalidDescriptor(
-        f"unknown descriptor {name!r} (choose from: {', '.join(DESCRIPTOR_NAMES)})"
-    )
-
-
-DESCRIPTOR_NAMES = ("centroid", "line", "triangle", "sphere")
+    cls, fields = _DESCRIPTORS[name]
+    return cls(sphere_radius=sphere_radius, desired_depth=desired_depth, name=name, **fields)
 
 
 def check_descriptor_name(name: str, names: Sequence[str] = DESCRIPTOR_NAMES) -> None:
