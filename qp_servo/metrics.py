@@ -45,8 +45,6 @@ where the quantity is undefined are left out), and
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .laws.status import LawStatus
@@ -182,7 +180,7 @@ class MetricsAccumulator:
         last_outside = np.flatnonzero(outside)
         first_inside = 0 if last_outside.size == 0 else int(last_outside[-1]) + 1
         value = self.time[first_inside]
-        return None if math.isnan(value) else float(value)
+        return float(value)
 
 
 #: What a run's metrics say of the run itself (not measurements): its controller, law,

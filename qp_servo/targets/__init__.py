@@ -12,7 +12,11 @@
 
 Adding a kind: a new package here with a :class:`Target` subclass (and its detection,
 detector and descriptors), and one :func:`register` line below. The kind packages
-import nothing from each other.
+import nothing from each other. A kind registered elsewhere (by a user's module, as
+``tests/test_third_target_kind.py`` does) is registered in the process that calls
+:func:`register`: worker processes (``compare``, sweeps) know it when the module that
+registers it is imported there too, e.g. when the kind's module is the one that
+defines the objects the workers unpickle.
 """
 
 from .base import DESIRED_DEPTH_M, Detection, Detector, FeatureDescriptor, Target

@@ -23,7 +23,10 @@ class QPSettings(LawSettings):
     damping: float = setting(60.0, "sqrt(mu), px per rad of step", minimum=0.0)
     smoothness: float = setting(400.0, "sqrt(rho) on the velocity change, px per rad", minimum=0.0)
     acceleration_limit: float | None = setting(
-        20.0, "a_max per joint, rad/s^2 (none: no limit)", minimum=0.0, open_minimum=True
+        20.0,
+        "a_max per joint, rad/s^2 (none: only the robot's own bounds, if it declares any)",
+        minimum=0.0,
+        open_minimum=True,
     )
     visibility_margin_px: float | None = setting(
         20.0, "image margin kept around the target's points, px (none: off)", minimum=0.0
