@@ -4,7 +4,7 @@ mount file against the camera, the law's bounds against the published and franky
 limits, the keyframe against franky-sim's start pose, and the servos.
 
 The tests that need franky or franky-sim skip when franky is not installed; franky-sim
-runs in its own process (tests/franky_sim.py).
+runs in its own process (tests/franky_sim_process.py).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pytest
-from franky_sim import NO_FRANKY, connect, franky, franky_sim_fixture  # noqa: F401
+from franky_sim_process import NO_FRANKY, connect, franky, franky_sim_fixture  # noqa: F401
 from scipy.spatial.transform import Rotation
 
 from qp_servo.camera import optical_pose
@@ -295,8 +295,8 @@ def test_position_and_torque_limits_are_the_datasheets():
 
 
 def _franky_sim_assets() -> Path:
-    """franky-sim's assets folder, found through its distribution: ``import franky_sim``
-    here would import tests/franky_sim.py, which shadows the package on sys.path."""
+    """franky-sim's assets folder, found through its distribution (nothing of the
+    package is imported: the test needs its files only)."""
     try:
         dist = importlib.metadata.distribution("franky-sim")
     except importlib.metadata.PackageNotFoundError:

@@ -6,7 +6,7 @@ Every assertion on motion is in the robot's own clock (``RobotState.time_s``, fr
 kill-detection latency, measured in wall time because the robot's clock is what
 stops. The loops pace their commands by the wall clock, as a real control loop does.
 A test skips only when franky is not installed, or when franky-sim's measured
-real-time factor is below 0.3 (tests/franky_sim.py).
+real-time factor is below 0.3 (tests/franky_sim_process.py).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from franky_sim import franky, franky_sim_fixture, skip_if_slow  # noqa: F401
+from franky_sim_process import franky, franky_sim_fixture, skip_if_slow  # noqa: F401
 
 from qp_servo.robots import ArmLimits
 from qp_servo.robots.driver import DriverError, RobotDriver, RobotState

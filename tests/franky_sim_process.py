@@ -13,9 +13,9 @@ only when :func:`realtime_factor` measured the simulator running slower than
 :data:`MIN_REALTIME_FACTOR` of real time.
 
 Imported by the test modules that need it (not a conftest: nothing else pays for it):
-``from franky_sim import franky_sim_fixture`` provides the fixture ``franky_sim``. This
-module shadows the franky-sim package (also named ``franky_sim``) in the test process,
-where nothing needs the package itself; franky-sim runs from its own entry point.
+``from franky_sim_process import franky_sim_fixture`` provides the fixture
+``franky_sim``. (The module is not named ``franky_sim``: that name is the installed
+franky-sim package's, which a test module on ``sys.path`` would shadow.)
 """
 
 from __future__ import annotations
