@@ -59,3 +59,7 @@ class InvalidController(QpServoError):
 
 class GeometryError(QpServoError):
     """A geometric quantity is undefined (e.g. a sphere behind the camera)."""
+
+
+class DriverError(QpServoError):
+    """A robot driver refused a command, lost its robot or reported a robot fault."""

@@ -28,17 +28,15 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..exceptions import QpServoError
+from ..exceptions import DriverError
 from .limits import ArmLimits
+
+__all__ = ["VELOCITY_TOLERANCE", "DriverError", "RobotDriver", "RobotState", "check_command"]
 
 #: Relative excess over a velocity bound that is clipped rather than refused (the
 #: tolerance of :meth:`ArmLimits.velocity_violation`: a QP solution can exceed its
 #: bound by solver round-off).
 VELOCITY_TOLERANCE = 1e-6
-
-
-class DriverError(QpServoError):
-    """A robot driver refused a command, lost its robot or reported a robot fault."""
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ not exceed franky's.
 Faults. An over-limit or non-finite target of an asynchronous motion does not raise
 in ``move()``: the motion aborts and the error surfaces at the next
 ``poll_motion()``, which :meth:`FrankyDriver.poll` calls and turns into a
-:class:`~.driver.DriverError` of one line. A dead link does not raise for about a
+:class:`~qp_servo.exceptions.DriverError` of one line. A dead link does not raise for about a
 second (libfranka's UDP timeout) while ``state`` keeps returning the last cached
 state: the driver declares the link dead when the robot's clock (``state.time``) has
 not advanced for :data:`DEAD_LINK_PERIODS` control periods of wall time (the robot's
@@ -60,7 +60,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .driver import DriverError, RobotState, check_command
+from ..exceptions import DriverError
+from .driver import RobotState, check_command
 from .limits import ArmLimits
 
 # franky is optional: imported here, never by qp_servo.robots, so qp_servo runs without it.
