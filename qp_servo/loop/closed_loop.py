@@ -31,10 +31,9 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..camera import CameraIntrinsics, world_to_camera
-from ..exceptions import GeometryError, InvalidScenario, SceneError
+from ..exceptions import InvalidScenario
 from ..laws.base import Law, Observation
 from ..laws.presets import LawFactory
 from ..metrics import MetricsAccumulator
@@ -44,6 +43,8 @@ from ..scene.contract import Scene, load_scene, reset_to_home, scene_name
 from ..scene.files import scene_path
 from ..targets.base import Detector
 from .faults import CameraFaults
+from .placement import check_in_view, place_target
+from .step_measures import descriptor_view, truth_errors
 from .step_record import RunInfo, StepRecord
 
 #: A timing hook: called with a stage name and its wall time in seconds. Stages:
@@ -166,27 +167,20 @@ class ClosedLoop:
             data.mocap_quat[self.target_mocap] = self.target_quaternion
 
     def _place_trajectory(self):
-        """The scenario's trajectory, anchored at the camera's start pose."""
+        """The scenario's trajectory, anchored at the camera's start pose
+        (:func:`~qp_servo.loop.placement.place_target`)."""
         self._reset_state()
         rot, pos = self.robot.camera_pose(self.data)
-        anchor = pos + self.law.descriptor.desired_depth * rot[:, 2]
-        trajectory = self.scenario.build_trajectory().anchored(anchor, rot)
-        # The target's orientation: its home orientation, turned by the scenario's
-        # target_rotation (a rotation vector in the optical frame at the start pose).
         home = np.empty(9)
         mujoco.mju_quat2Mat(home, self.data.mocap_quat[self.target_mocap])
-        turn = Rotation.from_rotvec(self.scenario.target_rotation).as_matrix()
-        self.target_rotation = rot @ turn @ rot.T @ home.reshape(3, 3)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self.target_rotation.ravel())
-        self.target_quaternion = quat
-        p_cam = world_to_camera(trajectory.position(0.0), rot, pos)
-        if not self.target.in_view(rot.T @ self.target_rotation, p_cam, self.intrinsics):
-            raise SceneError(
-                f"the target is out of view at the start (scene {self.scene.name}, "
-                f"scenario {self.scenario.name}): check q0 or the trajectory's centre"
-            )
-        return trajectory
+        placement = place_target(
+            self.scenario, rot, pos, home.reshape(3, 3), self.law.descriptor.desired_depth
+        )
+        self.target_rotation = placement.rotation
+        self.target_quaternion = placement.quaternion
+        where = f"scene {self.scene.name}, scenario {self.scenario.name}"
+        check_in_view(placement, self.target, rot, pos, self.intrinsics, where)
+        return placement.trajectory
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings."""
@@ -209,11 +203,9 @@ class ClosedLoop:
         )
 
     def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:
-        """Ground truth: the target's image error (px: the sphere's centre, or the mean
-        of the marker's corners, against the desired image) and depth error (m)."""
+        """Ground truth (:func:`~qp_servo.loop.step_measures.truth_errors`)."""
         depth = self.law.descriptor.desired_depth
-        image = self.target.image_error(rotation, p_cam, self.intrinsics, depth)
-        return image, abs(float(p_cam[2]) - depth)
+        return truth_errors(self.target, self.intrinsics, depth, rotation, p_cam)
 
     # ------------------------------------------------------------------ run
 
@@ -322,23 +314,11 @@ class ClosedLoop:
         return RunResult(summary, metrics.series())
 
     def _descriptor_view(self, clean, frame, command):
-        """MAE (px), overlay points and feature error of the law's descriptor, measured
-        on the clean image (without added noise). The law's own features are reused
-        when it measured them from this very detection (not when they are an estimate)."""
-        descriptor = self.law.descriptor
-        if clean is None or not descriptor.usable(clean):
-            return float("nan"), None, None
-        try:
-            mae = float(np.mean(np.abs(descriptor.pixel_error(clean, self.intrinsics))))
-            state = command.features
-            if state is not None and state.measured and frame is not None and frame[0] is clean:
-                s = state.s
-            else:
-                s = descriptor.features(clean, self.intrinsics)
-            points = descriptor.image_points(s, self.intrinsics)
-        except GeometryError:
-            return float("nan"), None, None
-        return mae, points, s - self.law.s_star
+        """MAE (px), overlay points and feature error of the law's descriptor on the
+        clean image (:func:`~qp_servo.loop.step_measures.descriptor_view`); the law's
+        own features are reused when it measured them from this very detection."""
+        reuse = frame is not None and frame[0] is clean
+        return descriptor_view(self.law, self.intrinsics, clean, command, reuse)
 
     def close(self) -> None:
         """Release the renderer's OpenGL context."""
