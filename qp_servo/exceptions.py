@@ -63,3 +63,25 @@ class GeometryError(QpServoError):
 
 class DriverError(QpServoError):
     """A robot driver refused a command, lost its robot or reported a robot fault."""
+
+
+class CameraError(QpServoError):
+    """A camera source cannot open, does not match its calibration, or lost its stream."""
+
+
+class LiveError(QpServoError):
+    """The wall-clock loop refused to start: its parts do not fit, or the arm is not
+    where the run starts."""
+
+
+class LoopFault(LiveError):
+    """The wall-clock loop stopped on a fault of the robot or the camera (the arm was
+    stopped where the link allowed it).
+
+    Attributes:
+        result: The run so far (:class:`~qp_servo.live.loop.LiveResult`), or None.
+    """
+
+    def __init__(self, message: str, result: object | None = None) -> None:
+        super().__init__(message)
+        self.result = result

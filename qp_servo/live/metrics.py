@@ -1,0 +1,149 @@
+r"""The wall-clock loop's metrics: the simulated loop's (:mod:`qp_servo.metrics`, the
+same definitions), read from the robot's measured state, plus the loop's timing.
+
+Differences from the simulated loop's keys:
+
+- ``velocity_limit_violations`` counts the periods where a *measured* joint velocity
+  exceeds its bound by more than :data:`MEASURED_VELOCITY_TOLERANCE` (relative): the
+  commands are checked before they leave (:mod:`.safety`), so only the robot's own
+  state can cross. ``joint_limit_violations`` is the measured q's, as in simulation.
+- Ground-truth metrics (``center_error_px``, ``depth_error_m``, ``retreat_m``,
+  ``settling_time_s``) need a camera that knows the truth (the rendered eye); with a
+  real camera they are null.
+
+Added (:data:`LIVE_METRIC_KEYS`):
+
+- ``late_periods``: periods whose command was sent after the period's end
+  :math:`t_0 + (k+1)T`, plus deadlines skipped because the loop was still busy (a
+  late period is counted, not made up);
+- ``latency_ms_p50`` / ``_p99`` / ``_max``: frame-to-command latency, from the
+  frame's capture time to the command's send time, over periods with a new frame;
+- ``velocity_peak_ratio``: :math:`\max_{k,i} |\dot q_{k,i}| / \dot q_{max,i}`, measured;
+- ``refused_commands``: the law's commands that were not sent (non-finite, over a
+  bound: :mod:`.safety`); ``rest_periods``: periods the watchdog or a refusal
+  rested the arm; ``stale_periods``: periods without a new frame;
+- ``robot_time_s``: the robot's clock over the run; ``realtime_factor``: robot seconds
+  per wall second (franky-sim runs slower than real time under load); ``wall_time_s``:
+  the loop's clock from the first period's start to the last command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..loop.step_record import StepRecord
+from ..metrics import MetricsAccumulator
+from ..robots.limits import ArmLimits
+
+#: Relative excess of a measured velocity over its bound counted as a crossing (the
+#: servos track a command at the bound with a small overshoot).
+MEASURED_VELOCITY_TOLERANCE = 0.02
+
+#: The live keys, after :data:`~qp_servo.metrics.METRIC_KEYS`, in order.
+LIVE_METRIC_KEYS = (
+    "late_periods",
+    "latency_ms_p50",
+    "latency_ms_p99",
+    "latency_ms_max",
+    "velocity_peak_ratio",
+    "refused_commands",
+    "rest_periods",
+    "stale_periods",
+    "skipped_periods",
+    "robot_time_s",
+    "realtime_factor",
+)
+
+
+@dataclass(frozen=True)
+class PeriodTiming:
+    """The timing of one control period (times on the loop's clock, s from its t0).
+
+    Attributes:
+        step: The period's index k (its deadline is :math:`kT`).
+        start_s: When its work started.
+        sent_s: When its command was sent.
+        frame_time_s: The capture time of the frame it used.
+        new_frame: Whether that frame was new this period.
+        robot_time_s: The robot's clock when its state was read.
+        late: Sent after the period's end, :math:`(k+1)T`.
+        skipped: Deadlines skipped after it (the loop was still busy).
+        mode: ``servo`` (the law's command), ``rest`` (the ramp: the watchdog), or
+            ``refused`` (the law's command was refused; the ramp instead). In a dry run
+            what would have been sent: zero was.
+    """
+
+    step: int
+    start_s: float
+    sent_s: float
+    frame_time_s: float
+    new_frame: bool
+    robot_time_s: float
+    late: bool
+    skipped: int
+    mode: str
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+class LiveMetrics(MetricsAccumulator):
+    """:class:`~qp_servo.metrics.MetricsAccumulator` with measured velocity crossings
+    and the loop's timing (:meth:`add_period`).
+
+    Args:
+        limits: The law's bounds.
+        rate_hz: The control rate.
+        tolerance: :data:`MEASURED_VELOCITY_TOLERANCE`.
+    """
+
+    def __init__(
+        self, limits: ArmLimits, rate_hz: float, tolerance: float = MEASURED_VELOCITY_TOLERANCE
+    ) -> None:
+        super().__init__(limits, rate_hz)
+        self.tolerance = float(tolerance)
+        self.periods: list[PeriodTiming] = []
+        self.peak_ratio = 0.0
+        self.refused = 0
+
+    def __call__(self, record: StepRecord) -> None:
+        super().__call__(record)
+        measured = np.asarray(record.qdot, dtype=float)
+        self.velocity_violation[-1] = self.limits.velocity_violation(measured, self.tolerance)
+        ratio = np.abs(measured) / self.limits.qdot_max
+        if ratio.size and np.all(np.isfinite(ratio)):
+            self.peak_ratio = max(self.peak_ratio, float(np.max(ratio)))
+
+    def add_period(self, timing: PeriodTiming) -> None:
+        """Record one period's timing (the loop calls it after each period)."""
+        self.periods.append(timing)
+
+    def summary(self) -> dict:
+        """The simulated loop's metrics and :data:`LIVE_METRIC_KEYS`."""
+        out = super().summary()
+        if not any(math.isfinite(c) for c in self.center):
+            for key in ("retreat_m", "settling_time_s"):
+                out[key] = None  # No ground truth (a real camera).
+        periods = self.periods
+        latencies = [1e3 * (p.sent_s - p.frame_time_s) for p in periods if p.new_frame]
+        wall = periods[-1].sent_s - periods[0].start_s if len(periods) > 1 else 0.0
+        robot = periods[-1].robot_time_s - periods[0].robot_time_s if len(periods) > 1 else 0.0
+        out |= {
+            "late_periods": sum(p.late for p in periods) + sum(p.skipped for p in periods),
+            "latency_ms_p50": _percentile(latencies, 50.0),
+            "latency_ms_p99": _percentile(latencies, 99.0),
+            "latency_ms_max": max(latencies) if latencies else None,
+            "velocity_peak_ratio": self.peak_ratio,
+            "refused_commands": sum(p.mode == "refused" for p in periods),
+            "rest_periods": sum(p.mode in ("rest", "refused") for p in periods),
+            "stale_periods": sum(not p.new_frame for p in periods),
+            "skipped_periods": sum(p.skipped for p in periods),
+            "robot_time_s": robot,
+            "realtime_factor": robot / wall if wall > 0.0 else None,
+            "wall_time_s": wall,
+        }
+        return out
