@@ -311,12 +311,27 @@ def controller_specs(
     presets: Sequence[str], args: argparse.Namespace, scenario: Scenario
 ) -> list[ControllerSpec]:
     """One :class:`~qp_servo.runs.episode.ControllerSpec` per preset, with the controller
-    flags applied and typed, each checked by building its loop once
-    (:func:`check_builds`).
+    flags applied and typed (:func:`typed_controller_specs`), each checked by building
+    its loop once (:func:`check_builds`).
 
     Raises:
         QpServoError: An unknown preset or descriptor, a flag that does not apply to a
             preset's law, a bad setting, or a loop that cannot be set up.
+    """
+    specs = typed_controller_specs(presets, args)
+    check_builds(specs, scenario, scene_spec(args))
+    return specs
+
+
+def typed_controller_specs(
+    presets: Sequence[str], args: argparse.Namespace
+) -> list[ControllerSpec]:
+    """One :class:`~qp_servo.runs.episode.ControllerSpec` per preset, with the controller
+    flags (:func:`add_controller_flags`) applied and typed; not built.
+
+    Raises:
+        QpServoError: An unknown preset or descriptor, a flag that does not apply to a
+            preset's law, or a bad setting.
     """
     if args.descriptor is not None:
         check_descriptor_name(args.descriptor)
@@ -341,7 +356,6 @@ def controller_specs(
         options.update(LAWS[preset.law].SETTINGS.parse_text(args.law_option, law=name))
         preset.with_changes(args.gain, **options)  # Checked now: before any work.
         specs.append(ControllerSpec(name, args.descriptor, args.gain, tuple(options.items())))
-    check_builds(specs, scenario, scene_spec(args))
     return specs
 
 

@@ -1,4 +1,5 @@
-"""The ``qp-servo`` command line: ``list``, ``demo``, ``run``, ``compare``, ``sweep``.
+"""The ``qp-servo`` command line: ``list``, ``demo``, ``run``, ``compare``, ``sweep``,
+``live``.
 
 Each command is a module of this package with ``add_parser(subparsers)`` and
 ``main(args) -> exit code``, over the public API. Every user error (unknown name,
@@ -13,11 +14,18 @@ import sys
 from importlib.metadata import PackageNotFoundError, version
 
 from ..exceptions import QpServoError
-from . import compare, demo, listing, run, sweep
+from . import compare, demo, listing, live, run, sweep
 from .args import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
 
 #: The commands, in the order ``--help`` lists them.
-COMMANDS = {"list": listing, "demo": demo, "run": run, "compare": compare, "sweep": sweep}
+COMMANDS = {
+    "list": listing,
+    "demo": demo,
+    "run": run,
+    "compare": compare,
+    "sweep": sweep,
+    "live": live,
+}
 
 
 def _version() -> str:

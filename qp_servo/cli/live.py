@@ -1,0 +1,405 @@
+"""``qp-servo live``: a law drives a robot from a camera in wall-clock time.
+
+``--robot franky:HOST`` is a Franka FR3 or Panda (or franky-sim) through franky (the
+``franka`` extra); ``--robot sim`` is the scene's own arm simulated in real time.
+``--camera rendered`` draws the scene at the measured joints (the target on the
+scenario's trajectory); a device index, file or URL is read with OpenCV and
+undistorted with ``--intrinsics``. Exit codes: 0 done, 1 a robot or camera fault (one
+line), 2 bad input or a refused start, 130 / 143 stopped by SIGINT / SIGTERM (the arm
+stopped, the recording closed). docs/real-robot.md is the bring-up guide.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from contextlib import ExitStack
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calibration import load_intrinsics
+from ..exceptions import LoopFault
+from ..live.clock import WallClock
+from ..live.loop import LiveLoop, LiveResult, LiveSettings
+from ..live.metrics import LIVE_METRIC_KEYS
+from ..live.opencv_camera import OpenCVCamera, parse_source
+from ..live.rendered_eye import RenderedEye
+from ..live.start_pose import START_TOLERANCE_RAD, check_start_pose, move_to_start, start_distance
+from ..live.stop import StopRequest, exit_code, stop_on_signals
+from ..loop.placement import check_in_view, place_target, start_pose
+from ..metrics import METRIC_KEYS
+from ..outputs.progress import Progress
+from ..outputs.table import print_table
+from ..recording import Recorder, close_stream
+from ..robots.simulated_driver import SimulatedDriver
+from ..scenario import Scenario, load_scenario
+from ..scene.contract import Scene, load_scene
+from ..scene.files import scene_path
+from ..targets.base import DESIRED_DEPTH_M
+from .args import (
+    UsageError,
+    add_controller_flags,
+    add_format,
+    add_recording_flags,
+    integer,
+    joint_values,
+    number,
+    open_sink,
+    typed_controller_specs,
+    writable_file,
+)
+
+#: Exit code of a run ended by a robot or camera fault.
+EXIT_FAULT = 1
+#: The default scenario of a live run: a static target on the optical axis.
+DEFAULT_SCENARIO = "static"
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """``--robot``: ``sim``, or ``franky`` and its host."""
+
+    kind: str
+    host: str | None = None
+
+    def __str__(self) -> str:
+        return self.kind if self.host is None else f"{self.kind}:{self.host}"
+
+
+def robot_spec(text: str) -> RobotSpec:
+    """Parse ``--robot franky:HOST|sim``."""
+    if text == "sim":
+        return RobotSpec("sim")
+    kind, sep, host = text.partition(":")
+    if kind == "franky" and sep and host.strip():
+        return RobotSpec("franky", host.strip())
+    raise argparse.ArgumentTypeError(f"--robot must be franky:HOST or sim, got {text!r}")
+
+
+def duration(text: str) -> float:
+    """``--duration S`` (s > 0), or ``forever`` (infinite): until stopped."""
+    if text.strip().lower() == "forever":
+        return math.inf
+    return number("--duration", 0.0)(text)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Add ``live`` to ``qp-servo``'s subparsers."""
+    p = subparsers.add_parser(
+        "live",
+        help="drive a robot (a Franka through franky, or the simulated arm) from a camera",
+        description="Run a controller in wall-clock time on a robot: a Franka FR3 or Panda "
+        "through franky (franky:HOST; franky-sim too) or the scene's arm simulated in real "
+        "time (sim), from a rendered eye or an OpenCV camera. docs/real-robot.md is the "
+        "bring-up guide.",
+    )
+    p.add_argument("--robot", required=True, type=robot_spec, help="franky:HOST or sim")
+    p.add_argument(
+        "--camera",
+        default="rendered",
+        help="rendered (the scene drawn at the measured joints), or an OpenCV source: a "
+        "device index, a video file or a URL",
+    )
+    p.add_argument(
+        "--camera-fps",
+        type=number("--camera-fps", 0.0),
+        metavar="HZ",
+        help="rendered: render on its own thread at this rate (default: a triggered "
+        "camera, one fresh frame per period)",
+    )
+    p.add_argument(
+        "--intrinsics",
+        metavar="FILE",
+        help="an OpenCV camera's calibration (intrinsics JSON: qp_servo.calibration)",
+    )
+    p.add_argument(
+        "--camera-latency",
+        type=number("--camera-latency", 0.0, strict=False),
+        default=0.0,
+        metavar="S",
+        help="an OpenCV camera's latency (exposure to delivery), subtracted from its stamps",
+    )
+    p.add_argument("--scene", required=True, help="built-in scene name or MJCF path")
+    p.add_argument("--eye-camera", default="eye", help="the scene's eye camera")
+    p.add_argument("--target-body", default="target", help="the scene's target body")
+    p.add_argument("--controller", required=True, help="preset name, see `qp-servo list`")
+    add_controller_flags(p)
+    g = p.add_argument_group("run")
+    g.add_argument(
+        "--scenario",
+        default=DEFAULT_SCENARIO,
+        help="scenario name or TOML path: the rendered target's trajectory, the rate, the "
+        "duration and the start pose q0",
+    )
+    g.add_argument("--trajectory", help="the rendered target's trajectory NAME[:key=value,...]")
+    g.add_argument(
+        "--duration", type=duration, help="wall-clock seconds, or forever (default: scenario's)"
+    )
+    g.add_argument("--rate", type=number("--rate", 0.0), help="control rate, Hz")
+    g.add_argument("--q0", type=joint_values, help="the start pose (default: the scene's home)")
+    g.add_argument(
+        "--move-to-start",
+        action="store_true",
+        help="first move the arm to the start pose, slowly (10 %% of each bound), along a "
+        "straight line in joint space",
+    )
+    g.add_argument(
+        "--start-tolerance",
+        type=number("--start-tolerance", 0.0),
+        default=START_TOLERANCE_RAD,
+        metavar="RAD",
+        help="the largest joint error from the start pose accepted without moving",
+    )
+    g.add_argument(
+        "--hold-periods",
+        type=number("--hold-periods", 0.0),
+        default=3.0,
+        metavar="N",
+        help="each command's dead-man hold, in periods",
+    )
+    g.add_argument(
+        "--stale-periods",
+        type=integer("--stale-periods", 1),
+        default=3,
+        metavar="N",
+        help="rest the arm after N periods without a new frame",
+    )
+    g.add_argument(
+        "--lost-timeout",
+        type=number("--lost-timeout", 0.0),
+        default=0.5,
+        metavar="S",
+        help="rest the arm when the target has been lost this long",
+    )
+    g.add_argument(
+        "--dry-run", action="store_true", help="run everything but command zero velocity"
+    )
+    add_recording_flags(p)
+    p.add_argument("--metrics-json", help="write the run's metrics to this JSON file")
+    add_format(p)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return p
+
+
+# ---------------------------------------------------------------------- set-up
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    scenario = load_scenario(args.scenario)
+    finite = args.duration is not None and math.isfinite(args.duration)
+    return scenario.with_overrides(
+        trajectory=args.trajectory,
+        rate_hz=args.rate,
+        q0=args.q0,
+        duration_s=args.duration if finite else None,
+    )
+
+
+def _scene(args: argparse.Namespace, scenario: Scenario) -> Scene:
+    scene = load_scene(args.scene, camera=args.eye_camera, target_body=args.target_body)
+    if scenario.scene is not None and scene_path(scenario.scene).resolve() != scene.path.resolve():
+        raise UsageError(
+            f"scenario {scenario.name} is written for scene {scenario.scene}, not {scene.name}"
+        )
+    if scene.actuators is None and args.robot.kind == "sim":
+        raise UsageError(f"--robot sim needs velocity servos: {scene.missing_actuator}")
+    return scene
+
+
+def _start(scene: Scene, scenario: Scenario) -> np.ndarray:
+    q = scene.home if scenario.q0 is None else np.asarray(scenario.q0, dtype=float)
+    if len(q) != scene.size:
+        raise UsageError(f"--q0 has {len(q)} values; scene {scene.name} has {scene.size} joints")
+    return q
+
+
+def _driver(spec: RobotSpec, scene: Scene, q_start: np.ndarray, settings: LiveSettings, clock):
+    """The robot driver (franky imported only when asked for: an optional extra)."""
+    hold = settings.hold_periods * settings.period
+    if spec.kind == "sim":
+        return SimulatedDriver(scene, q0=q_start, clock=clock, max_hold_s=max(0.2, hold))
+    from ..robots.franky_driver import FrankyDriver  # Optional extra: says how to install it.
+
+    return FrankyDriver(
+        spec.host,
+        scene.kinematics().limits,
+        period_s=settings.period,
+        max_hold_s=max(0.2, hold),
+        joint_names=scene.joints,
+    )
+
+
+def _camera(args, scene: Scene, scenario: Scenario, q_start, driver, clock, calibration):
+    """The camera source, and the target's orientation (records) if it is known."""
+    if args.camera == "rendered":
+        rot, pos, home = start_pose(scene, q_start)
+        placement = place_target(scenario, rot, pos, home, DESIRED_DEPTH_M)
+        eye = RenderedEye(
+            scene,
+            placement,
+            driver.read,
+            clock,
+            fps=args.camera_fps,
+            width=scenario.width,
+            height=scenario.height,
+            fovy_deg=scenario.fovy_deg,
+        )
+        try:
+            where = f"scene {scene.name}, scenario {scenario.name}"
+            check_in_view(placement, scene.target, rot, pos, eye.intrinsics, where)
+        except BaseException:
+            eye.close()
+            raise
+        return eye, placement.rotation
+    source = parse_source(args.camera)
+    return OpenCVCamera(source, calibration, clock, latency_s=args.camera_latency), None
+
+
+def _check_camera_flags(args: argparse.Namespace):
+    """The OpenCV camera's calibration (None for the rendered eye), checked early."""
+    if args.camera == "rendered":
+        if args.intrinsics is not None:
+            raise UsageError("--intrinsics is for an OpenCV camera, not --camera rendered")
+        return None
+    if args.camera_fps is not None:
+        raise UsageError("--camera-fps is for --camera rendered")
+    parse_source(args.camera)
+    if args.intrinsics is None:
+        raise UsageError(
+            f"camera {args.camera!r} needs its calibration: --intrinsics FILE (an intrinsics "
+            "JSON file, qp_servo.calibration.save_intrinsics; docs/real-robot.md)"
+        )
+    return load_intrinsics(args.intrinsics)
+
+
+# ---------------------------------------------------------------------- output
+
+
+def _metrics(result: LiveResult, loop: LiveLoop, spec, args, scenario: Scenario) -> dict:
+    meta = {
+        "controller": spec.name,
+        "descriptor": loop.law.descriptor.name,
+        "law": loop.law.name,
+        "trajectory": scenario.trajectory if args.camera == "rendered" else None,
+        "seed": scenario.seed,
+        "duration_s": loop.settings.duration_s,
+        "rate_hz": loop.settings.rate_hz,
+        "scenario": scenario.name,
+        "scene": loop.scene.name,
+        "robot": str(args.robot),
+        "camera": args.camera,
+    } | loop.law.metadata()
+    metrics = meta | result.metrics
+    keys = (*METRIC_KEYS, *LIVE_METRIC_KEYS)
+    return {k: metrics.get(k) for k in keys} | {k: v for k, v in metrics.items() if k not in keys}
+
+
+def _json_ready(value):
+    """``value`` with every non-finite float as None (JSON has no NaN)."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def _summary_line(metrics: dict) -> str:
+    def ms(key: str) -> str:
+        value = metrics.get(key)
+        return "-" if value is None else f"{value:.1f} ms"
+
+    rtf = metrics.get("realtime_factor")
+    stop = metrics.get("stop_robot_s")
+    return (
+        f"live: {metrics.get('steps', 0)} periods at {metrics.get('rate_hz'):g} Hz, "
+        f"{metrics.get('late_periods')} late; latency p50 {ms('latency_ms_p50')}, "
+        f"p99 {ms('latency_ms_p99')}; robot time {metrics.get('robot_time_s') or 0.0:.2f} s"
+        + ("" if rtf is None else f" ({rtf:.2f} x real time)")
+        + f"; stopped: {metrics.get('stop_reason')}"
+        + ("" if stop is None else f" (at rest {1e3 * stop:.0f} ms after the stop)")
+        + (" [dry run: nothing was commanded]" if metrics.get("dry_run") else "")
+    )
+
+
+# ---------------------------------------------------------------------- main
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the command; its exit code."""
+    scenario = _scenario(args)
+    scene = _scene(args, scenario)
+    (spec,) = typed_controller_specs([args.controller], args)
+    factory = spec.factory()
+    if args.dry_run and args.move_to_start:
+        raise UsageError("--move-to-start moves the arm: not in a --dry-run")
+    calibration = _check_camera_flags(args)
+    q_start = _start(scene, scenario)
+    settings = LiveSettings(
+        rate_hz=scenario.rate_hz,
+        duration_s=None if args.duration == math.inf else scenario.duration_s,
+        hold_periods=args.hold_periods,
+        stale_periods=args.stale_periods,
+        lost_timeout_s=args.lost_timeout,
+        dry_run=args.dry_run,
+    )
+    metrics_path = writable_file(args.metrics_json, "--metrics-json") if args.metrics_json else None
+    clock = WallClock()
+    code = 0
+    fault: str | None = None
+    with ExitStack() as stack:
+        stream = open_sink(args)
+        stack.callback(close_stream, stream)
+        driver = _driver(args.robot, scene, q_start, settings, clock)
+        stack.callback(driver.close)
+        camera, rotation = _camera(args, scene, scenario, q_start, driver, clock, calibration)
+        stack.callback(camera.close)
+        loop = LiveLoop(
+            driver, camera, factory, scene, settings, clock=clock, target_rotation=rotation
+        )
+        request = stack.enter_context(StopRequest(clock.now))
+        stack.enter_context(stop_on_signals(request))
+        state = driver.read()
+        distance, _ = start_distance(state.q, q_start)
+        if args.move_to_start and distance > args.start_tolerance:
+            print(f"moving to the start pose ({distance:.3f} rad away), slowly", file=sys.stderr)
+            move_to_start(driver, q_start, clock, settings.period, stop=request)
+            state = driver.read()
+        check_start_pose(state.q, q_start, tuple(scene.joints), args.start_tolerance)
+        observers = []
+        if stream is not None:
+            recorder = Recorder(
+                stream, loop.info(spec.name), loop.model, loop.arm_bodies,
+                image_every=args.image_every,
+            )  # fmt: skip
+            stack.callback(recorder.close)
+            observers.append(recorder)
+        n = settings.n_steps
+        bar = Progress(n or 1, "periods", enabled=not args.quiet and n is not None)
+        try:
+            result = loop.run(observers, keep_images=stream is not None, stop=request, progress=bar)
+        except LoopFault as exc:
+            result, fault = exc.result, str(exc)
+            print(f"qp-servo: error: {fault}", file=sys.stderr, flush=True)
+            code = EXIT_FAULT
+        bar.close()
+        signalled = exit_code(request)
+        if signalled is not None and fault is None:
+            code = signalled
+    metrics = _metrics(result, loop, spec, args, scenario)
+    if fault is not None:
+        metrics["fault"] = fault
+    print_table([metrics], args.format)
+    print(_summary_line(metrics))
+    for line in result.events:
+        print(f"  {line}")
+    if args.rrd:
+        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
+    if metrics_path is not None:
+        metrics_path.write_text(json.dumps(_json_ready(metrics), indent=2) + "\n")
+        print(f"metrics written to {metrics_path}")
+    return code
