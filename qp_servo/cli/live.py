@@ -380,6 +380,12 @@ def main(args: argparse.Namespace) -> int:
             observers.append(recorder)
         n = settings.n_steps
         bar = Progress(n or 1, "periods", enabled=not args.quiet and n is not None)
+        what = "a dry run (zero commanded)" if settings.dry_run else "servoing"
+        print(
+            f"live: {what} at {settings.rate_hz:g} Hz on {args.robot} (Ctrl-C stops the arm)",
+            file=sys.stderr,
+            flush=True,
+        )
         try:
             result = loop.run(observers, keep_images=stream is not None, stop=request, progress=bar)
         except LoopFault as exc:

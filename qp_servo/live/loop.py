@@ -156,7 +156,10 @@ class LiveResult:
     """A finished (or faulted) run.
 
     Attributes:
-        metrics: :meth:`~.metrics.LiveMetrics.summary` (JSON-ready), with the stop.
+        metrics: :meth:`~.metrics.LiveMetrics.summary` (JSON-ready), with the stop:
+            ``dry_run``, ``stop_reason``, ``stop_issued_after_s`` (loop clock, from the
+            stop request to ``driver.stop()``), ``stop_robot_s`` (robot clock, from
+            ``driver.stop()`` to rest) and ``stop_qdot_after`` (rad/s, then).
         series: Per-step series (:meth:`~qp_servo.metrics.MetricsAccumulator.series`).
         periods: Every period's timing.
         stop: How the arm was stopped at the end.
@@ -522,6 +525,9 @@ class LiveLoop:
         summary |= {
             "dry_run": self.settings.dry_run,
             "stop_reason": report.reason,
+            "stop_issued_after_s": (
+                None if report.requested_s is None else report.issued_s - report.requested_s
+            ),
             "stop_robot_s": report.robot_stop_s,
             "stop_qdot_after": report.qdot_after,
         }

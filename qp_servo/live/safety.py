@@ -47,11 +47,11 @@ def rest_step(qdot: np.ndarray, deceleration: np.ndarray, period: float) -> np.n
         period: :math:`T`, s.
 
     Returns:
-        :math:`\dot q \max(0, 1 - T/r)`, zero once :math:`r \le T`.
+        :math:`\dot q (1 - T/r)`, zero once :math:`r \le T (1 + 10^{-9})`.
     """
     qdot = np.asarray(qdot, dtype=float)
     to_rest = float(np.max(np.abs(qdot) / deceleration)) if qdot.size else 0.0
-    if to_rest <= period:
+    if to_rest <= period * (1.0 + 1e-9):  # (The tolerance: r_k - T rounds.)
         return np.zeros_like(qdot)
     return qdot * (1.0 - period / to_rest)
 
