@@ -1,0 +1,107 @@
+"""``qp-servo live`` on the simulated arm (no Franka software): bad input is one line
+and exit 2 before anything moves, a run writes the metrics (the simulated loop's keys
+and the live ones) and a recording that opens, a missing franky names the extra to
+install, and SIGTERM stops the run with 143."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from qp_servo.cli.main import main
+from qp_servo.live.metrics import LIVE_METRIC_KEYS
+from qp_servo.metrics import METRIC_KEYS
+
+SIM = ["live", "--robot", "sim", "--scene", "sphere_tracking", "--controller", "qp", "--quiet"]
+
+
+def run_cli(argv, capsys):
+    code = main(argv)
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--robot", "franka"], "--robot must be franky:HOST or sim"),
+        (["--camera", "/no/such.avi"], "no such file"),
+        (["--camera", "0"], "needs its calibration: --intrinsics FILE"),
+        (["--intrinsics", "eye.json"], "--intrinsics is for an OpenCV camera"),
+        (["--dry-run", "--move-to-start"], "not in a --dry-run"),
+        (["--q0", "0,0,0"], "--q0 has 3 values; scene sphere_tracking has 6 joints"),
+        (["--duration", "-1"], "--duration must be > 0"),
+        (["--scene", "fr3_sphere", "--scenario", "joint_limit"], "is written for scene sphere"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
+    base = ["live", *SIM[3:]] if argv[0] == "--robot" else SIM
+    code, _, err = run_cli([*base, *argv], capsys)
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("qp-servo: error:") and message in lines[0], err
+
+
+def test_a_run_writes_the_metrics_and_a_recording_that_opens(tmp_path, capsys):
+    metrics_path, rrd = tmp_path / "m.json", tmp_path / "live.rrd"
+    argv = [*SIM, "--scenario", "circle", "--duration", "1", "--rate", "30"]
+    argv += ["--metrics-json", str(metrics_path), "--rrd", str(rrd)]
+    code, out, err = run_cli(argv, capsys)
+    assert code == 0, err
+    assert "live: servoing at 30 Hz on sim" in err
+    assert "live: " in out and "late; latency p50" in out
+    metrics = json.loads(metrics_path.read_text())
+    assert list(metrics)[: len(METRIC_KEYS)] == list(METRIC_KEYS)
+    assert set(LIVE_METRIC_KEYS) <= set(metrics)
+    assert metrics["robot"] == "sim" and metrics["rate_hz"] == 30.0
+    assert metrics["steps"] > 15 and metrics["stop_reason"] == "duration"
+    assert metrics["joint_limit_violations"] == 0 and metrics["velocity_limit_violations"] == 0
+    rerun = Path(sys.executable).with_name("rerun")
+    if rerun.is_file():
+        proc = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_without_franky_the_command_says_which_extra_to_install():
+    """In a process where ``import franky`` fails (the extra is not installed)."""
+    code = (
+        "import sys; sys.modules['franky'] = None\n"
+        "from qp_servo.cli.main import main\n"
+        "sys.exit(main(['live', '--robot', 'franky:127.0.0.1', '--scene', 'fr3_sphere',"
+        " '--controller', 'qp', '--quiet']))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "pip install 'qp_servo[franka]'" in lines[0], proc.stderr
+
+
+def test_sigterm_stops_the_run_and_exits_143(tmp_path):
+    metrics_path = tmp_path / "m.json"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "qp_servo", *SIM, "--duration", "forever"]
+    cmd += ["--metrics-json", str(metrics_path)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 120.0
+        for line in proc.stderr:
+            if "live: servoing" in line or time.monotonic() > deadline:
+                break
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 143
+    metrics = json.loads(metrics_path.read_text())
+    assert metrics["stop_reason"] == "SIGTERM" and metrics["stop_qdot_after"] < 0.01
+    assert metrics["duration_s"] is None
