@@ -15,7 +15,7 @@ import pytest
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 #: Optional scripts other engineers may add; smoke-tested only if present.
-OPTIONAL = ("vision_rate.py", "recording_overhead.py", "render_cost.py")
+OPTIONAL = ("vision_rate.py", "recording_overhead.py", "render_cost.py", "live_latency.py")
 #: Flags that shrink a quick run further, passed when a script's source defines them.
 SHRINK = (("--duration", "0.5"), ("--frames", "10"), ("--repeats", "1"))
 TIMEOUT_S = 300

@@ -1,0 +1,189 @@
+"""Late periods and frame-to-command latency of the wall-clock loop, per control rate.
+
+One run per rate (default 30 and 50 Hz) of ``qp-servo live``'s loop
+(:class:`qp_servo.live.loop.LiveLoop`, wall clock) with the rendered eye, on
+
+- ``--robot sim``: the scene's arm simulated in wall-clock time (default: the Puma's
+  ``sphere_tracking``), no Franka software; or
+- ``--robot franky-sim``: franky-sim started here as a separate process (``franky-sim
+  -s mujoco``, stopped by PID at the end), driven through franky (default scene
+  ``fr3_sphere``).
+
+Reported per rate: periods run, late periods (sent after the period's end, plus
+skipped deadlines), skipped deadlines, the frame-to-command latency (capture to send,
+p50 / p99 / max, ms), the law's step time, the robot's real-time factor, and the
+steady centre error (a sanity check that the loop servoed). The machine's load
+average is recorded before and after: on shared cores the figures depend on it.
+
+Usage::
+
+    python benchmarks/live_latency.py                     # sim, 30 and 50 Hz, 10 s each
+    python benchmarks/live_latency.py --robot franky-sim --json live.json
+    python benchmarks/live_latency.py --camera-fps 30     # a free-running rendered camera
+    python benchmarks/live_latency.py --quick             # 1 s at 50 Hz (seconds)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+from machine import code_state, machine_info, package_versions, write_json
+
+from qp_servo.laws.presets import make_factory
+from qp_servo.live.clock import WallClock
+from qp_servo.live.loop import LiveLoop, LiveSettings
+from qp_servo.live.rendered_eye import RenderedEye
+from qp_servo.loop.placement import place_target, start_pose
+from qp_servo.robots.simulated_driver import SimulatedDriver
+from qp_servo.scenario import load_scenario
+from qp_servo.scene import load_scene
+from qp_servo.targets.base import DESIRED_DEPTH_M
+
+PACKAGES = ("numpy", "mujoco", "opencv-python-headless", "franky-control", "franky-sim")
+KEYS = (
+    "steps",
+    "late_periods",
+    "skipped_periods",
+    "latency_ms_p50",
+    "latency_ms_p99",
+    "latency_ms_max",
+    "step_time_us_median",
+    "step_time_us_p99",
+    "realtime_factor",
+    "center_error_px_steady",
+    "velocity_limit_violations",
+)
+_HOST_LINE = re.compile(r"Connect to the server using '([^']+)'")
+
+
+class FrankySim:
+    """franky-sim in its own process (its 1 kHz loop must not share our GIL)."""
+
+    def __init__(self, timeout_s: float = 30.0) -> None:
+        sibling = Path(sys.executable).with_name("franky-sim")
+        exe = str(sibling) if sibling.is_file() else shutil.which("franky-sim")
+        if exe is None:
+            raise SystemExit("franky-sim is not installed (pip install franky-sim)")
+        self.process = subprocess.Popen(
+            [exe, "-s", "mujoco"],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=dict(os.environ, PYTHONUNBUFFERED="1"),
+        )
+        found = threading.Event()
+        self.host = None
+
+        def drain() -> None:  # Keeps the pipe from filling.
+            for line in self.process.stdout:
+                match = _HOST_LINE.search(line)
+                if match and self.host is None:
+                    self.host = match.group(1)
+                    found.set()
+
+        threading.Thread(target=drain, daemon=True).start()
+        if not found.wait(timeout_s):
+            self.stop()
+            raise SystemExit(f"franky-sim printed no host within {timeout_s} s")
+
+    def stop(self) -> None:
+        if self.process.poll() is None:
+            os.kill(self.process.pid, signal.SIGINT)
+            try:
+                self.process.wait(2.0)
+            except subprocess.TimeoutExpired:
+                os.kill(self.process.pid, signal.SIGKILL)
+                self.process.wait()
+
+
+def run_rate(args, scene, rate: float, host: str | None) -> dict:
+    """One live run at ``rate`` Hz; its timing metrics."""
+    scenario = load_scenario(args.scenario).with_overrides(rate_hz=rate)
+    clock = WallClock()
+    period = 1.0 / rate
+    if host is None:
+        driver = SimulatedDriver(scene, clock=clock)
+    else:
+        from qp_servo.robots.franky_driver import FrankyDriver  # The optional extra.
+
+        driver = FrankyDriver(host, scene.kinematics().limits, period_s=period)
+    try:
+        rot, pos, home = start_pose(scene, scene.home)
+        placement = place_target(scenario, rot, pos, home, DESIRED_DEPTH_M)
+        eye = RenderedEye(scene, placement, driver.read, clock, fps=args.camera_fps)
+        try:
+            settings = LiveSettings(rate_hz=rate, duration_s=args.duration)
+            loop = LiveLoop(
+                driver, eye, make_factory(args.controller), scene, settings, clock=clock,
+                target_rotation=placement.rotation,
+            )  # fmt: skip
+            result = loop.run()
+        finally:
+            eye.close()
+    finally:
+        driver.close()
+    return {key: result.metrics.get(key) for key in KEYS}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--robot", choices=("sim", "franky-sim"), default="sim")
+    p.add_argument("--scene", help="default: sphere_tracking (sim), fr3_sphere (franky-sim)")
+    p.add_argument("--scenario", default="circle", help="the rendered target's scenario")
+    p.add_argument("--controller", default="qp")
+    p.add_argument("--rates", default="30,50", help="control rates, Hz, comma-separated")
+    p.add_argument("--duration", type=float, default=10.0, help="wall-clock s per rate")
+    p.add_argument("--camera-fps", type=float, help="a free-running rendered eye at this rate")
+    p.add_argument("--quick", action="store_true", help="1 s at 50 Hz: a smoke run")
+    p.add_argument("--json", help="write the report here")
+    args = p.parse_args(argv)
+    rates = [float(r) for r in args.rates.split(",")]
+    if args.quick:
+        rates, args.duration = [50.0], min(args.duration, 1.0)
+    scene_name = args.scene or ("fr3_sphere" if args.robot == "franky-sim" else "sphere_tracking")
+    scene = load_scene(scene_name)
+    load_before = list(os.getloadavg())
+    sim = FrankySim() if args.robot == "franky-sim" else None
+    runs = {}
+    try:
+        for rate in rates:
+            runs[f"{rate:g}"] = run_rate(args, scene, rate, None if sim is None else sim.host)
+    finally:
+        if sim is not None:
+            sim.stop()
+    report = {
+        "robot": args.robot,
+        "scene": scene_name,
+        "controller": args.controller,
+        "camera": "rendered" if args.camera_fps is None else f"rendered at {args.camera_fps} fps",
+        "duration_s": args.duration,
+        "runs": runs,
+        "load_average_before": load_before,
+        "load_average_after": list(os.getloadavg()),
+        "machine": machine_info(versions=package_versions(PACKAGES), code=code_state()),
+    }
+    print(f"{args.robot} on {scene_name}, {report['camera']}, {args.duration:g} s per rate")
+    print(" rate  periods  late  skipped  latency p50   p99    max   RTF   centre px")
+    for rate, r in runs.items():
+        print(
+            f"{rate:>5}  {r['steps']:7d}  {r['late_periods']:4d}  {r['skipped_periods']:7d}"
+            f"  {r['latency_ms_p50']:8.1f} ms {r['latency_ms_p99']:5.1f} {r['latency_ms_max']:6.1f}"
+            f"  {r['realtime_factor']:.2f}  {r['center_error_px_steady'] or float('nan'):8.2f}"
+        )
+    print(f"load average before {load_before}, after {report['load_average_after']}")
+    if args.json:
+        write_json(args.json, report)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
