@@ -98,6 +98,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument("--robot", required=True, type=robot_spec, help="franky:HOST or sim")
     p.add_argument(
+        "--realtime",
+        action="store_true",
+        help="franky: enforce libfranka's real-time scheduling (a real arm on a PREEMPT_RT "
+        "kernel); by default it is not required (any kernel, franky-sim)",
+    )
+    p.add_argument(
         "--camera",
         default="rendered",
         help="rendered (the scene drawn at the measured joints), or an OpenCV source: a "
@@ -216,7 +222,7 @@ def _start(scene: Scene, scenario: Scenario) -> np.ndarray:
     return q
 
 
-def _driver(spec: RobotSpec, scene: Scene, q_start: np.ndarray, settings: LiveSettings, clock):
+def _driver(spec: RobotSpec, scene: Scene, q_start, settings: LiveSettings, clock, realtime):
     """The robot driver (franky imported only when asked for: an optional extra)."""
     hold = settings.hold_periods * settings.period
     if spec.kind == "sim":
@@ -229,6 +235,7 @@ def _driver(spec: RobotSpec, scene: Scene, q_start: np.ndarray, settings: LiveSe
         period_s=settings.period,
         max_hold_s=max(0.2, hold),
         joint_names=scene.joints,
+        realtime=realtime,
     )
 
 
@@ -354,7 +361,7 @@ def main(args: argparse.Namespace) -> int:
     with ExitStack() as stack:
         stream = open_sink(args)
         stack.callback(close_stream, stream)
-        driver = _driver(args.robot, scene, q_start, settings, clock)
+        driver = _driver(args.robot, scene, q_start, settings, clock, args.realtime)
         stack.callback(driver.close)
         camera, rotation = _camera(args, scene, scenario, q_start, driver, clock, calibration)
         stack.callback(camera.close)

@@ -109,6 +109,9 @@ class FrankyDriver:
         max_hold_s: The longest hold :meth:`send` accepts, s (the dead-man's delay).
         cutoff_frequency_hz: franky's low-pass filter on the commands, Hz (its default).
         joint_names: The joints' names, in command order.
+        realtime: libfranka's ``RealtimeConfig.Enforce`` (its control thread at
+            real-time priority: a real arm, on a PREEMPT_RT kernel with the user allowed
+            real-time scheduling); False: ``Ignore`` (any kernel; franky-sim).
 
     Raises:
         DriverError: Invalid arguments, no robot at ``host``, or limits franky cannot
@@ -127,6 +130,7 @@ class FrankyDriver:
         max_hold_s: float = 0.2,
         cutoff_frequency_hz: float = 100.0,
         joint_names: Sequence[str] = JOINT_NAMES,
+        realtime: bool = False,
     ) -> None:
         if limits.size != 7 or len(joint_names) != 7:
             raise DriverError(f"a Franka arm has 7 joints, got limits for {limits.size}")
@@ -150,7 +154,9 @@ class FrankyDriver:
             self._robot = franky.Robot(
                 host,
                 relative_dynamics_factor=dynamics_factor,
-                realtime_config=franky.RealtimeConfig.Ignore,
+                realtime_config=(
+                    franky.RealtimeConfig.Enforce if realtime else franky.RealtimeConfig.Ignore
+                ),
             )
         except Exception as exc:
             raise DriverError(f"cannot connect to the robot at {host}: {_one_line(exc)}") from None
