@@ -83,6 +83,7 @@ def test_without_franky_the_command_says_which_extra_to_install():
     assert len(lines) == 1 and "pip install 'qp_servo[franka]'" in lines[0], proc.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_stops_the_run_and_exits_143(tmp_path):
     metrics_path = tmp_path / "m.json"
     env = dict(os.environ, PYTHONUNBUFFERED="1")

@@ -73,7 +73,7 @@ def modes(result):
 # --------------------------------------------------------------------------- the oracle
 
 
-@pytest.mark.parametrize("controller", ["qp", "paper-a"])
+@pytest.mark.parametrize("controller", ["qp", pytest.param("paper-a", marks=pytest.mark.slow)])
 def test_with_a_manual_clock_the_live_loop_is_the_simulated_loop(puma, controller):
     """Frame at the deadline, command from it, physics over the period: the simulated
     loop's step. Every metric but the timings is the same number (a clock from 0, so

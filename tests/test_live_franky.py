@@ -1,0 +1,279 @@
+"""The wall-clock loop on a simulated FR3 served by franky-sim (a separate process,
+tests/franky_sim_process.py), seen through the rendered eye.
+
+Assertions on the arm are in the robot's own clock (``state.time``: the periods'
+``robot_time_s``), never in wall time: franky-sim is not lock-stepped to the loop.
+The runs last a fixed span of *robot* time (a driver wrapper stops the loop when the
+robot's clock has advanced that far). The exceptions are the loop's own reactions
+(the stop issued within a period of SIGINT, the error line within 0.2 s of a killed
+simulator): those are the client's, measured on its clock. A test skips only when
+franky is missing, or when it measured franky-sim below 0.3 x real time (before the
+run, or over the run: it says which).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from franky_sim_process import MIN_REALTIME_FACTOR, franky, franky_sim_fixture, skip_if_slow  # noqa: F401
+from live_parts import (
+    REST,
+    FreezingCamera,
+    RecordingDriver,
+    build_loop,
+    nan_or_ten_times,
+    sabotaged_factory,
+)
+
+from qp_servo.live.clock import WallClock
+from qp_servo.live.stop import StopRequest
+from qp_servo.scenario import load_scenario
+from qp_servo.scene import load_scene
+
+RATE = 50.0
+T = 1.0 / RATE
+#: The law's measured-velocity tolerance (qp_servo.live.metrics).
+TOLERANCE = 1.02
+
+
+@pytest.fixture(scope="module")
+def fr3():
+    return load_scene("fr3_sphere")
+
+
+class RobotTimeLimit(RecordingDriver):
+    """Stops the loop (its stop request) once the robot's clock has run ``robot_s``."""
+
+    def __init__(self, inner, robot_s: float, stop: StopRequest) -> None:
+        super().__init__(inner)
+        self.robot_s = robot_s
+        self.stop_request = stop
+        self.t_start: float | None = None
+
+    def read(self):
+        state = super().read()
+        if self.t_start is None:
+            self.t_start = state.time_s
+        elif state.time_s - self.t_start >= self.robot_s:
+            self.stop_request.set("robot time limit")
+        return state
+
+
+@pytest.fixture
+def driver(franky_sim, fr3):
+    from qp_servo.robots.franky_driver import FrankyDriver  # franky is optional.
+
+    robot = FrankyDriver(franky_sim.host, fr3.kinematics().limits, period_s=T)
+    try:
+        skip_if_slow(robot.robot)
+        yield robot
+    finally:
+        robot.close()
+
+
+def run_for(fr3, franky_driver, robot_s: float, scenario="static", **kwargs):
+    """The loop on franky-sim for ``robot_s`` of robot time (at most 20 s of wall time:
+    below 0.3 x real time the test skips anyway). Returns (result, driver)."""
+    clock = WallClock()
+    stop = StopRequest(clock.now)
+    driver = RobotTimeLimit(franky_driver, robot_s, stop)
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    loop, camera = build_loop(fr3, driver, clock, scenario=sc, duration_s=20.0, **kwargs)
+    try:
+        result = loop.run(stop=stop)
+    finally:
+        camera.close()
+        stop.close()
+    factor = result.metrics["realtime_factor"]
+    if factor < MIN_REALTIME_FACTOR:
+        pytest.skip(f"franky-sim ran at {factor:.2f} x real time over the run (< 0.3)")
+    assert result.stop.reason == "robot time limit", "the robot's clock, not the wall's"
+    return result, driver
+
+
+def robot_times(result) -> np.ndarray:
+    times = np.array([p.robot_time_s for p in result.periods])
+    return times - times[0]
+
+
+def test_the_qp_holds_a_static_sphere_on_the_fr3(fr3, driver):
+    """The ``static`` scenario: the sphere 67 px off centre, still. After 2 s of robot
+    time the centre error stays under 1 px, and franky-sim's joints never cross a
+    position or velocity limit."""
+    result, recorded = run_for(fr3, driver, robot_s=4.0)
+    t = robot_times(result)
+    center = np.array(result.series["center_error_px"])
+    assert center[0] > 50.0, "it starts off centre"
+    steady = center[t >= 2.0]
+    assert steady.size > 20 and np.mean(steady) <= 1.0, f"steady error {np.mean(steady):.2f} px"
+    assert result.metrics["joint_limit_violations"] == 0
+    assert result.metrics["velocity_limit_violations"] == 0
+    q = np.array([s.q for s in recorded.states])
+    limits = recorded.limits
+    assert np.all((q >= limits.q_min) & (q <= limits.q_max))
+    assert result.metrics["velocity_peak_ratio"] <= TOLERANCE
+
+
+def test_nan_and_ten_times_the_bound_never_reach_franky_sim(fr3, driver):
+    """The law says NaN or 10 x its bound two periods in three: nothing of it is sent
+    (franky would abort the motion on an over-limit target: no fault), and franky-sim
+    never measures a joint faster than its bound."""
+    laws = []
+    factory = sabotaged_factory("qp", nan_or_ten_times, laws)
+    result, recorded = run_for(fr3, driver, robot_s=2.0, factory=factory)
+    bound = recorded.limits.qdot_max
+    sent = np.array(recorded.sent)
+    assert np.all(np.isfinite(sent)) and np.all(np.abs(sent) <= bound)
+    assert result.metrics["refused_commands"] == laws[0].sabotaged > 20
+    measured = np.array([s.qdot for s in recorded.states])
+    assert np.all(np.abs(measured) <= bound * TOLERANCE)
+    assert result.metrics["velocity_limit_violations"] == 0
+
+
+@pytest.mark.slow
+def test_the_qp_tracks_a_slow_circle_on_the_fr3(fr3, driver):
+    """A circle of radius 0.1 m, period 8 s: after the first quarter-turn (2 s of robot
+    time) the centre error stays under 3 px, within every limit."""
+    scenario = load_scenario("circle").with_overrides(trajectory="circle:radius=0.1,period=8")
+    result, recorded = run_for(fr3, driver, robot_s=10.0, scenario=scenario)
+    t = robot_times(result)
+    center = np.array(result.series["center_error_px"])
+    steady = center[t >= 2.0]
+    assert np.mean(steady) <= 3.0, f"steady error {np.mean(steady):.2f} px"
+    assert result.metrics["joint_limit_violations"] == 0
+    assert result.metrics["velocity_limit_violations"] == 0
+    assert result.metrics["velocity_peak_ratio"] <= TOLERANCE
+
+
+@pytest.mark.slow
+def test_a_frozen_camera_brings_the_fr3_to_rest_within_half_a_second(fr3, driver):
+    """The circle, then the camera freezes after 60 frames: within 0.5 s of robot time
+    after the last new frame the arm is at rest."""
+    scenario = load_scenario("circle").with_overrides(trajectory="circle:radius=0.1,period=8")
+    freeze = lambda eye: FreezingCamera(eye, 60, eye.clock)  # noqa: E731
+    result, recorded = run_for(fr3, driver, robot_s=3.0, scenario=scenario, wrap=freeze)
+    t_last = max(p.robot_time_s for p in result.periods if p.new_frame)
+    before = [s for s in recorded.states if s.time_s <= t_last]
+    assert np.max(np.abs(before[-1].qdot)) > 0.02, "it was tracking"
+    after = [s for s in recorded.states if s.time_s >= t_last + 0.5]
+    assert len(after) > 10
+    assert max(np.max(np.abs(s.qdot)) for s in after) < REST
+
+
+# --------------------------------------------------------------------------- the command
+
+
+class LiveCommand:
+    """``qp-servo live`` on franky-sim in a subprocess; its stderr read on a thread."""
+
+    def __init__(self, host: str, tmp_path: Path, *extra: str) -> None:
+        self.rrd = tmp_path / "live.rrd"
+        self.json = tmp_path / "live.json"
+        cmd = [
+            sys.executable, "-m", "qp_servo", "live", "--robot", f"franky:{host}",
+            "--scene", "fr3_sphere", "--controller", "qp", "--scenario", "circle",
+            "--trajectory", "circle:radius=0.1,period=8", "--duration", "60", "--quiet",
+            "--rrd", str(self.rrd), "--metrics-json", str(self.json), *extra,
+        ]  # fmt: skip
+        env = dict(os.environ, PYTHONUNBUFFERED="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+        self.process = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
+        )
+        self.lines: queue.Queue[tuple[float, str | None]] = queue.Queue()
+        self.stderr: list[str] = []
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self) -> None:
+        for line in self.process.stderr:
+            self.stderr.append(line.rstrip("\n"))
+            self.lines.put((time.monotonic(), line))
+        self.lines.put((time.monotonic(), None))
+
+    def wait_for(self, text: str, timeout_s: float) -> float:
+        """Wall time at which a stderr line containing ``text`` came."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            try:
+                at, line = self.lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                raise AssertionError(f"no {text!r} within {timeout_s} s: {self.stderr}") from None
+            if line is None:
+                raise AssertionError(f"exited before {text!r}: {self.stderr}")
+            if text in line:
+                return at
+
+    def finish(self, timeout_s: float = 30.0) -> int:
+        try:
+            self.process.wait(timeout_s)
+        finally:
+            if self.process.poll() is None:
+                self.process.kill()
+                self.process.wait()
+        return self.process.returncode
+
+
+def _verify(path: Path) -> None:
+    rerun = Path(sys.executable).with_name("rerun")
+    if not rerun.is_file():
+        pytest.skip("no rerun executable next to the interpreter")
+    proc = subprocess.run(
+        [str(rerun), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+@pytest.mark.slow
+def test_killing_franky_sim_ends_the_command_within_0_2_s(franky_sim, tmp_path):
+    """SIGKILL the simulator while the command servos: one error line within 0.2 s, a
+    non-zero exit, and the recording written so far opens."""
+    live = LiveCommand(franky_sim.host, tmp_path)
+    try:
+        live.wait_for("live: servoing", timeout_s=60.0)
+        time.sleep(1.5)
+        killed = time.monotonic()
+        franky_sim.kill()
+        error_at = live.wait_for("qp-servo: error:", timeout_s=5.0)
+        code = live.finish()
+    finally:
+        live.finish(1.0)
+    errors = [line for line in live.stderr if line.startswith("qp-servo: error:")]
+    assert len(errors) == 1 and "link to the robot lost" in errors[0], live.stderr
+    assert error_at - killed < 0.2, f"{error_at - killed:.3f} s after the kill"
+    assert code == 1
+    _verify(live.rrd)
+    metrics = json.loads(live.json.read_text())
+    assert metrics["stop_reason"] == "fault" and "link to the robot lost" in metrics["fault"]
+
+
+@pytest.mark.slow
+def test_sigint_stops_the_arm_within_0_1_s_and_closes_the_recording(franky_sim, tmp_path):
+    """Ctrl-C while the command servos: the stop is issued within a period, the arm is
+    at rest within 0.1 s of robot time, exit code 130, and the recording is complete."""
+    live = LiveCommand(franky_sim.host, tmp_path)
+    try:
+        live.wait_for("live: servoing", timeout_s=60.0)
+        time.sleep(1.5)
+        live.process.send_signal(signal.SIGINT)
+        code = live.finish()
+    finally:
+        live.finish(1.0)
+    assert code == 130, live.stderr
+    metrics = json.loads(live.json.read_text())
+    if (metrics["realtime_factor"] or 0.0) < MIN_REALTIME_FACTOR:
+        pytest.skip(f"franky-sim ran at {metrics['realtime_factor']} x real time (< 0.3)")
+    assert metrics["stop_reason"] == "SIGINT"
+    assert metrics["stop_issued_after_s"] < T
+    assert metrics["stop_robot_s"] <= 0.1
+    assert metrics["stop_qdot_after"] < REST
+    _verify(live.rrd)
+    assert not any(line.startswith("qp-servo: error:") for line in live.stderr)
