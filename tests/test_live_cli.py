@@ -13,11 +13,16 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
+import mujoco
 import pytest
 
+from qp_servo.calibration import save_intrinsics, to_opencv_camera_matrix
 from qp_servo.cli.main import main
 from qp_servo.live.metrics import LIVE_METRIC_KEYS
 from qp_servo.metrics import METRIC_KEYS
+from qp_servo.rendering.renderer import EyeRenderer
+from qp_servo.scene import load_scene, reset_to_home
 
 SIM = ["live", "--robot", "sim", "--scene", "sphere_tracking", "--controller", "qp", "--quiet"]
 
@@ -106,3 +111,36 @@ def test_sigterm_stops_the_run_and_exits_143(tmp_path):
     metrics = json.loads(metrics_path.read_text())
     assert metrics["stop_reason"] == "SIGTERM" and metrics["stop_qdot_after"] < 0.01
     assert metrics["duration_s"] is None
+
+
+def test_an_opencv_camera_runs_through_the_command(tmp_path, capsys):
+    """A video file as the camera, with its calibration: the loop servos from its frames
+    (the simulated arm does not move the filmed sphere), the ground-truth metrics are
+    null, and the recording verifies."""
+    scene = load_scene("sphere_tracking")
+    model, data = scene.model, mujoco.MjData(scene.model)
+    reset_to_home(model, data)
+    video, calibration = tmp_path / "eye.avi", tmp_path / "eye.json"
+    with EyeRenderer(model) as eye:
+        image = eye.render(data)
+        intrinsics = eye.intrinsics
+    size = (intrinsics.width, intrinsics.height)
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 50.0, size)
+    for _ in range(100):
+        writer.write(cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    writer.release()
+    save_intrinsics(calibration, to_opencv_camera_matrix(intrinsics.matrix), None, size)
+    metrics_path, rrd = tmp_path / "m.json", tmp_path / "live.rrd"
+    argv = [*SIM, "--camera", str(video), "--intrinsics", str(calibration), "--duration", "1"]
+    argv += ["--metrics-json", str(metrics_path), "--rrd", str(rrd)]
+    code, _, err = run_cli(argv, capsys)
+    assert code == 0, err
+    metrics = json.loads(metrics_path.read_text())
+    assert metrics["camera"] == str(video) and metrics["trajectory"] is None
+    assert metrics["center_error_px"] is None and metrics["retreat_m"] is None
+    assert metrics["mae_px"] is not None and metrics["mae_px"] < 1.0, "it sees the sphere"
+    assert metrics["latency_ms_p50"] > 0.0
+    rerun = Path(sys.executable).with_name("rerun")
+    if rerun.is_file():
+        proc = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True)
+        assert proc.returncode == 0, proc.stderr[-2000:]

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..calibration import load_intrinsics
-from ..exceptions import LoopFault
+from ..exceptions import LiveError, LoopFault
 from ..live.clock import WallClock
 from ..live.loop import LiveLoop, LiveResult, LiveSettings
 from ..live.metrics import LIVE_METRIC_KEYS
@@ -374,7 +374,13 @@ def main(args: argparse.Namespace) -> int:
         distance, _ = start_distance(state.q, q_start)
         if args.move_to_start and distance > args.start_tolerance:
             print(f"moving to the start pose ({distance:.3f} rad away), slowly", file=sys.stderr)
-            move_to_start(driver, q_start, clock, settings.period, stop=request)
+            try:
+                move_to_start(driver, q_start, clock, settings.period, stop=request)
+            except LiveError:
+                if not request.is_set():
+                    raise
+                print(f"qp-servo: stopped ({request.reason}) before the run", file=sys.stderr)
+                return exit_code(request)
             state = driver.read()
         check_start_pose(state.q, q_start, tuple(scene.joints), args.start_tolerance)
         observers = []
