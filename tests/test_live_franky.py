@@ -35,7 +35,9 @@ from live_parts import (
     sabotaged_factory,
 )
 
+from qp_servo.exceptions import LiveError
 from qp_servo.live.clock import WallClock
+from qp_servo.live.start_pose import check_start_pose, move_to_start
 from qp_servo.live.stop import StopRequest
 from qp_servo.scenario import load_scenario
 from qp_servo.scene import load_scene
@@ -168,6 +170,28 @@ def test_a_frozen_camera_brings_the_fr3_to_rest_within_half_a_second(fr3, driver
     after = [s for s in recorded.states if s.time_s >= t_last + 0.5]
     assert len(after) > 10
     assert max(np.max(np.abs(s.qdot)) for s in after) < REST
+
+
+@pytest.mark.slow
+def test_a_far_start_pose_is_refused_and_the_arm_moved_there_slowly(fr3, driver):
+    """Joints 1 and 4 are driven 0.2 rad away from franky-sim's start pose: the start is
+    refused; move_to_start brings the arm back at no more than 10 % of each bound."""
+    away = np.zeros(7)
+    away[[0, 3]] = [0.2, -0.2]
+    clock = WallClock()
+    start = driver.read().time_s
+    while driver.read().time_s - start < 1.0:  # 0.2 rad/s for 1 s of robot time.
+        driver.send(away, 3 * T)
+        clock.sleep_until(clock.now() + T)
+    driver.stop()
+    q = driver.read().q
+    with pytest.raises(LiveError, match="rad from the run's start pose at joint"):
+        check_start_pose(q, fr3.home, fr3.joints)
+    recorded = RecordingDriver(driver)
+    move_to_start(recorded, fr3.home, clock, T)
+    check_start_pose(recorded.read().q, fr3.home, fr3.joints, tolerance_rad=0.01)
+    speeds = np.array([np.abs(s.qdot) / recorded.limits.qdot_max for s in recorded.states])
+    assert speeds[:, :6].max() <= 0.1 * TOLERANCE  # Joint 7 chatters (franky-sim).
 
 
 # --------------------------------------------------------------------------- the command

@@ -284,7 +284,7 @@ def test_a_far_start_pose_is_refused_and_move_to_start_goes_there_slowly(puma, c
     check_start_pose(puma.home + 0.01, puma.home, puma.joints)  # Within 0.05 rad.
     start = clock.now()
     took = move_to_start(driver, puma.home, clock, T)
-    assert 0.0 < took <= clock.now() - start  # Then the driver's stop settles it.
+    assert 0.0 < took <= clock.now() - start  # Robot time; then the stop settles it.
     check_start_pose(driver.read().q, puma.home, puma.joints, tolerance_rad=0.006)
     speeds = np.array([np.abs(s.qdot) / driver.limits.qdot_max for s in driver.states])
     assert speeds.max() <= 0.1 * 1.05, "at most 10 % of each bound"

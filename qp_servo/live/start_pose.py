@@ -94,11 +94,12 @@ def move_to_start(
         hold_periods: The dead-man hold, in periods.
         speed_fraction: :math:`s` in (0, 1].
         acceleration: :math:`a`, rad/s^2.
-        timeout_s: Give up after this long (default: three times the time the move
-            needs at cruise speed, plus 5 s).
+        timeout_s: Give up after this long in the robot's clock (default: three times
+            the time the move needs at cruise speed, plus 5 s).
 
     Returns:
-        The seconds it took (clock).
+        The seconds it took, in the robot's clock (a simulator may run slower than the
+        wall clock).
 
     Raises:
         LiveError: Timed out or stopped before arriving (the arm is stopped).
@@ -112,7 +113,7 @@ def move_to_start(
     error = q_start - state.q
     if timeout_s is None:
         timeout_s = 3.0 * float(np.max(np.abs(error) / bound)) + 5.0
-    t0 = clock.now()
+    t0, robot_t0 = clock.now(), state.time_s
     command = np.zeros_like(q_start)
     hold = hold_periods * period_s
     k = 0
@@ -122,8 +123,8 @@ def move_to_start(
             state = driver.read()
             error = q_start - state.q
             if np.max(np.abs(error)) < ARRIVED_RAD and np.max(np.abs(state.qdot)) < ARRIVED_RAD_S:
-                return clock.now() - t0
-            if clock.now() - t0 > timeout_s:
+                return state.time_s - robot_t0
+            if state.time_s - robot_t0 > timeout_s:
                 distance, j = start_distance(state.q, q_start)
                 raise LiveError(
                     f"the move to the start pose timed out after {timeout_s:.1f} s, "
