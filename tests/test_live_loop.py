@@ -222,8 +222,9 @@ def test_a_dry_run_commands_zero_and_records_the_laws_commands(puma, clock):
 
 
 def test_a_stop_request_stops_the_arm_within_the_period(puma, clock):
-    """A stop requested during period 20 (a signal's handler sets the same request):
-    period 20 finishes, no period 21 starts, and the arm is stopped and at rest."""
+    """A stop requested during period 20's work (a signal's handler sets the same
+    request): its command is not sent, no period 21 starts, and the arm is stopped
+    and at rest."""
     stop = StopRequest(clock.now)
     driver = sim_driver(puma, clock)
     sends_then = []
@@ -240,7 +241,7 @@ def test_a_stop_request_stops_the_arm_within_the_period(puma, clock):
     )
     result = run_loop(loop, cam, stop=stop)
     assert sends_then == [20]
-    assert len(result.periods) == 21 and len(driver.sent) == 21
+    assert len(result.periods) == 20 and len(driver.sent) == 20
     assert driver.stops == 1
     report = result.stop
     assert report.reason == "SIGINT" and result.metrics["stop_reason"] == "SIGINT"

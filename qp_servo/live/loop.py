@@ -29,8 +29,9 @@ period starts at once. Each period:
 
 After the law has been overridden (rest, refusal) it is reset from the command the
 robot is executing before it drives again. The run ends after ``duration_s``, on a
-:class:`~.stop.StopRequest` (SIGINT, SIGTERM: the sleep wakes at once, so the stop
-is issued within one period), or on a fault of the robot or the camera; in every case
+:class:`~.stop.StopRequest` (SIGINT, SIGTERM: the sleep wakes at once, and a request
+during a period's work ends it before its command is sent, so the stop is issued
+within one period), or on a fault of the robot or the camera; in every case
 the arm is stopped (``driver.stop()``, where the link allows it) before
 :meth:`LiveLoop.run` returns or raises :class:`~qp_servo.exceptions.LoopFault`.
 
@@ -412,6 +413,9 @@ class LiveLoop:
                         event(f"{start - t0:.2f} s: law command not sent: {why}")
                         out = rest_step(sent, self.rest_deceleration, period)
                         mode, overridden = "refused", True
+                if stop.is_set():  # Requested during this period: stop, send nothing.
+                    reason = stop.reason or "stopped"
+                    break
                 to_send = zero if s.dry_run else out
                 driver.send(to_send, self.hold_s)
                 sent_at = clock.now()
