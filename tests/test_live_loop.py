@@ -25,6 +25,7 @@ from live_parts import (
     SlowCamera,
     build_loop,
     nan_or_ten_times,
+    rendered_eye,
     sabotaged_factory,
 )
 
@@ -376,3 +377,29 @@ def test_a_signal_sets_the_stop_request_and_wakes_the_sleeping_loop(signum, code
     assert 0.1 <= waited < 0.2
     assert stop.time_s - start == pytest.approx(0.1, abs=0.05)
     assert signal.getsignal(signum) is before
+
+
+def test_a_free_running_rendered_eye_renders_on_its_own_thread(puma):
+    """At 40 fps on the wall clock: new frames about 25 ms apart, each drawn at the
+    joints the driver measured; close() joins the render thread."""
+    clock = WallClock()
+    driver = SimulatedDriver(puma, clock=clock)
+    eye = rendered_eye(puma, load_scenario("circle"), driver, clock, fps=40.0)
+    try:
+        assert eye.rendering_thread_alive
+        eye.start(clock.now())
+        frames = {}
+        end = clock.now() + 0.5
+        while clock.now() < end:
+            frame = eye.latest()
+            if frame is not None:
+                frames[frame.index] = frame
+            clock.sleep_until(clock.now() + 0.002)
+    finally:
+        eye.close()
+    assert not eye.rendering_thread_alive
+    assert len(frames) >= 10 and sorted(frames) == list(range(len(frames)))
+    stamps = np.array([frames[i].time_s for i in sorted(frames)])
+    assert np.median(np.diff(stamps)) == pytest.approx(0.025, abs=0.005)
+    np.testing.assert_allclose(frames[0].q, puma.home, atol=1e-3)
+    assert frames[0].truth is not None and frames[0].image.shape == (480, 640, 3)

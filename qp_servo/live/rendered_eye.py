@@ -170,6 +170,11 @@ class RenderedEye:
 
     # ------------------------------------------------------------------ source
 
+    @property
+    def rendering_thread_alive(self) -> bool:
+        """Whether a free-running eye's render thread runs (False when triggered)."""
+        return self._thread is not None and self._thread.is_alive()
+
     def start(self, t0: float) -> None:
         """Start delivering frames; the trajectory's time 0 is ``t0`` (loop clock)."""
         self._t0 = float(t0)
