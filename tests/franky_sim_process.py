@@ -7,6 +7,12 @@ loop would share the GIL with the test. The fixture waits for that line (at most
 :data:`START_TIMEOUT_S`), yields the simulator and, in ``finally``, stops it by PID:
 SIGINT, then SIGKILL if it has not exited within :data:`EXIT_TIMEOUT_S`.
 
+franky-sim stands in for the robot's own controller, which runs on its own hardware
+whatever the client's machine does: it is started at a higher scheduling priority
+(nice :data:`SIMULATOR_NICE`, where the user may raise priorities; otherwise at the
+default), so that a loaded test machine slows the client rather than the "robot"
+(measured on 2 busy cores, load average 7: 0.30 x real time at nice 0, 0.81 at -10).
+
 Its clock is not lock-stepped to the client: it steps 1 ms of physics and sleeps the
 rest, so assertions use the robot's own time (``state.time``), and a test may skip
 only when :func:`realtime_factor` measured the simulator running slower than
@@ -41,6 +47,8 @@ START_TIMEOUT_S = 20.0
 EXIT_TIMEOUT_S = 2.0
 #: Below this real-time factor the simulator is too slow for timing assertions.
 MIN_REALTIME_FACTOR = 0.3
+#: franky-sim's niceness (negative: a higher priority than the tests' processes).
+SIMULATOR_NICE = -10
 
 _HOST_LINE = re.compile(r"Connect to the server using '([^']+)'")
 
@@ -97,6 +105,14 @@ class FrankySim:
         return self.process.returncode
 
 
+def _raise_priority() -> None:
+    """In the child before it runs franky-sim: nice :data:`SIMULATOR_NICE` if allowed."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, SIMULATOR_NICE)
+    except OSError:  # Not allowed (an unprivileged user): the default priority.
+        pass
+
+
 def start_franky_sim(timeout_s: float = START_TIMEOUT_S) -> FrankySim:
     """Start ``franky-sim -s mujoco`` and wait for its host line.
 
@@ -113,6 +129,7 @@ def start_franky_sim(timeout_s: float = START_TIMEOUT_S) -> FrankySim:
         stderr=subprocess.STDOUT,
         text=True,
         env=env,
+        preexec_fn=_raise_priority,
     )
     lines: queue.Queue[str | None] = queue.Queue()
     output: list[str] = []

@@ -35,7 +35,7 @@ from live_parts import (
     sabotaged_factory,
 )
 
-from qp_servo.exceptions import LiveError
+from qp_servo.exceptions import LiveError, LoopFault
 from qp_servo.live.clock import WallClock
 from qp_servo.live.start_pose import check_start_pose, move_to_start
 from qp_servo.live.stop import StopRequest
@@ -93,6 +93,11 @@ def run_for(fr3, franky_driver, robot_s: float, scenario="static", **kwargs):
     loop, camera = build_loop(fr3, driver, clock, scenario=sc, duration_s=20.0, **kwargs)
     try:
         result = loop.run(stop=stop)
+    except LoopFault as fault:  # A stalled simulator looks like a dead link.
+        factor = fault.result.metrics.get("realtime_factor") or 0.0
+        if factor < MIN_REALTIME_FACTOR:
+            pytest.skip(f"franky-sim ran at {factor:.2f} x real time (< 0.3) until: {fault}")
+        raise
     finally:
         camera.close()
         stop.close()
