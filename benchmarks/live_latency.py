@@ -11,8 +11,10 @@ One run per rate (default 30 and 50 Hz) of ``qp-servo live``'s loop
 
 Reported per rate: periods run, late periods (sent after the period's end, plus
 skipped deadlines), skipped deadlines, the frame-to-command latency (capture to send,
-p50 / p99 / max, ms), the law's step time, the robot's real-time factor, and the
-steady centre error (a sanity check that the loop servoed). The machine's load
+p50 / p99 / max, ms), the law's step time, the robot's real-time factor, the steady
+centre error (a sanity check that the loop servoed), and the median time of each of
+the loop's stages (its ``timing`` hook: poll, camera (the triggered eye renders),
+detect, state, law, send, observe). The machine's load
 average is recorded before and after: on shared cores the figures depend on it.
 
 Usage::
@@ -35,11 +37,12 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
 from machine import code_state, machine_info, package_versions, write_json
 
 from qp_servo.laws.presets import make_factory
 from qp_servo.live.clock import WallClock
-from qp_servo.live.loop import LiveLoop, LiveSettings
+from qp_servo.live.loop import STAGES, LiveLoop, LiveSettings
 from qp_servo.live.rendered_eye import RenderedEye
 from qp_servo.loop.placement import place_target, start_pose
 from qp_servo.robots.simulated_driver import SimulatedDriver
@@ -122,16 +125,20 @@ def run_rate(args, scene, rate: float, host: str | None) -> dict:
         eye = RenderedEye(scene, placement, driver.read, clock, fps=args.camera_fps)
         try:
             settings = LiveSettings(rate_hz=rate, duration_s=args.duration)
+            stages: dict[str, list[float]] = {stage: [] for stage in STAGES}
             loop = LiveLoop(
                 driver, eye, make_factory(args.controller), scene, settings, clock=clock,
                 target_rotation=placement.rotation,
+                timing=lambda stage, seconds: stages[stage].append(seconds),
             )  # fmt: skip
             result = loop.run()
         finally:
             eye.close()
     finally:
         driver.close()
-    return {key: result.metrics.get(key) for key in KEYS}
+    out = {key: result.metrics.get(key) for key in KEYS}
+    out["stage_ms_median"] = {k: 1e3 * float(np.median(v)) for k, v in stages.items() if v}
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -179,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
             f"  {r['latency_ms_p50']:8.1f} ms {r['latency_ms_p99']:5.1f} {r['latency_ms_max']:6.1f}"
             f"  {r['realtime_factor']:.2f}  {r['center_error_px_steady'] or float('nan'):8.2f}"
         )
+    for rate, r in runs.items():
+        parts = ", ".join(f"{k} {v:.2f}" for k, v in r["stage_ms_median"].items())
+        print(f"{rate:>5} Hz, median ms per stage: {parts}")
     print(f"load average before {load_before}, after {report['load_average_after']}")
     if args.json:
         write_json(args.json, report)

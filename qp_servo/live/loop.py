@@ -68,6 +68,10 @@ from .stop import StopRequest
 
 #: Deceleration of the rest ramp, rad/s^2, when the scene declares no acceleration bound.
 DEFAULT_REST_DECELERATION = 2.0
+#: Stage names reported to a timing hook, in loop order: ``poll`` (the driver's),
+#: ``camera`` (the newest frame: a triggered eye renders it), ``detect``, ``state``
+#: (the joint reading), ``law``, ``send`` and ``observe`` (records, metrics, observers).
+STAGES = ("poll", "camera", "detect", "state", "law", "send", "observe")
 #: Events kept in a result (the first ones: a law refused every period says so once).
 MAX_EVENTS = 20
 
@@ -192,6 +196,8 @@ class LiveLoop:
             simulated driver must use the same one.
         target_rotation: The target's orientation, world-from-target (records and the
             recording's drawing); default: the identity.
+        timing: Called with (stage, seconds on ``clock``) for every stage of every
+            period (:data:`STAGES`).
 
     Raises:
         LiveError: The driver's joints are not the scene's, its velocity bounds are
@@ -209,6 +215,7 @@ class LiveLoop:
         detector: Detector | None = None,
         clock: Clock | None = None,
         target_rotation: np.ndarray | None = None,
+        timing: Callable[[str, float], None] | None = None,
     ) -> None:
         settings = settings or LiveSettings()
         if scene.robot != "arm":
@@ -258,6 +265,7 @@ class LiveLoop:
             raise LiveError(f"rest_deceleration must be positive, got {self.rest_deceleration}")
         self.target_rotation = np.eye(3) if target_rotation is None else np.array(target_rotation)
         self.watchdog = Watchdog(settings.stale_periods, settings.lost_timeout_s)
+        self.timing = timing
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings (as the simulated loop's)."""
@@ -369,13 +377,16 @@ class LiveLoop:
                     break
                 start = clock.now()
                 driver.poll()
+                c0 = clock.now()
                 frame = self.camera.latest()
+                c1 = clock.now()
                 new = frame.index != last_index
                 last_index = frame.index
                 frame_t = frame.time_s - t0
                 clean = self.detector(frame.image) if new else None
                 if new:
                     last_clean = clean
+                c2 = clock.now()
                 state = driver.read()  # After detection: the freshest joints for the law.
                 history.add(clock.now(), state.q)
                 seen = clean is not None and descriptor.usable(clean)
@@ -399,9 +410,11 @@ class LiveLoop:
                     image_q=image_q,
                     now_s=clock.now() - t0,
                 )
+                c3 = clock.now()
                 l0 = time.perf_counter()
                 command = law.compute(obs)
                 law_us = (time.perf_counter() - l0) * 1e6
+                c4 = clock.now()
                 qdot_law = np.asarray(command.qdot, dtype=float)
                 if verdict is not None:
                     out = rest_step(sent, self.rest_deceleration, period)
@@ -427,6 +440,11 @@ class LiveLoop:
                 metrics(record)
                 for observer in observers:
                     observer(record)
+                if self.timing is not None:
+                    done = clock.now()
+                    marks = (start, c0, c1, c2, c3, c4, sent_at, done)
+                    for stage, a, b in zip(STAGES, marks[:-1], marks[1:], strict=True):
+                        self.timing(stage, b - a)
                 late = sent_at - t0 > (k + 1) * period
                 after = int((clock.now() - t0) // period)
                 skipped = max(0, after - (k + 1))
