@@ -141,7 +141,9 @@ def test_nan_and_ten_times_the_bound_never_reach_franky_sim(fr3, driver):
     bound = recorded.limits.qdot_max
     sent = np.array(recorded.sent)
     assert np.all(np.isfinite(sent)) and np.all(np.abs(sent) <= bound)
-    assert result.metrics["refused_commands"] == laws[0].sabotaged > 20
+    # The last period's command may be the one the stop request kept from being sent.
+    assert laws[0].sabotaged - 1 <= result.metrics["refused_commands"] <= laws[0].sabotaged
+    assert result.metrics["refused_commands"] > 20
     measured = np.array([s.qdot for s in recorded.states])
     assert np.all(np.abs(measured) <= bound * TOLERANCE)
     assert result.metrics["velocity_limit_violations"] == 0
