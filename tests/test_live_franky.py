@@ -1,14 +1,18 @@
 """The wall-clock loop on a simulated FR3 served by franky-sim (a separate process,
 tests/franky_sim_process.py), seen through the rendered eye.
 
-Assertions on the arm are in the robot's own clock (``state.time``: the periods'
-``robot_time_s``), never in wall time: franky-sim is not lock-stepped to the loop.
-The runs last a fixed span of *robot* time (a driver wrapper stops the loop when the
-robot's clock has advanced that far). The exceptions are the loop's own reactions
-(the stop issued within a period of SIGINT, the error line within 0.2 s of a killed
-simulator): those are the client's, measured on its clock. A test skips only when
-franky is missing, or when it measured franky-sim below 0.3 x real time (before the
-run, or over the run: it says which).
+The in-process runs use the robot's own clock (:class:`~qp_servo.live.clock.RobotClock`):
+deadlines, frame stamps, the rendered target's trajectory and the law's times are all
+franky-sim's ``state.time``, so a simulator slower than real time (a loaded machine)
+slows the whole run instead of leaving the arm behind a target that moves in wall time;
+every assertion on the arm is in that clock. The command-line runs use the wall clock,
+as on a real arm; their arm assertions are in the robot's clock too (``stop_robot_s``),
+and only the loop's own reactions (the stop issued within a period of SIGINT, the error
+line within 0.2 s of a killed simulator) are measured on the client's clock.
+
+A test skips only when franky is missing, or when it measured franky-sim below 0.3 x
+real time: before the run, over the run, or over a window in which franky-sim's clock
+stood still while its process lived (a stall the loop must take for a dead link).
 """
 
 from __future__ import annotations
@@ -25,7 +29,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from franky_sim_process import MIN_REALTIME_FACTOR, franky, franky_sim_fixture, skip_if_slow  # noqa: F401
+from franky_sim_process import (  # noqa: F401
+    MIN_REALTIME_FACTOR,
+    connect,
+    franky,
+    franky_sim_fixture,
+    skip_if_slow,
+)
 from live_parts import (
     REST,
     FreezingCamera,
@@ -36,7 +46,7 @@ from live_parts import (
 )
 
 from qp_servo.exceptions import LiveError, LoopFault
-from qp_servo.live.clock import WallClock
+from qp_servo.live.clock import RobotClock, WallClock
 from qp_servo.live.start_pose import check_start_pose, move_to_start
 from qp_servo.live.stop import StopRequest
 from qp_servo.scenario import load_scenario
@@ -44,6 +54,19 @@ from qp_servo.scene import load_scene
 
 RATE = 50.0
 T = 1.0 / RATE
+#: The longest wall time of an in-process run (0.3 x real time for its robot time).
+WALL_LIMIT_S = 40.0
+#: At rest, joint 7: franky-sim's FR3 chatters at its last joint (+-12 N m every step,
+#: 0.08 rad/s RMS while moving), so it gets a looser bound than REST.
+REST_JOINT7 = 0.05
+
+
+def at_rest(qdot) -> bool:
+    """Joints 1-6 slower than REST, joint 7 than REST_JOINT7 (rad/s)."""
+    speed = np.abs(np.asarray(qdot, dtype=float))
+    return bool(speed[:6].max() < REST and speed[6] < REST_JOINT7)
+
+
 #: The law's measured-velocity tolerance (qp_servo.live.metrics).
 TOLERANCE = 1.02
 
@@ -51,24 +74,6 @@ TOLERANCE = 1.02
 @pytest.fixture(scope="module")
 def fr3():
     return load_scene("fr3_sphere")
-
-
-class RobotTimeLimit(RecordingDriver):
-    """Stops the loop (its stop request) once the robot's clock has run ``robot_s``."""
-
-    def __init__(self, inner, robot_s: float, stop: StopRequest) -> None:
-        super().__init__(inner)
-        self.robot_s = robot_s
-        self.stop_request = stop
-        self.t_start: float | None = None
-
-    def read(self):
-        state = super().read()
-        if self.t_start is None:
-            self.t_start = state.time_s
-        elif state.time_s - self.t_start >= self.robot_s:
-            self.stop_request.set("robot time limit")
-        return state
 
 
 @pytest.fixture
@@ -83,28 +88,41 @@ def driver(franky_sim, fr3):
         robot.close()
 
 
+def stalled(franky_driver) -> bool:
+    """After a dead-link fault: whether franky-sim's clock runs again (it had stalled:
+    0 x real time over the fault's window) rather than being dead."""
+    try:
+        t0 = franky_driver.robot.state.time.to_sec()
+        time.sleep(0.2)
+        return franky_driver.robot.state.time.to_sec() > t0
+    except Exception:
+        return False
+
+
 def run_for(fr3, franky_driver, robot_s: float, scenario="static", **kwargs):
-    """The loop on franky-sim for ``robot_s`` of robot time (at most 20 s of wall time:
-    below 0.3 x real time the test skips anyway). Returns (result, driver)."""
-    clock = WallClock()
-    stop = StopRequest(clock.now)
-    driver = RobotTimeLimit(franky_driver, robot_s, stop)
+    """The loop on franky-sim for ``robot_s`` of robot time, on the robot's clock (at
+    most :data:`WALL_LIMIT_S` of wall time). Returns (result, recording driver)."""
+    driver = RecordingDriver(franky_driver)
+    clock = RobotClock(franky_driver.read)
+    stop = StopRequest()
+    guard = threading.Timer(WALL_LIMIT_S, stop.set, ("wall-clock limit",))
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
-    loop, camera = build_loop(fr3, driver, clock, scenario=sc, duration_s=20.0, **kwargs)
+    loop, camera = build_loop(fr3, driver, clock, scenario=sc, duration_s=robot_s, **kwargs)
+    guard.start()
     try:
         result = loop.run(stop=stop)
-    except LoopFault as fault:  # A stalled simulator looks like a dead link.
-        factor = fault.result.metrics.get("realtime_factor") or 0.0
-        if factor < MIN_REALTIME_FACTOR:
-            pytest.skip(f"franky-sim ran at {factor:.2f} x real time (< 0.3) until: {fault}")
+    except LoopFault as fault:
+        if "clock has stood" in str(fault) and stalled(franky_driver):
+            pytest.skip(f"franky-sim stalled, 0 x real time over the window of: {fault}")
         raise
     finally:
+        guard.cancel()
         camera.close()
         stop.close()
     factor = result.metrics["realtime_factor"]
     if factor < MIN_REALTIME_FACTOR:
         pytest.skip(f"franky-sim ran at {factor:.2f} x real time over the run (< 0.3)")
-    assert result.stop.reason == "robot time limit", "the robot's clock, not the wall's"
+    assert result.stop.reason == "duration", result.stop
     return result, driver
 
 
@@ -176,7 +194,7 @@ def test_a_frozen_camera_brings_the_fr3_to_rest_within_half_a_second(fr3, driver
     assert np.max(np.abs(before[-1].qdot)) > 0.02, "it was tracking"
     after = [s for s in recorded.states if s.time_s >= t_last + 0.5]
     assert len(after) > 10
-    assert max(np.max(np.abs(s.qdot)) for s in after) < REST
+    assert all(at_rest(s.qdot) for s in after), max(np.max(np.abs(s.qdot)) for s in after)
 
 
 @pytest.mark.slow
@@ -253,6 +271,19 @@ class LiveCommand:
         return self.process.returncode
 
 
+def skip_if_stalled(franky_sim, live: LiveCommand) -> None:
+    """Skip when the command's dead link was franky-sim's clock standing still while
+    its process lived (0 x real time over that window), not a death."""
+    faults = [line for line in live.stderr if "clock has stood" in line]
+    if not faults or franky_sim.process.poll() is not None:
+        return
+    robot = connect(franky_sim.host)
+    t0 = robot.state.time.to_sec()
+    time.sleep(0.2)
+    if robot.state.time.to_sec() > t0:
+        pytest.skip(f"franky-sim stalled, 0 x real time over the window of: {faults[0]}")
+
+
 def _verify(path: Path) -> None:
     rerun = Path(sys.executable).with_name("rerun")
     if not rerun.is_file():
@@ -271,6 +302,8 @@ def test_killing_franky_sim_ends_the_command_within_0_2_s(franky_sim, tmp_path):
     try:
         live.wait_for("live: servoing", timeout_s=60.0)
         time.sleep(1.5)
+        if live.process.poll() is not None:  # Ended before the kill: franky-sim stalled?
+            skip_if_stalled(franky_sim, live)
         killed = time.monotonic()
         franky_sim.kill()
         error_at = live.wait_for("qp-servo: error:", timeout_s=5.0)
@@ -298,6 +331,8 @@ def test_sigint_stops_the_arm_within_0_1_s_and_closes_the_recording(franky_sim, 
         code = live.finish()
     finally:
         live.finish(1.0)
+    if code == 1:
+        skip_if_stalled(franky_sim, live)
     assert code == 130, live.stderr
     metrics = json.loads(live.json.read_text())
     if (metrics["realtime_factor"] or 0.0) < MIN_REALTIME_FACTOR:
@@ -305,6 +340,6 @@ def test_sigint_stops_the_arm_within_0_1_s_and_closes_the_recording(franky_sim, 
     assert metrics["stop_reason"] == "SIGINT"
     assert metrics["stop_issued_after_s"] < T
     assert metrics["stop_robot_s"] <= 0.1
-    assert metrics["stop_qdot_after"] < REST
+    assert at_rest(metrics["stop_qdot_after_joints"]), metrics["stop_qdot_after_joints"]
     _verify(live.rrd)
     assert not any(line.startswith("qp-servo: error:") for line in live.stderr)

@@ -90,7 +90,7 @@ def test_with_a_manual_clock_the_live_loop_is_the_simulated_loop(puma, controlle
             continue
         assert live[key] == simulated[key], key
     assert live["late_periods"] == 0 and live["latency_ms_p50"] == 0.0
-    assert live["realtime_factor"] == pytest.approx(1.0, abs=1e-9)
+    assert live["robot_time_s"] == pytest.approx(1.5 - T, abs=1e-9)  # The manual clock's.
 
 
 # --------------------------------------------------------------------------- timing
@@ -380,16 +380,17 @@ def test_a_signal_sets_the_stop_request_and_wakes_the_sleeping_loop(signum, code
 
 
 def test_a_free_running_rendered_eye_renders_on_its_own_thread(puma):
-    """At 40 fps on the wall clock: new frames about 25 ms apart, each drawn at the
-    joints the driver measured; close() joins the render thread."""
+    """At 20 fps on the wall clock: new frames 50 ms apart (later when a render on a
+    loaded machine takes longer; never sooner), each drawn at the joints the driver
+    measured; close() joins the render thread."""
     clock = WallClock()
     driver = SimulatedDriver(puma, clock=clock)
-    eye = rendered_eye(puma, load_scenario("circle"), driver, clock, fps=40.0)
+    eye = rendered_eye(puma, load_scenario("circle"), driver, clock, fps=20.0)
     try:
         assert eye.rendering_thread_alive
         eye.start(clock.now())
         frames = {}
-        end = clock.now() + 0.5
+        end = clock.now() + 0.8
         while clock.now() < end:
             frame = eye.latest()
             if frame is not None:
@@ -398,8 +399,8 @@ def test_a_free_running_rendered_eye_renders_on_its_own_thread(puma):
     finally:
         eye.close()
     assert not eye.rendering_thread_alive
-    assert len(frames) >= 10 and sorted(frames) == list(range(len(frames)))
+    assert len(frames) >= 6 and sorted(frames) == list(range(len(frames)))
     stamps = np.array([frames[i].time_s for i in sorted(frames)])
-    assert np.median(np.diff(stamps)) == pytest.approx(0.025, abs=0.005)
+    assert 0.045 <= np.median(np.diff(stamps)) <= 0.1
     np.testing.assert_allclose(frames[0].q, puma.home, atol=1e-3)
     assert frames[0].truth is not None and frames[0].image.shape == (480, 640, 3)

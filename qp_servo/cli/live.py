@@ -22,7 +22,7 @@ import numpy as np
 
 from ..calibration import load_intrinsics
 from ..exceptions import LiveError, LoopFault
-from ..live.clock import WallClock
+from ..live.clock import RobotClock, WallClock
 from ..live.loop import LiveLoop, LiveResult, LiveSettings
 from ..live.metrics import LIVE_METRIC_KEYS
 from ..live.opencv_camera import OpenCVCamera, parse_source
@@ -97,6 +97,13 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "bring-up guide.",
     )
     p.add_argument("--robot", required=True, type=robot_spec, help="franky:HOST or sim")
+    p.add_argument(
+        "--clock",
+        choices=("wall", "robot"),
+        default="wall",
+        help="the loop's clock: the machine's (a real arm), or the robot's own (franky-sim "
+        "slower than real time slows the whole run with it, the rendered target included)",
+    )
     p.add_argument(
         "--realtime",
         action="store_true",
@@ -344,6 +351,10 @@ def main(args: argparse.Namespace) -> int:
     factory = spec.factory()
     if args.dry_run and args.move_to_start:
         raise UsageError("--move-to-start moves the arm: not in a --dry-run")
+    if args.clock == "robot" and args.robot.kind != "franky":
+        raise UsageError("--clock robot is for --robot franky (the simulated arm runs on the wall)")
+    if args.clock == "robot" and args.camera != "rendered":
+        raise UsageError("--clock robot is for --camera rendered (a real camera runs on the wall)")
     calibration = _check_camera_flags(args)
     q_start = _start(scene, scenario)
     settings = LiveSettings(
@@ -363,6 +374,8 @@ def main(args: argparse.Namespace) -> int:
         stack.callback(close_stream, stream)
         driver = _driver(args.robot, scene, q_start, settings, clock, args.realtime)
         stack.callback(driver.close)
+        if args.clock == "robot":
+            clock = RobotClock(driver.read)
         camera, rotation = _camera(args, scene, scenario, q_start, driver, clock, calibration)
         stack.callback(camera.close)
         loop = LiveLoop(

@@ -139,6 +139,7 @@ class StopReport:
         robot_time_after_s: The robot's clock when ``driver.stop()`` had returned (the
             arm at rest), or None.
         qdot_after: The largest measured :math:`|\\dot q_i|` then, rad/s, or None.
+        qdot_after_joints: Each joint's measured velocity then, rad/s, or None.
     """
 
     reason: str
@@ -147,6 +148,7 @@ class StopReport:
     robot_time_issued_s: float | None
     robot_time_after_s: float | None
     qdot_after: float | None
+    qdot_after_joints: tuple[float, ...] | None = None
 
     @property
     def robot_stop_s(self) -> float | None:
@@ -365,17 +367,18 @@ class LiveLoop:
             if len(events) < MAX_EVENTS:
                 events.append(text)
 
-        self.camera.start(clock.now())
-        first = self._first_frame(stop)
-        t0 = clock.now()
-        self.watchdog.reset(0, first.time_s - t0)
+        t0: float | None = None
         k = 0
         try:
+            self.camera.start(clock.now())
+            first = self._first_frame(stop)
+            t0 = clock.now()
+            self.watchdog.reset(0, first.time_s - t0)
             while n_steps is None or k < n_steps:
                 if not clock.sleep_until(t0 + k * period, stop):
                     reason = stop.reason or "stopped"
                     break
-                start = clock.now()
+                start, wall = clock.now(), time.monotonic()
                 driver.poll()
                 c0 = clock.now()
                 frame = self.camera.latest()
@@ -450,8 +453,17 @@ class LiveLoop:
                 skipped = max(0, after - (k + 1))
                 metrics.add_period(
                     PeriodTiming(
-                        k, start - t0, sent_at - t0, frame_t, new, state.time_s, late, skipped, mode
-                    )
+                        k,
+                        start - t0,
+                        sent_at - t0,
+                        frame_t,
+                        new,
+                        state.time_s,
+                        late,
+                        skipped,
+                        mode,
+                        wall,
+                    )  # fmt: skip
                 )
                 k += 1 + skipped
                 if progress is not None and n_steps is not None:
@@ -515,10 +527,14 @@ class LiveLoop:
             observation=obs,
         )
 
-    def _stop(self, reason: str, stop: StopRequest, t0: float) -> StopReport:
+    def _stop(self, reason: str, stop: StopRequest, t0: float | None) -> StopReport:
         """Stop the arm (never raises) and measure it in the robot's clock."""
-        clock, driver = self.clock, self.driver
-        issued = clock.now()
+        driver = self.driver
+        try:
+            issued = self.clock.now()  # A robot's clock fails with its link.
+        except DriverError:
+            issued = math.nan
+        t0 = issued if t0 is None else t0
         before = after = None
         try:
             before = driver.read()
@@ -537,6 +553,7 @@ class LiveLoop:
             robot_time_issued_s=None if before is None else before.time_s,
             robot_time_after_s=None if after is None else after.time_s,
             qdot_after=None if after is None else float(np.max(np.abs(after.qdot))),
+            qdot_after_joints=None if after is None else tuple(float(v) for v in after.qdot),
         )
 
     def _result(self, metrics: LiveMetrics, report: StopReport, events: list[str]) -> LiveResult:
@@ -552,6 +569,9 @@ class LiveLoop:
             ),
             "stop_robot_s": report.robot_stop_s,
             "stop_qdot_after": report.qdot_after,
+            "stop_qdot_after_joints": (
+                None if report.qdot_after_joints is None else list(report.qdot_after_joints)
+            ),
         }
         series = metrics.series() if metrics.periods else {}
         return LiveResult(summary, series, list(metrics.periods), report, events)

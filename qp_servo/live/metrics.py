@@ -22,9 +22,11 @@ Added (:data:`LIVE_METRIC_KEYS`):
 - ``refused_commands``: the law's commands that were not sent (non-finite, over a
   bound: :mod:`.safety`); ``rest_periods``: periods the watchdog or a refusal
   rested the arm; ``stale_periods``: periods without a new frame;
-- ``robot_time_s``: the robot's clock over the run; ``realtime_factor``: robot seconds
-  per wall second (franky-sim runs slower than real time under load); ``wall_time_s``:
-  the loop's clock from the first period's start to the last command.
+- ``robot_time_s``: the robot's clock from the first period to the last;
+  ``wall_time_s``: the machine's monotonic clock over the same span;
+  ``realtime_factor``: their ratio, robot seconds per wall second (franky-sim runs
+  slower than real time under load). Periods, deadlines and latencies are on the
+  loop's clock: the wall clock, or the robot's (:class:`~.clock.RobotClock`).
 """
 
 from __future__ import annotations
@@ -74,6 +76,8 @@ class PeriodTiming:
         mode: ``servo`` (the law's command), ``rest`` (the ramp: the watchdog), or
             ``refused`` (the law's command was refused; the ramp instead). In a dry run
             what would have been sent: zero was.
+        wall_s: When it started on the machine's monotonic clock (``time.monotonic``),
+            s: the loop's clock may be the robot's (:class:`~.clock.RobotClock`).
     """
 
     step: int
@@ -85,6 +89,7 @@ class PeriodTiming:
     late: bool
     skipped: int
     mode: str
+    wall_s: float = math.nan
 
 
 def _percentile(values: list[float], q: float) -> float | None:
@@ -130,8 +135,9 @@ class LiveMetrics(MetricsAccumulator):
                 out[key] = None  # No ground truth (a real camera).
         periods = self.periods
         latencies = [1e3 * (p.sent_s - p.frame_time_s) for p in periods if p.new_frame]
-        wall = periods[-1].sent_s - periods[0].start_s if len(periods) > 1 else 0.0
-        robot = periods[-1].robot_time_s - periods[0].robot_time_s if len(periods) > 1 else 0.0
+        several = len(periods) > 1
+        wall = periods[-1].wall_s - periods[0].wall_s if several else 0.0
+        robot = periods[-1].robot_time_s - periods[0].robot_time_s if several else 0.0
         out |= {
             "late_periods": sum(p.late for p in periods) + sum(p.skipped for p in periods),
             "latency_ms_p50": _percentile(latencies, 50.0),

@@ -50,7 +50,10 @@ class StopRequest:
     def set(self, reason: str = "stop requested", signum: int | None = None) -> None:
         """Ask the loop to stop (no lock: safe in a signal handler)."""
         if self.reason is None:
-            self.time_s = self._clock() if self._clock is not None else None
+            try:
+                self.time_s = self._clock() if self._clock is not None else None
+            except Exception:  # A robot's clock that cannot be read: no time.
+                self.time_s = None
             self.signum = signum
             self.reason = reason
         try:
