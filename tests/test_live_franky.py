@@ -339,7 +339,7 @@ def test_sigint_stops_the_arm_within_0_1_s_and_closes_the_recording(franky_sim, 
         pytest.skip(f"franky-sim ran at {metrics['realtime_factor']} x real time (< 0.3)")
     assert metrics["stop_reason"] == "SIGINT"
     assert metrics["stop_issued_after_s"] < T
+    assert metrics["stop_at_rest"], metrics["stop_qdot_after_joints"]
     assert metrics["stop_robot_s"] <= 0.1
-    assert at_rest(metrics["stop_qdot_after_joints"]), metrics["stop_qdot_after_joints"]
     _verify(live.rrd)
     assert not any(line.startswith("qp-servo: error:") for line in live.stderr)

@@ -74,6 +74,10 @@ DEFAULT_REST_DECELERATION = 2.0
 STAGES = ("poll", "camera", "detect", "state", "law", "send", "observe")
 #: Events kept in a result (the first ones: a law refused every period says so once).
 MAX_EVENTS = 20
+#: At rest: every joint slower than this, rad/s (franky-sim's friction leaves ~0.003).
+REST_SPEED = 0.01
+#: The longest the final stop is watched, robot seconds.
+SETTLE_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -136,10 +140,11 @@ class StopReport:
         requested_s: When the stop was requested (a signal's arrival), or None.
         issued_s: When ``driver.stop()`` was called.
         robot_time_issued_s: The robot's clock then (None: link lost).
-        robot_time_after_s: The robot's clock when ``driver.stop()`` had returned (the
-            arm at rest), or None.
+        robot_time_after_s: The robot's clock at the first reading at rest after
+            ``driver.stop()`` (or the last reading, if it never was), or None.
         qdot_after: The largest measured :math:`|\\dot q_i|` then, rad/s, or None.
         qdot_after_joints: Each joint's measured velocity then, rad/s, or None.
+        at_rest: Whether every joint was seen slower than :data:`REST_SPEED`.
     """
 
     reason: str
@@ -149,11 +154,13 @@ class StopReport:
     robot_time_after_s: float | None
     qdot_after: float | None
     qdot_after_joints: tuple[float, ...] | None = None
+    at_rest: bool = False
 
     @property
     def robot_stop_s(self) -> float | None:
-        """Robot seconds from the stop's issue to the arm at rest (an upper bound)."""
-        if self.robot_time_issued_s is None or self.robot_time_after_s is None:
+        """Robot seconds from the stop's issue to the first reading at rest (to within
+        a millisecond of polling), or None if it was not seen at rest."""
+        if not self.at_rest or self.robot_time_issued_s is None:
             return None
         return self.robot_time_after_s - self.robot_time_issued_s
 
@@ -528,7 +535,10 @@ class LiveLoop:
         )
 
     def _stop(self, reason: str, stop: StopRequest, t0: float | None) -> StopReport:
-        """Stop the arm (never raises) and measure it in the robot's clock."""
+        """Stop the arm (never raises), then watch it come to rest in the robot's clock:
+        readings about every millisecond until every joint is slower than
+        :data:`REST_SPEED`, for at most :data:`SETTLE_S` of robot time (or twice that of
+        wall time)."""
         driver = self.driver
         try:
             issued = self.clock.now()  # A robot's clock fails with its link.
@@ -541,9 +551,17 @@ class LiveLoop:
         except DriverError:
             pass
         driver.stop()
+        at_rest = False
         if before is not None:
+            wall_end = time.monotonic() + 2.0 * SETTLE_S
             try:
-                after = driver.read()
+                while True:
+                    after = driver.read()
+                    at_rest = bool(np.max(np.abs(after.qdot)) < REST_SPEED)
+                    late = after.time_s - before.time_s > SETTLE_S
+                    if at_rest or late or time.monotonic() > wall_end:
+                        break
+                    time.sleep(0.001)
             except DriverError:
                 pass
         return StopReport(
@@ -554,6 +572,7 @@ class LiveLoop:
             robot_time_after_s=None if after is None else after.time_s,
             qdot_after=None if after is None else float(np.max(np.abs(after.qdot))),
             qdot_after_joints=None if after is None else tuple(float(v) for v in after.qdot),
+            at_rest=at_rest,
         )
 
     def _result(self, metrics: LiveMetrics, report: StopReport, events: list[str]) -> LiveResult:
@@ -568,6 +587,7 @@ class LiveLoop:
                 None if report.requested_s is None else report.issued_s - report.requested_s
             ),
             "stop_robot_s": report.robot_stop_s,
+            "stop_at_rest": report.at_rest,
             "stop_qdot_after": report.qdot_after,
             "stop_qdot_after_joints": (
                 None if report.qdot_after_joints is None else list(report.qdot_after_joints)
