@@ -54,6 +54,8 @@ from qp_servo.scene import load_scene
 
 RATE = 50.0
 T = 1.0 / RATE
+#: The issue's slow circle, in the plane facing the camera at the start pose.
+SLOW_CIRCLE = "circle:radius=0.1,period=8,plane=image"
 #: The longest wall time of an in-process run (0.3 x real time for its robot time).
 WALL_LIMIT_S = 40.0
 #: At rest, joint 7: franky-sim's FR3 chatters at its last joint (+-12 N m every step,
@@ -169,9 +171,10 @@ def test_nan_and_ten_times_the_bound_never_reach_franky_sim(fr3, driver):
 
 @pytest.mark.slow
 def test_the_qp_tracks_a_slow_circle_on_the_fr3(fr3, driver):
-    """A circle of radius 0.1 m, period 8 s: after the first quarter-turn (2 s of robot
-    time) the centre error stays under 3 px, within every limit."""
-    scenario = load_scenario("circle").with_overrides(trajectory="circle:radius=0.1,period=8")
+    """A circle of radius 0.1 m, period 8 s, in the plane facing the camera: after the
+    first quarter-turn (2 s of robot time) the centre error stays under 3 px, within
+    every limit."""
+    scenario = load_scenario("circle").with_overrides(trajectory=SLOW_CIRCLE)
     result, recorded = run_for(fr3, driver, robot_s=10.0, scenario=scenario)
     t = robot_times(result)
     center = np.array(result.series["center_error_px"])
@@ -186,7 +189,7 @@ def test_the_qp_tracks_a_slow_circle_on_the_fr3(fr3, driver):
 def test_a_frozen_camera_brings_the_fr3_to_rest_within_half_a_second(fr3, driver):
     """The circle, then the camera freezes after 60 frames: within 0.5 s of robot time
     after the last new frame the arm is at rest."""
-    scenario = load_scenario("circle").with_overrides(trajectory="circle:radius=0.1,period=8")
+    scenario = load_scenario("circle").with_overrides(trajectory=SLOW_CIRCLE)
     freeze = lambda eye: FreezingCamera(eye, 60, eye.clock)  # noqa: E731
     result, recorded = run_for(fr3, driver, robot_s=3.0, scenario=scenario, wrap=freeze)
     t_last = max(p.robot_time_s for p in result.periods if p.new_frame)
@@ -231,7 +234,7 @@ class LiveCommand:
         cmd = [
             sys.executable, "-m", "qp_servo", "live", "--robot", f"franky:{host}",
             "--scene", "fr3_sphere", "--controller", "qp", "--scenario", "circle",
-            "--trajectory", "circle:radius=0.1,period=8", "--duration", "60", "--quiet",
+            "--trajectory", SLOW_CIRCLE, "--duration", "60", "--quiet",
             "--rrd", str(self.rrd), "--metrics-json", str(self.json), *extra,
         ]  # fmt: skip
         env = dict(os.environ, PYTHONUNBUFFERED="1", MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
