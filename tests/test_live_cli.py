@@ -144,3 +144,11 @@ def test_an_opencv_camera_runs_through_the_command(tmp_path, capsys):
     if rerun.is_file():
         proc = subprocess.run([str(rerun), "rrd", "verify", str(rrd)], capture_output=True)
         assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_live_has_help(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["live", "--help"])
+    assert info.value.code == 0
+    out = capsys.readouterr().out
+    assert "usage: qp-servo live" in out and "docs/real-robot.md" in out
