@@ -226,7 +226,7 @@ def test_a_stop_request_stops_the_arm_within_the_period(puma, clock):
     """A stop requested during period 20's work (a signal's handler sets the same
     request): its command is not sent, no period 21 starts, and the arm is stopped
     and at rest."""
-    stop = StopRequest(clock.now)
+    stop = StopRequest()
     driver = sim_driver(puma, clock)
     sends_then = []
 
@@ -246,7 +246,7 @@ def test_a_stop_request_stops_the_arm_within_the_period(puma, clock):
     assert driver.stops == 1
     report = result.stop
     assert report.reason == "SIGINT" and result.metrics["stop_reason"] == "SIGINT"
-    assert report.issued_s - report.requested_s < T
+    assert report.issued_s == pytest.approx(20 * T)  # In the period it was asked in.
     assert report.qdot_after < REST
     assert report.robot_stop_s < 0.1
 
@@ -365,7 +365,7 @@ def test_a_signal_sets_the_stop_request_and_wakes_the_sleeping_loop(signum, code
     the loop's sleep wakes at once, and the old handler is back afterwards."""
     clock = WallClock()
     before = signal.getsignal(signum)
-    with StopRequest(clock.now) as stop, stop_on_signals(stop):
+    with StopRequest() as stop, stop_on_signals(stop):
         timer = threading.Timer(0.1, os.kill, (os.getpid(), signum))
         start = clock.now()
         timer.start()
@@ -375,7 +375,7 @@ def test_a_signal_sets_the_stop_request_and_wakes_the_sleeping_loop(signum, code
     assert not woke and stop.reason == signal.Signals(signum).name
     assert exit_code(stop) == code
     assert 0.1 <= waited < 0.2
-    assert stop.time_s - start == pytest.approx(0.1, abs=0.05)
+    assert stop.wall_s - start == pytest.approx(0.1, abs=0.05)
     assert signal.getsignal(signum) is before
 
 

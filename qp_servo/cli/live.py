@@ -381,7 +381,7 @@ def main(args: argparse.Namespace) -> int:
         loop = LiveLoop(
             driver, camera, factory, scene, settings, clock=clock, target_rotation=rotation
         )
-        request = stack.enter_context(StopRequest(clock.now))
+        request = stack.enter_context(StopRequest())
         stack.enter_context(stop_on_signals(request))
         state = driver.read()
         distance, _ = start_distance(state.q, q_start)

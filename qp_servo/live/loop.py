@@ -137,7 +137,8 @@ class StopReport:
 
     Attributes:
         reason: ``duration``, the stop request's reason (``SIGINT``...), or ``fault``.
-        requested_s: When the stop was requested (a signal's arrival), or None.
+        issue_delay_s: Wall seconds from the stop request (a signal's arrival) to
+            ``driver.stop()``, or None when none was requested.
         issued_s: When ``driver.stop()`` was called.
         robot_time_issued_s: The robot's clock then (None: link lost).
         robot_time_after_s: The robot's clock at the first reading at rest after
@@ -148,7 +149,7 @@ class StopReport:
     """
 
     reason: str
-    requested_s: float | None
+    issue_delay_s: float | None
     issued_s: float
     robot_time_issued_s: float | None
     robot_time_after_s: float | None
@@ -171,7 +172,7 @@ class LiveResult:
 
     Attributes:
         metrics: :meth:`~.metrics.LiveMetrics.summary` (JSON-ready), with the stop:
-            ``dry_run``, ``stop_reason``, ``stop_issued_after_s`` (loop clock, from the
+            ``dry_run``, ``stop_reason``, ``stop_issued_after_s`` (wall clock, from the
             stop request to ``driver.stop()``), ``stop_robot_s`` (robot clock, from
             ``driver.stop()`` to rest) and ``stop_qdot_after`` (rad/s, then).
         series: Per-step series (:meth:`~qp_servo.metrics.MetricsAccumulator.series`).
@@ -344,7 +345,7 @@ class LiveLoop:
             LiveError: No first frame.
         """
         own_stop = stop is None
-        stop = StopRequest(self.clock.now) if stop is None else stop
+        stop = StopRequest() if stop is None else stop
         try:
             return self._run(observers, keep_images, metrics, stop, progress)
         finally:
@@ -410,6 +411,9 @@ class LiveLoop:
                 if verdict is None and overridden:
                     law.reset(previous=sent)  # From what the robot is executing.
                     overridden = False
+                if stop.is_set():  # Before the law's work, too.
+                    reason = stop.reason or "stopped"
+                    break
                 image_q = frame.q if frame.q is not None else history.at(frame.time_s)
                 obs = Observation(
                     frame_t,
@@ -540,6 +544,7 @@ class LiveLoop:
         :data:`REST_SPEED`, for at most :data:`SETTLE_S` of robot time (or twice that of
         wall time)."""
         driver = self.driver
+        issued_wall = time.monotonic()
         try:
             issued = self.clock.now()  # A robot's clock fails with its link.
         except DriverError:
@@ -566,7 +571,7 @@ class LiveLoop:
                 pass
         return StopReport(
             reason=reason,
-            requested_s=None if stop.time_s is None else stop.time_s - t0,
+            issue_delay_s=None if stop.wall_s is None else issued_wall - stop.wall_s,
             issued_s=issued - t0,
             robot_time_issued_s=None if before is None else before.time_s,
             robot_time_after_s=None if after is None else after.time_s,
@@ -583,9 +588,7 @@ class LiveLoop:
         summary |= {
             "dry_run": self.settings.dry_run,
             "stop_reason": report.reason,
-            "stop_issued_after_s": (
-                None if report.requested_s is None else report.issued_s - report.requested_s
-            ),
+            "stop_issued_after_s": report.issue_delay_s,
             "stop_robot_s": report.robot_stop_s,
             "stop_at_rest": report.at_rest,
             "stop_qdot_after": report.qdot_after,

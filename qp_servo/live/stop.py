@@ -19,7 +19,8 @@ import os
 import select
 import signal
 import threading
-from collections.abc import Callable, Iterator
+import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 #: The signals that stop the loop.
@@ -29,20 +30,17 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 class StopRequest:
     """A request to stop, set once (later calls keep the first reason).
 
-    Args:
-        clock: Stamps :attr:`time_s` when the request is set (the loop's clock).
-
     Attributes:
         reason: Why (``"SIGINT"``, ``"SIGTERM"``, or the caller's word), or None.
         signum: The signal's number, or None when not set by a signal.
-        time_s: When it was set, on ``clock``, or None.
+        wall_s: When it was set, on the machine's monotonic clock
+            (``time.monotonic``: the client's own reaction is measured on it), or None.
     """
 
-    def __init__(self, clock: Callable[[], float] | None = None) -> None:
-        self._clock = clock
+    def __init__(self) -> None:
         self.reason: str | None = None
         self.signum: int | None = None
-        self.time_s: float | None = None
+        self.wall_s: float | None = None
         self._read, self._write = os.pipe()
         os.set_blocking(self._read, False)
         os.set_blocking(self._write, False)
@@ -50,10 +48,7 @@ class StopRequest:
     def set(self, reason: str = "stop requested", signum: int | None = None) -> None:
         """Ask the loop to stop (no lock: safe in a signal handler)."""
         if self.reason is None:
-            try:
-                self.time_s = self._clock() if self._clock is not None else None
-            except Exception:  # A robot's clock that cannot be read: no time.
-                self.time_s = None
+            self.wall_s = time.monotonic()
             self.signum = signum
             self.reason = reason
         try:
