@@ -36,7 +36,8 @@ Pitfalls handled here: ``Duration(0)`` never moves (a hold under 1 ms is refused
 raises "Move command preempted"), so :meth:`FrankyDriver.stop` uses a
 ``JointVelocityStopMotion`` first; for the 4-7 ms after a motion starts from rest,
 ``state`` is the last one read before it, however old (measured: 0.35 s old after an
-idle half second without reads), so that start gets a fresh dead-link grace period.
+idle half second without reads), so that start gets a grace period until the
+robot's clock moves (at most :data:`START_GRACE_S`).
 Not handled (cannot be, from the client): the hold runs in franky's control thread
 inside this process, so it stops the arm when the Python loop stalls, but not when
 the whole process is frozen; then a real robot stops with libfranka's
@@ -81,6 +82,10 @@ FR3_ACCELERATION_LIMIT = np.full(7, 10.0)
 FR3_JERK_LIMIT = np.full(7, 5000.0)
 #: Control periods without the robot's clock advancing after which the link is dead.
 DEAD_LINK_PERIODS = 3
+#: Seconds a motion started from rest may take to deliver its first state before the
+#: link counts as dead (4-7 ms at real time; franky-sim on a loaded machine, where it
+#: runs at a fraction of real time and stalls, took over 60 ms).
+START_GRACE_S = 0.5
 #: Seconds :meth:`FrankyDriver.stop` waits for the arm to come to rest.
 STOP_TIMEOUT_S = 1.0
 
@@ -167,6 +172,7 @@ class FrankyDriver:
             raise
         self._last_time: float | None = None
         self._advanced_at = time.monotonic()
+        self._grace_until = 0.0
 
     def _configure(self, acceleration_limit, jerk_limit) -> None:
         """franky's velocity, acceleration and jerk limits (not in control yet)."""
@@ -222,7 +228,8 @@ class FrankyDriver:
         now = time.monotonic()
         if robot_time != self._last_time:
             self._last_time, self._advanced_at = robot_time, now
-        elif now - self._advanced_at > self.dead_link_s:
+            self._grace_until = 0.0
+        elif now - self._advanced_at > self.dead_link_s and now > self._grace_until:
             raise self._fail(
                 f"link to the robot lost: its clock has stood at {robot_time:.3f} s for "
                 f"{(now - self._advanced_at) * 1e3:.0f} ms",
@@ -270,8 +277,10 @@ class FrankyDriver:
             raise self._fail(f"robot refused the command: {_one_line(exc)}") from None
         if starting:
             # A new control loop: until its first packet (4-7 ms), state is the last
-            # one read, however old, so the clock check gets a fresh grace period.
+            # one read, however old, so the clock check waits for that packet (at most
+            # START_GRACE_S).
             self._advanced_at = time.monotonic()
+            self._grace_until = self._advanced_at + START_GRACE_S
 
     def poll(self) -> None:
         """Raise a fault of the running motion or a dead link; call it every period.
