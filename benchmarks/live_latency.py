@@ -7,7 +7,10 @@ One run per rate (default 30 and 50 Hz) of ``qp-servo live``'s loop
   ``sphere_tracking``), no Franka software; or
 - ``--robot franky-sim``: franky-sim started here as a separate process (``franky-sim
   -s mujoco``, stopped by PID at the end), driven through franky (default scene
-  ``fr3_sphere``).
+  ``fr3_sphere``); ``--clock robot`` runs the loop on franky-sim's clock
+  (:class:`~qp_servo.live.clock.RobotClock`; periods and latencies then in robot time).
+  A run a fault ends (franky-sim stalling on a loaded machine reads as a dead link)
+  reports its periods so far and the fault.
 
 Reported per rate: periods run, late periods (sent after the period's end, plus
 skipped deadlines), skipped deadlines, the frame-to-command latency (capture to send,
@@ -40,8 +43,9 @@ from pathlib import Path
 import numpy as np
 from machine import code_state, machine_info, package_versions, write_json
 
+from qp_servo.exceptions import LoopFault
 from qp_servo.laws.presets import make_factory
-from qp_servo.live.clock import WallClock
+from qp_servo.live.clock import RobotClock, WallClock
 from qp_servo.live.loop import STAGES, LiveLoop, LiveSettings
 from qp_servo.live.rendered_eye import RenderedEye
 from qp_servo.loop.placement import place_target, start_pose
@@ -119,6 +123,8 @@ def run_rate(args, scene, rate: float, host: str | None) -> dict:
         from qp_servo.robots.franky_driver import FrankyDriver  # The optional extra.
 
         driver = FrankyDriver(host, scene.kinematics().limits, period_s=period)
+        if args.clock == "robot":
+            clock = RobotClock(driver.read)
     try:
         rot, pos, home = start_pose(scene, scene.home)
         placement = place_target(scenario, rot, pos, home, DESIRED_DEPTH_M)
@@ -131,12 +137,15 @@ def run_rate(args, scene, rate: float, host: str | None) -> dict:
                 target_rotation=placement.rotation,
                 timing=lambda stage, seconds: stages[stage].append(seconds),
             )  # fmt: skip
-            result = loop.run()
+            try:
+                result, fault = loop.run(), None
+            except LoopFault as exc:  # franky-sim stalling on a loaded machine, say.
+                result, fault = exc.result, str(exc)
         finally:
             eye.close()
     finally:
         driver.close()
-    out = {key: result.metrics.get(key) for key in KEYS}
+    out = {key: result.metrics.get(key) for key in KEYS} | {"fault": fault}
     out["stage_ms_median"] = {k: 1e3 * float(np.median(v)) for k, v in stages.items() if v}
     return out
 
@@ -150,6 +159,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rates", default="30,50", help="control rates, Hz, comma-separated")
     p.add_argument("--duration", type=float, default=10.0, help="wall-clock s per rate")
     p.add_argument("--camera-fps", type=float, help="a free-running rendered eye at this rate")
+    p.add_argument(
+        "--clock",
+        choices=("wall", "robot"),
+        default="wall",
+        help="franky-sim: the loop on the wall clock or on the robot's (RobotClock)",
+    )
     p.add_argument("--quick", action="store_true", help="1 s at 50 Hz: a smoke run")
     p.add_argument("--json", help="write the report here")
     args = p.parse_args(argv)
@@ -173,6 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         "controller": args.controller,
         "camera": "rendered" if args.camera_fps is None else f"rendered at {args.camera_fps} fps",
         "duration_s": args.duration,
+        "clock": args.clock,
         "runs": runs,
         "load_average_before": load_before,
         "load_average_after": list(os.getloadavg()),
@@ -181,6 +197,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.robot} on {scene_name}, {report['camera']}, {args.duration:g} s per rate")
     print(" rate  periods  late  skipped  latency p50   p99    max   RTF   centre px")
     for rate, r in runs.items():
+        if r["fault"] is not None:
+            print(f"{rate:>5}  ended by a fault after {r['steps']} periods: {r['fault']}")
+        if not r["steps"]:
+            continue
         print(
             f"{rate:>5}  {r['steps']:7d}  {r['late_periods']:4d}  {r['skipped_periods']:7d}"
             f"  {r['latency_ms_p50']:8.1f} ms {r['latency_ms_p99']:5.1f} {r['latency_ms_max']:6.1f}"

@@ -265,12 +265,12 @@ class LiveCommand:
                 return at
 
     def finish(self, timeout_s: float = 30.0) -> int:
+        """Its exit code, waiting up to ``timeout_s`` (then killed by PID: -9)."""
         try:
             self.process.wait(timeout_s)
-        finally:
-            if self.process.poll() is None:
-                self.process.kill()
-                self.process.wait()
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
         return self.process.returncode
 
 
