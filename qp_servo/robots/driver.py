@@ -28,12 +28,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..exceptions import QpServoError
+from ..exceptions import DriverError
 from .limits import VELOCITY_TOLERANCE, ArmLimits
 
-
-class DriverError(QpServoError):
-    """A robot driver refused a command, lost its robot or reported a robot fault."""
+__all__ = ["VELOCITY_TOLERANCE", "DriverError", "RobotDriver", "RobotState", "check_command"]
 
 
 @dataclass(frozen=True)
