@@ -1,5 +1,4 @@
-r"""The pinhole camera: intrinsics from MuJoCo, the optical frame, projection, and the
-exact image of a sphere.
+r"""The pinhole camera: intrinsics from MuJoCo, the optical frame, and projection.
 
 Conventions (shared by the whole project):
 
@@ -13,12 +12,8 @@ Conventions (shared by the whole project):
 - Projection: :math:`u = f X/Z + c_x`, :math:`v = f Y/Z + c_y`, with the focal length
   :math:`f = (H/2)/\tan(\text{fovy}/2)` in pixels (square pixels).
 
-The image of a sphere of radius :math:`R` centred at :math:`P_0` (optical frame) is the
-ellipse cut from the image plane by the cone of rays tangent to it. A ray
-:math:`r` is on that cone iff :math:`(P_0 \cdot r)^2 = (\|P_0\|^2 - R^2)\|r\|^2`, i.e.
-:math:`r^T A r = 0` with :math:`A = \beta I - P_0 P_0^T`, :math:`\beta = \|P_0\|^2 - R^2`
-(negative inside the silhouette). :func:`sphere_image` computes that ellipse and
-:func:`sphere_from_ellipse` inverts it exactly.
+A real lens (OpenCV's distortion) is :class:`qp_servo.lens.Lens`; the image of a sphere
+is the sphere kind's (:mod:`qp_servo.targets.sphere.geometry`).
 """
 
 from __future__ import annotations
@@ -30,6 +25,11 @@ import numpy as np
 
 from .exceptions import GeometryError, SceneError
 
+#: The vertical fields of view (degrees) a camera may have: below 2 deg a target at
+#: working distance fills no image, above 150 deg the pinhole model (and MuJoCo's
+#: renderer) stretch the image edges beyond use (at 179 deg a 0.05 m sphere at 0.8 m
+#: is under a pixel). Refused outside, with one line.
+FOVY_RANGE_DEG = (2.0, 150.0)
 #: Default name of the eye camera in a scene (``--camera`` chooses another).
 EYE_CAMERA = "eye"
 #: MuJoCo camera axes (x right, y up, looking along -z) to the optical frame
@@ -61,8 +61,11 @@ class CameraIntrinsics:
         principal point at the image centre."""
         if width <= 0 or height <= 0:
             raise GeometryError(f"image size must be positive, got {width}x{height}")
-        if not 0.0 < fovy_deg < 180.0:
-            raise GeometryError(f"fovy must be in (0, 180) degrees, got {fovy_deg}")
+        lo, hi = FOVY_RANGE_DEG
+        if not lo <= fovy_deg <= hi:
+            raise GeometryError(
+                f"camera fovy must be in [{lo:g}, {hi:g}] degrees, got {fovy_deg:g}"
+            )
         f = 0.5 * height / np.tan(np.deg2rad(fovy_deg) / 2.0)
         return cls(width=width, height=height, f=float(f), cx=width / 2.0, cy=height / 2.0)
 

@@ -1,4 +1,4 @@
-r"""Run metrics, with the same definitions everywhere (design.md section 4).
+r"""Run metrics, with the same definitions everywhere (docs/conventions.md).
 
 Per control step :math:`k`:
 
@@ -6,16 +6,19 @@ Per control step :math:`k`:
   controller's own descriptor (the paper's metric), measured on the rendered image
   (without the added pixel noise); for ``sphere``, over the ellipse centre (u, v) and
   its equal-area radius.
-- ``center_error_px``: image distance from the sphere's exact image centre (ground
-  truth) to its desired position, the principal point.
-- ``depth_error_m``: :math:`|Z - Z^*|` of the sphere centre in the optical frame
+- ``center_error_px``: the target's image error from the ground truth, its kind's
+  :meth:`~qp_servo.targets.base.Target.image_error` (the name is the sphere's, the
+  first kind): a sphere's exact image centre to the principal point, a marker's mean
+  distance of its four corners from their desired images;
+- ``depth_error_m``: :math:`|Z - Z^*|` of the target's centre in the optical frame
   (ground truth).
 
 Over a run: means of those (``*_steady``: over the second half of the run; steps
 where the quantity is undefined are left out), and
 
 - ``jitter_rad_s2``: RMS over the run of :math:`\|\dot q_{cmd,k} - \dot q_{cmd,k-1}\|/T`
-  (the commanded joint acceleration);
+  (the commanded joint acceleration); ``jitter_rad_s2_steady``: the same over the second
+  half (the tables' and the figure's jitter, steady like their errors);
 - ``chatter_hz``: sign reversals of each joint's commanded acceleration per second,
   averaged over joints (changes below 1e-9 rad/s are not counted as a sign);
 - ``center_error_px_max``: the largest centre error of the run;
@@ -26,9 +29,12 @@ where the quantity is undefined are left out), and
   with :math:`Z_k` the target's depth in the camera frame (0 if it never grows; point
   IBVS on a 180 degree rotation retreats);
 - ``settling_time_s``: the first time from which the centre error stays at or below
-  ``SETTLING_THRESHOLD_PX`` for the rest of the run (null if never);
+  ``SETTLING_THRESHOLD_PX``, with the target detected, for the rest of the run (null if
+  never: a run whose camera never saw its target never settled);
 - ``joint_limit_violations``: steps where the measured q is outside its limits;
-  ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound;
+  ``velocity_limit_violations``: steps where any commanded |qdot| exceeds its bound
+  (or is not a finite number); ``nonfinite_commands``: steps where the law's command
+  held NaN or infinity (the loop then sends zero instead);
   ``target_lost_steps``: steps where the law had a frame without usable features;
   ``dropped_frames``: steps without a new frame (dropped, or a delayed camera's first
   steps), where the law held its command; ``relaxed_steps``: QP steps solved without
@@ -39,15 +45,19 @@ where the quantity is undefined are left out), and
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from .laws.status import LawStatus
 from .loop.step_record import StepRecord
 from .robots import ArmLimits
 
 SETTLING_THRESHOLD_PX = 2.0
 _SIGN_EPS = 1e-9
+
+
+def _rms_norm(rows: np.ndarray) -> float:
+    """RMS over rows of their Euclidean norm (0 for no row)."""
+    return float(np.sqrt(np.mean(np.sum(rows**2, axis=1)))) if len(rows) else 0.0
 
 
 def _max(values: np.ndarray) -> float | None:
@@ -78,6 +88,8 @@ class MetricsAccumulator:
         self.joint_violation: list[bool] = []
         self.velocity_violation: list[bool] = []
         self.status: list[str] = []
+        self.detected: list[bool] = []
+        self.nonfinite: list[bool] = []
 
     def __call__(self, record: StepRecord) -> None:
         self.time.append(record.time_s)
@@ -94,6 +106,8 @@ class MetricsAccumulator:
         self.joint_violation.append(self.limits.position_violation(record.q))
         self.velocity_violation.append(self.limits.velocity_violation(record.qdot_cmd))
         self.status.append(record.solver_status)
+        self.detected.append(bool(record.detected))
+        self.nonfinite.append(not bool(np.all(np.isfinite(record.qdot_cmd))))
 
     def series(self) -> dict[str, list[float]]:
         """Per-step time series (for plots): time_s, mae_px, center_error_px,
@@ -118,7 +132,10 @@ class MetricsAccumulator:
         mae, center, depth = (np.array(x, dtype=float) for x in (self.mae, self.center, self.depth))
         qdot = np.array(self.qdot_cmd)
         accel = np.diff(qdot, axis=0) / self.period if n > 1 else np.zeros((0, qdot.shape[1]))
-        jitter = float(np.sqrt(np.mean(np.sum(accel**2, axis=1)))) if len(accel) else 0.0
+        jitter = _rms_norm(accel)
+        # The steady half: differences between two commands of the second half
+        # (accel[i] is command i + 1 minus command i).
+        jitter_steady = _rms_norm(accel[half:])
         duration = n * self.period
         reversals = []
         for joint in accel.T:
@@ -136,6 +153,7 @@ class MetricsAccumulator:
             "depth_error_m": _mean(depth),
             "depth_error_m_steady": _mean(depth[half:]),
             "jitter_rad_s2": jitter,
+            "jitter_rad_s2_steady": jitter_steady,
             "chatter_hz": chatter,
             "settling_time_s": self._settling_time(center),
             "joint_travel_rad": float(np.abs(np.diff(np.array(self.q), axis=0)).sum()),
@@ -145,26 +163,29 @@ class MetricsAccumulator:
             "retreat_m": float(max(max(self.target_depth) - self.target_depth[0], 0.0)),
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
-            "target_lost_steps": self.status.count("lost"),
-            "dropped_frames": self.status.count("held"),
-            "relaxed_steps": self.status.count("relaxed"),
-            "solver_failures": self.status.count("fallback"),
+            "nonfinite_commands": int(np.sum(self.nonfinite)),
+            "target_lost_steps": self.status.count(LawStatus.LOST),
+            "dropped_frames": self.status.count(LawStatus.HELD),
+            "relaxed_steps": self.status.count(LawStatus.RELAXED),
+            "solver_failures": self.status.count(LawStatus.FALLBACK),
             "step_time_us_median": float(np.median(law_us)),
             "step_time_us_p99": float(np.percentile(law_us, 99)),
         }
 
     def _settling_time(self, center: np.ndarray) -> float | None:
-        outside = ~(center <= SETTLING_THRESHOLD_PX)  # NaN (lost) counts as outside.
+        # NaN, and a target the camera did not detect, count as outside.
+        outside = ~(center <= SETTLING_THRESHOLD_PX) | ~np.array(self.detected, dtype=bool)
         if outside[-1]:
             return None
         last_outside = np.flatnonzero(outside)
         first_inside = 0 if last_outside.size == 0 else int(last_outside[-1]) + 1
         value = self.time[first_inside]
-        return None if math.isnan(value) else float(value)
+        return float(value)
 
 
-#: Metric keys of a run's JSON, in order (others read them by these names).
-METRIC_KEYS = (
+#: What a run's metrics say of the run itself (not measurements): its controller, law,
+#: scenario and scene (``qp_servo.runs.episode.run_controller`` writes them).
+RUN_KEYS = (
     "controller",
     "descriptor",
     "law",
@@ -172,21 +193,46 @@ METRIC_KEYS = (
     "seed",
     "duration_s",
     "rate_hz",
+    "scenario",
+    "scene",
+    "robot",
+    "target",
+    "kinematic",
+    "pixel_noise_px",
+    "latency_steps",
+    "drop_frames",
+    "gain",
+    "solver",
+)
+#: The measurements of :meth:`MetricsAccumulator.summary`, in its order, and the run's
+#: wall time.
+SUMMARY_KEYS = (
     "steps",
     "mae_px",
     "mae_px_steady",
     "center_error_px",
     "center_error_px_steady",
+    "center_error_px_max",
     "depth_error_m",
     "depth_error_m_steady",
     "jitter_rad_s2",
+    "jitter_rad_s2_steady",
     "chatter_hz",
     "settling_time_s",
+    "joint_travel_rad",
+    "camera_path_m",
+    "retreat_m",
     "joint_limit_violations",
     "velocity_limit_violations",
+    "nonfinite_commands",
     "target_lost_steps",
+    "dropped_frames",
+    "relaxed_steps",
     "solver_failures",
     "step_time_us_median",
     "step_time_us_p99",
     "wall_time_s",
 )
+#: The one list of a run's metric keys, in the order a run's JSON has them (others read
+#: them by these names): the run's description first, then its measurements.
+METRIC_KEYS = RUN_KEYS[:7] + SUMMARY_KEYS

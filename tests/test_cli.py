@@ -5,6 +5,7 @@ import json
 import pytest
 
 from qp_servo.cli.main import main
+from qp_servo.metrics import METRIC_KEYS
 
 COMMANDS = ["list", "demo", "run", "compare"]
 
@@ -77,6 +78,19 @@ BAD = [
         ["run", "--controller", "qp", "--law-option", "damping=-1"],
         "damping: expected a finite number >= 0",
     ),
+    (["run", "--controller", "qp", "--q0", "5,0.785,-3.14,0,0.785,0"], "outside its range"),
+    (["run", "--controller", "qp", "--q0", "1e308,0,0,0,0,0"], "not a finite number of at most"),
+    (["run", "--controller", "qp", "--fovy", "179.9"], "fovy_deg must be in [2, 150]"),
+    (["run", "--controller", "qp", "--scene", "nope.xml"], "scene file not found"),
+    (["run", "--controller", "qp", "--scene", "./nope.xml"], "scene file not found"),
+    (["run", "--controller", "qp", "--controllers", "qp,,paper-a"], "unrecognized"),
+    (["compare", "--out", "x", "--controllers", "qp,,paper-a"], "empty name"),
+    (["run", "--controller", "qp", "--gain", "100"], "lambda T = 2 >= 2"),
+    (["run", "--controller", "qp", "--law-option", "limit_margin=-0.5"], "limit_margin"),
+    (["run", "--controller", "qp", "--law-option", "limit_margin=10"], "leaves no room"),
+    (["run", "--controller", "qp", "--law-option", "acceleration_limit=0"], "> 0 or none"),
+    (["run", "--controller", "qp", "--law-option", "visibility_margin_px=-10"], ">= 0"),
+    (["run", "--controller", "qp", "--metrics-json", "/sys/m.json"], "cannot write"),
     (["run"], "--controller"),
     (["frobnicate"], "invalid choice"),
 ]
@@ -136,32 +150,7 @@ def test_run_writes_metrics_json(tmp_path, capsys):
     )
     assert code == 0
     metrics = json.loads(out.read_text())
-    for key in (
-        "controller",
-        "descriptor",
-        "law",
-        "trajectory",
-        "seed",
-        "duration_s",
-        "rate_hz",
-        "steps",
-        "mae_px",
-        "mae_px_steady",
-        "center_error_px",
-        "center_error_px_steady",
-        "depth_error_m",
-        "depth_error_m_steady",
-        "jitter_rad_s2",
-        "chatter_hz",
-        "settling_time_s",
-        "joint_limit_violations",
-        "velocity_limit_violations",
-        "target_lost_steps",
-        "step_time_us_median",
-        "step_time_us_p99",
-        "wall_time_s",
-    ):
-        assert key in metrics
+    assert list(metrics)[: len(METRIC_KEYS)] == list(METRIC_KEYS)  # The one list, in order.
     assert metrics["steps"] == 20 and metrics["controller"] == "paper-a"
     table = capsys.readouterr().out.split("metrics written")[0]
     assert "paper-a" in table and max(len(line) for line in table.splitlines()) <= 100

@@ -52,7 +52,9 @@ def test_every_shipped_scenario_loads(name: str) -> None:
 
 @pytest.mark.parametrize("name", available_scenarios())
 def test_every_scenario_file_loads(name: str) -> None:
-    load_scenario(name)
+    scenario = load_scenario(name)
+    assert scenario.name == name and scenario.description  # Each says what it is for.
+    assert Scenario.from_dict(scenario.to_dict()) == scenario
 
 
 def test_circle_is_the_reference() -> None:
@@ -134,8 +136,9 @@ BAD_TOML = [
     ("kinematic = 1\n", "kinematic must be true or false"),
     ("width = 0\n", "width must be > 0"),
     ("height = 480.0\n", "height must be an integer"),
-    ("fovy_deg = 180\n", r"fovy_deg must be in \(0, 180\)"),
-    ("fovy_deg = 0\n", r"fovy_deg must be in \(0, 180\)"),
+    ("fovy_deg = 180\n", r"fovy_deg must be in \[2, 150\]"),
+    ("fovy_deg = 0\n", r"fovy_deg must be in \[2, 150\]"),
+    ("fovy_deg = 179.9\n", r"fovy_deg must be in \[2, 150\]"),
     ('name = ""\n', "name must be a non-empty string"),
     ("name = 3\n", "name must be a non-empty string"),
     ("description = 3\n", "description must be a string"),

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 
+from ..json_files import write_json
 from ..outputs.progress import Progress
 from ..outputs.table import print_table
 from ..recording import close_stream
 from ..runs.episode import recorder_factory, run_controller
 from .args import (
+    add_calibration_flags,
     add_controller_flags,
     add_format,
     add_recording_flags,
@@ -34,6 +35,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_controller_flags(p)
     add_scene_flags(p)
     add_scenario_flags(p)
+    add_calibration_flags(p)
     add_recording_flags(p)
     p.add_argument("--metrics-json", help="write the run's metrics to this JSON file")
     add_format(p)
@@ -64,6 +66,6 @@ def main(args: argparse.Namespace) -> int:
     if args.rrd:
         print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
     if metrics_path is not None:
-        metrics_path.write_text(json.dumps(result.metrics, indent=2) + "\n")
+        write_json(metrics_path, result.metrics)
         print(f"metrics written to {metrics_path}")
     return 0

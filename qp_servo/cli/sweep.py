@@ -9,12 +9,23 @@ exit 2 and one line ``qp-servo: error: ...`` before any run starts.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 from ..exceptions import QpServoError
-from ..sweep.engine import parse_cluster, run_sweep
+from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
+from ..sweep.engine import (
+    MAX_WORKERS,
+    STEPS_PER_S,
+    check_record,
+    check_workers,
+    parse_cluster,
+    run_sweep,
+)
 from ..sweep.report import summarise
-from ..sweep.spec import load_spec
+from ..sweep.spec import MAX_CELLS, SweepSpec, load_spec
+from ..sweep.store import read_rows
 from .args import EXIT_INTERRUPTED, EXIT_USAGE, Parser, writable_dir
 
 EPILOG = """\
@@ -78,9 +89,38 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="also write a Rerun recording DIR/recordings/CELL_ID.rrd for the cells "
         "matching every pair (repeatable), e.g. controller=qp,seed=0",
     )
+    p.add_argument(
+        "--yes",
+        action="store_true",
+        help=f"run a spec of more than {MAX_CELLS} cells, or start more than {MAX_WORKERS} "
+        "local workers",
+    )
     p.add_argument("--no-plots", action="store_true", help="no PNG plots")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def estimate(spec: SweepSpec, workers: int | None) -> str:
+    """One line before the sweep starts: its cells and about how long they take (at
+    :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a second per worker; a
+    remote cluster's workers are not known here: per worker)."""
+    cells = spec.cells()
+    steps = sum(c.scenario_obj.n_steps for c in cells)
+    where = "local workers" if workers else "worker (a cluster's: divide by its workers)"
+    workers = workers or 1
+    seconds = steps / (STEPS_PER_S * workers)
+    if seconds < 120:
+        when = f"{seconds:.0f} s"
+    elif seconds < 7200:
+        when = f"{seconds / 60:.0f} min"
+    else:
+        when = f"{seconds / 3600:.1f} h"
+    settings = len(cells) // max(1, len(spec.controllers) * len(spec.scenarios) * len(spec.seeds))
+    return (
+        f"sweep: {len(cells)} cells ({len(spec.controllers)} controllers x "
+        f"{len(spec.scenarios)} scenarios x {settings} settings x {len(spec.seeds)} seeds), "
+        f"{steps} control steps: about {when} on {workers} {where}"
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -93,10 +133,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _run(args: argparse.Namespace) -> int:
-    spec = load_spec(args.spec)
+    unlimited = 10**12  # --yes: any number of cells or workers.
+    spec = load_spec(args.spec, max_cells=None if args.yes else MAX_CELLS)
     if args.cluster is not None:
-        parse_cluster(args.cluster)
-    out = writable_dir(args.out)
+        parse_cluster(args.cluster, unlimited if args.yes else None)
+    if args.cluster is None:  # The local processes, the default (one per core) included.
+        workers = check_workers(
+            args.jobs or os.cpu_count() or 1, "--jobs", None if not args.yes else unlimited
+        )
+    else:
+        kind, value = parse_cluster(args.cluster, unlimited)
+        workers = int(value) if kind == "local" else None
+    out = writable_dir(args.out, create=False)
+    check_record(spec, args.record)
+    if not args.quiet:
+        print(estimate(spec, workers), file=sys.stderr)
     result = run_sweep(
         spec,
         out,
@@ -120,18 +171,22 @@ def main(args: argparse.Namespace | list[str] | None = None) -> int:
     try:
         if not isinstance(args, argparse.Namespace):
             args = build_parser().parse_args(["sweep", *(args or [])])
-        return _run(args)
+        with sigterm_as_interrupt():  # Ctrl-C's clean-up on SIGTERM too.
+            return _run(args)
     except QpServoError as exc:
         print(f"qp-servo: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        out = getattr(args, "out", "DIR")
-        print(
-            f"qp-servo: interrupted; every finished row is in {out}/runs.parquet "
-            "(rerun with --resume to complete the sweep)",
-            file=sys.stderr,
-        )
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as exc:
+        out = Path(getattr(args, "out", "DIR"))
+        if out.is_dir() and read_rows(out):
+            said = (
+                f"every finished row is in {out / 'runs.parquet'} "
+                "(rerun with --resume to complete the sweep)"
+            )
+        else:
+            said = f"no run had finished: nothing was written to {out}"
+        print(f"qp-servo: interrupted; {said}", file=sys.stderr)
+        return EXIT_TERMINATED if isinstance(exc, Terminated) else EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -1,52 +1,32 @@
-"""TODO."""
+"""Several controllers on one scenario, side by side: :func:`compare`."""
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
 from pathlib import Path
 
+from ..exceptions import InvalidController
+from ..json_files import write_json
 from ..loop.closed_loop import RunResult
 from ..outputs.figure import plot_comparison
 from ..outputs.progress import Progress
-from ..scenario import Scenario
-from .episode import ControllerSpec, SceneSpec, recorder_factory, run_controller
-from .pool import worker_count
+from ..recording import merge_recordings
+from ..scenario import Scenario, load_scenario
+from .episode import ControllerSpec, SceneSpec, run_recorded
+from .pool import EpisodePool, worker_count
 
 #: The controllers of the reference comparison (``qp-servo compare`` without
 #: ``--controllers``): the paper's three laws, the QP and the QP on the paper's triangle.
 DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 
-
-def _worker(
-    spec: ControllerSpec,
-    scenario: Scenario,
-    rrd_part: str | None,
-    image_every: int,
-    scene: SceneSpec | None = None,
-):
-    """One controller in a worker process; its recording goes to its own part file."""
-    if rrd_part is None:
-        result = run_controller(spec, scenario, scene=scene)
-    else:
-        from ..recording import close_stream, open_stream
-
-        stream = open_stream("qp_servo", rrd=rrd_part)
-        try:
-            observers = recorder_factory(stream, spec.name, spec.name, image_every)
-            result = run_controller(spec, scenario, observers, keep_images=True, scene=scene)
-        finally:
-            close_stream(stream)
-    return result.metrics, result.series
+#: The task of compare's worker processes; tests/test_recording.py imports it by this
 
 
 def compare(
-    specs: Sequence[ControllerSpec],
-    scenario: Scenario,
-    out_dir: Path,
+    specs: Sequence[ControllerSpec | str],
+    scenario: Scenario | str,
+    out_dir: str | Path,
     record: bool = True,
     jobs: int | None = None,
     image_every: int = 1,
@@ -57,9 +37,11 @@ def compare(
     """Run controllers on one scenario; write metrics.json, comparison.png, .rrd.
 
     Args:
-        specs: The controllers.
-        scenario: The scenario they all run.
-        out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed).
+        specs: The controllers (preset names or specs), each name once: a run's
+            recording lives under its name.
+        scenario: The scenario they all run (a name, a TOML path or a Scenario).
+        out_dir: Where the outputs go (:data:`OUTPUTS`; earlier ones are removed). Its
+            ``metrics.json`` says whether the comparison is :data:`COMPLETE`.
         record: Write ``comparison.rrd`` (every controller side by side).
         jobs: Cores to use (default: all). The runs go to as many spawned worker
             processes as balance them over those cores (:func:`balanced_workers`:
@@ -67,12 +49,22 @@ def compare(
             after the other, in one worker.
         image_every: Record the camera image every this many steps.
         show_progress: Print a progress line per finished run.
-        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
         workers: Worker processes, instead of :func:`balanced_workers` of ``jobs``.
 
     Returns the runs in the order of ``specs``.
     """
     # Checked before anything in out_dir is removed.
+    specs = [s if isinstance(s, ControllerSpec) else ControllerSpec(s) for s in specs]
+    names = [s.name for s in specs]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InvalidController(
+            f"compare runs {twice[0]} twice: each controller once (its recording and "
+            "its row are under its name)"
+        )
+    scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    out_dir = Path(out_dir)
     workers = worker_count(len(specs), max(1, jobs or os.cpu_count() or 1), workers)
     out_dir.mkdir(parents=True, exist_ok=True)
     for name in OUTPUTS:
@@ -80,39 +72,49 @@ def compare(
     for stale in out_dir.glob(".part-*.rrd"):
         stale.unlink()
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
+    tasks = [
+        (spec, scenario, part, image_every, scene) for spec, part in zip(specs, parts, strict=True)
+    ]
     results: dict[int, RunResult] = {}
     bar = Progress(len(specs), "controllers", enabled=show_progress)
     bar(0)  # A line at once: the first controller takes a while.
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {
-            pool.submit(_worker, spec, scenario, part, image_every, scene): i
-            for i, (spec, part) in enumerate(zip(specs, parts, strict=True))
-        }
-        for future in as_completed(futures):
-            index = futures[future]
-            metrics, series = future.result()
-            results[index] = RunResult(metrics, series)
-            bar.advance(f"{specs[index].name} done")
-        bar.close()
-        runs = [results[i] for i in range(len(specs))]
-        payload = {"scenario": scenario.to_dict(), "runs": [r.metrics for r in runs]}
-        (out_dir / "metrics.json").write_text(json.dumps(payload, indent=2) + "\n")
-        # A worker draws the figure while this process merges the recordings: they
-        # take about as long each (0.4 to 0.8 s), so they overlap.
-        figure = pool.submit(plot_comparison, runs, out_dir / "comparison.png", scenario)
-        if record:
-            from ..recording import merge_recordings
-
-            merge_recordings(
-                [p for p in parts if p],
-                str(out_dir / "comparison.rrd"),
-                "qp_servo",
-                joint_names=(scene or SceneSpec()).load(scenario).joints,
-            )
-            for part in parts:
-                if part:
-                    Path(part).unlink(missing_ok=True)
-        figure.result()
+    try:
+        with EpisodePool(workers) as pool:
+            for index, result in pool.imap_unordered(run_recorded, tasks):
+                results[index] = result
+                bar.advance(f"{specs[index].name} done")
+            bar.close()
+            runs = [results[i] for i in range(len(specs))]
+            wanted = [n for n in OUTPUTS if record or n != RECORDING]
+            payload = {
+                "status": INCOMPLETE,
+                "outputs": ["metrics.json"],
+                "scenario": scenario.to_dict(),
+                "runs": [r.metrics for r in runs],
+            }
+            write_json(out_dir / "metrics.json", payload)  # The runs are safe now.
+            # A worker draws the figure while this process merges the recordings: they
+            # take about as long each (0.4 to 0.8 s), so they overlap.
+            figure = pool.submit(write_figure, runs, out_dir / "comparison.png", scenario)
+            if record:
+                partial = out_dir / f".{RECORDING}.merging"
+                merge_recordings(
+                    [p for p in parts if p],
+                    str(partial),
+                    "qp_servo",
+                    joint_names=(scene or SceneSpec()).load(scenario).joints,
+                )
+                os.replace(partial, out_dir / RECORDING)  # Whole, or not there at all.
+            figure.result()
+            payload |= {"status": COMPLETE, "outputs": wanted}
+            write_json(out_dir / "metrics.json", payload)
+    finally:
+        # After the pool has ended its workers: none writes a part any more, also
+        # when a run failed or the comparison was interrupted (Ctrl-C, SIGTERM).
+        for part in parts:
+            if part:
+                Path(part).unlink(missing_ok=True)
+        (out_dir / f".{RECORDING}.merging").unlink(missing_ok=True)
     return runs
 
 
@@ -120,3 +122,16 @@ def compare(
 #: mixes the outputs of two comparisons (e.g. an old ``comparison.rrd`` beside new
 #: metrics after ``--no-rrd``).
 OUTPUTS = ("metrics.json", "comparison.png", "comparison.rrd")
+RECORDING = "comparison.rrd"
+#: ``metrics.json``'s ``status``: written as soon as the runs are done, then rewritten
+#: once the figure and the recording are whole (its ``outputs`` lists what was
+#: written). An interrupted comparison leaves the first.
+INCOMPLETE = "incomplete: interrupted before the figure and the recording were written"
+COMPLETE = "complete"
+
+
+def write_figure(runs: Sequence[RunResult], path: Path, scenario: Scenario) -> Path:
+    """:func:`~qp_servo.outputs.figure.plot_comparison` in a worker: the PNG's path (not
+    the figure, which need not travel back)."""
+    plot_comparison(runs, path, scenario)
+    return path

@@ -1,32 +1,45 @@
-"""Running controllers on a scenario, one or several side by side.
+"""One episode: a controller on a scenario and scene, by name (the library's front door).
 
-:func:`run_controller` runs one preset and returns its metrics (the keys other tools
-read, see :data:`METRIC_KEYS`) and per-step series. :func:`compare` runs several
-presets on the same scenario, in parallel processes where cores allow (each process
-renders with its own OpenGL context), and writes ``metrics.json``,
-``comparison.png`` and, unless disabled, one ``comparison.rrd`` with every
-controller side by side.
+:func:`run_episode` and :func:`run_controller` run one preset and return its metrics
+(the keys other tools read, :data:`qp_servo.metrics.METRIC_KEYS`) and per-step series;
+:func:`run_recorded` does it with a Rerun recording in its own file (the task of a
+worker process). :class:`ControllerSpec` and :class:`SceneSpec` say which controller
+and scene, picklably. Several controllers side by side: :mod:`.compare`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import os
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 from ..laws.presets import make_factory
 from ..loop.closed_loop import ClosedLoop, RunResult
 from ..metrics import METRIC_KEYS, MetricsAccumulator
-from ..scenario import Scenario
+from ..recording import Recorder, close_stream, open_stream
+from ..scenario import Scenario, load_scenario
+from ..scene.contract import load_scene, scene_name
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """A preset and its overrides: descriptor, gain and law options."""
+    """A preset and its overrides: descriptor, gain and law settings (``options``: a
+    mapping or ``(key, value)`` pairs of the law's settings, checked with them when the
+    factory is made). Picklable, for worker processes.
+
+    Example: ``ControllerSpec("qp", options={"smoothness": 100.0})``.
+    """
 
     name: str
     descriptor: str | None = None
     gain: float | None = None
     options: tuple[tuple[str, object], ...] = ()
+
+    def __post_init__(self) -> None:
+        options = self.options
+        items = options.items() if isinstance(options, Mapping) else options
+        object.__setattr__(self, "options", tuple((str(k), v) for k, v in items))
 
     def factory(self):
         return make_factory(self.name, self.descriptor, self.gain, **dict(self.options))
@@ -47,8 +60,6 @@ class SceneSpec:
 
     def load(self, scenario: Scenario):
         """The :class:`~qp_servo.scene.Scene` for ``scenario``."""
-        from ..scene.contract import load_scene, scene_name
-
         return load_scene(
             scene_name(self.name, scenario.scene, self.robot, scenario.target),
             robot=self.robot,
@@ -75,7 +86,7 @@ def run_controller(
         observers_factory: Builds step observers once the loop exists (e.g. a recorder).
         progress: Called with (step, total).
         keep_images: Pass images to the observers.
-        scene: The scene (default: the scenario's, else the Puma's sphere scene).
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
         metrics_factory: Builds the run's metrics accumulator once the loop exists
             (default: :class:`~qp_servo.metrics.MetricsAccumulator`).
     """
@@ -106,6 +117,7 @@ def run_controller(
         "scenario": scenario.name,
         "scene": loop.scene.name,
         "robot": loop.scene.robot,
+        "target": loop.target.kind,
         "kinematic": scenario.kinematic,
         "pixel_noise_px": scenario.pixel_noise_px,
         "latency_steps": scenario.latency_steps,
@@ -120,7 +132,6 @@ def run_controller(
 
 def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
     """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
-    from ..recording import Recorder
 
     def build(loop: ClosedLoop) -> list:
         info = loop.info(name)
@@ -131,6 +142,43 @@ def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
         ]
 
     return build
+
+
+def run_recorded(
+    spec: ControllerSpec,
+    scenario: Scenario,
+    rrd: str | os.PathLike | None,
+    image_every: int = 1,
+    scene: SceneSpec | None = None,
+    prefix: str | None = None,
+) -> RunResult:
+    """Run one controller with its Rerun recording in its own file: the task of a
+    worker process (:mod:`qp_servo.runs.pool`).
+
+    Each parallel run writes its own ``.rrd`` (a comparison's part files, a sweep's
+    recorded cells), so no two processes share a stream;
+    :func:`qp_servo.recording.merge_recordings` joins them.
+
+    Args:
+        spec: The controller.
+        scenario: The scenario.
+        rrd: The recording's file (its folder is created); None: no recording.
+        image_every: Record the camera image every this many steps.
+        scene: The scene (default: the scenario's, else its target kind's for the robot).
+        prefix: The run's entity-path prefix (default: the preset's name; ``""``:
+            at the root).
+    """
+    if rrd is None:
+        return run_controller(spec, scenario, scene=scene)
+    Path(rrd).parent.mkdir(parents=True, exist_ok=True)
+    stream = open_stream("qp_servo", rrd=str(rrd))
+    try:
+        observers = recorder_factory(
+            stream, spec.name, spec.name if prefix is None else prefix, image_every
+        )
+        return run_controller(spec, scenario, observers, keep_images=True, scene=scene)
+    finally:
+        close_stream(stream)
 
 
 def run_episode(
@@ -158,8 +206,6 @@ def run_episode(
         result = qp_servo.run_episode("qp", "circle", "panda_sphere", duration_s=6)
         result.metrics["center_error_px_steady"]
     """
-    from ..scenario import load_scenario
-
     spec = controller if isinstance(controller, ControllerSpec) else ControllerSpec(controller)
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sc = sc.with_overrides(**overrides)

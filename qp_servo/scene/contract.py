@@ -9,7 +9,7 @@ The contract (nothing else is named in code):
   from its fovy and the image size.
 - **Target**: the mocap body ``target_body`` (default ``target``): a sphere (its
   first sphere geom gives the radius) or a square marker declared by
-  ``<custom><numeric name="marker_size"/>`` (:mod:`qp_servo.target`).
+  ``<custom><numeric name="marker_size"/>`` (:mod:`qp_servo.targets`).
 - **Start pose**: the keyframe ``home`` if the file has one, else ``qpos0``.
 - **Dynamic mode**: one velocity actuator (``<velocity>``) per controlled joint; its
   ``ctrlrange`` is that joint's velocity bound (whether or not ``ctrllimited``
@@ -37,6 +37,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from ..calibration.files import MountRecord
 from ..camera import camera_id
 from ..exceptions import SceneError, hint
 from ..robots import ArmKinematics, ArmRobot, FreeCamera, FreeCameraKinematics, Kinematics
@@ -44,7 +45,8 @@ from ..robots.base import SimulatedRobot
 from ..robots.free_camera import TWIST_NAMES
 from ..targets.base import Target
 from ..targets.registry import target_from_model, target_kind
-from .files import available_scenes, load_model, scene_path
+from .camera_mount import mount_camera
+from .files import available_scenes, is_path, load_model, scene_path
 
 #: Robot kinds: an arm read from the scene, or the free-flying camera.
 ROBOT_KINDS = ("arm", "free-camera")
@@ -77,7 +79,8 @@ def scene_name(
     return defaults[robot]
 
 
-_SKIP_JOINTS = (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL)
+#: The joint types a law can command one velocity each for.
+_CONTROLLABLE = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
 
 
 @dataclass
@@ -92,7 +95,7 @@ class Scene:
         joints: Controlled joint names (the twist components for a free camera).
         camera: The eye camera's name.
         target_body: The target's mocap body name.
-        target: The target's geometry, read from the model (:mod:`qp_servo.target`).
+        target: The target's geometry, read from the model (:mod:`qp_servo.targets`).
         home: The start configuration (n,).
         actuators: One velocity actuator id per controlled joint, or None if some
             joint has none (then only kinematic mode is possible).
@@ -141,14 +144,31 @@ class Scene:
         return np.where(self.velocity_bounds > 0.0, self.velocity_bounds, fallback)
 
     def kinematics(
-        self, kinematic: bool = False, velocity_limit: float | None = None
+        self,
+        kinematic: bool = False,
+        velocity_limit: float | None = None,
+        camera_mount: MountRecord | None = None,
     ) -> Kinematics:
-        """What a law may know of the robot: a private model without the target."""
+        """What a law may know of the robot: a private model without the target, its
+        camera at ``camera_mount`` when given (the law's belief of the mount,
+        :mod:`qp_servo.scene.camera_mount`), else the MJCF's.
+
+        Raises:
+            SceneError: A mount for a free camera (whose law commands the optical
+                frame itself), or a mount whose parent the scene does not have.
+        """
         if self.robot == "free-camera":
+            if camera_mount is not None:
+                raise SceneError(
+                    "a camera mount applies to an arm; a free camera's law commands its "
+                    "optical frame directly"
+                )
             linear = DEFAULT_VELOCITY_LIMIT if velocity_limit is None else float(velocity_limit)
             return FreeCameraKinematics(linear, DEFAULT_ANGULAR_LIMIT)
         spec = mujoco.MjSpec.from_file(str(self.path))
         spec.delete(spec.body(self.target_body))
+        if camera_mount is not None:
+            mount_camera(spec, self.model, self.camera, camera_mount, self.name)
         return ArmKinematics(
             spec.compile(),
             self.joints,
@@ -194,7 +214,7 @@ def load_scene(
         raise SceneError(f"unknown robot {robot!r} (choose from: {', '.join(ROBOT_KINDS)})")
     path = scene_path(name)
     if not path.is_file():
-        if path.parent == scene_path("x").parent and not name.endswith(".xml"):
+        if not is_path(name):
             raise SceneError(
                 f"unknown scene {name!r} (built in: {', '.join(available_scenes())}; "
                 f"or give a path to an MJCF file){hint(name, available_scenes())}"
@@ -267,7 +287,7 @@ def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scen
         names = []
         for j in range(model.njnt):
             body = int(model.jnt_bodyid[j])
-            if model.jnt_type[j] in _SKIP_JOINTS or _in_free_or_mocap(model, body):
+            if int(model.jnt_type[j]) not in _CONTROLLABLE or _in_free_or_mocap(model, body):
                 continue
             names.append(model.joint(j).name or f"joint{j}")
         if not names:
@@ -282,7 +302,7 @@ def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scen
         jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)
         if jid < 0:
             raise SceneError(f"scene {scene}: no joint {j!r}")
-        if model.jnt_type[jid] in _SKIP_JOINTS:
+        if int(model.jnt_type[jid]) not in _CONTROLLABLE:
             raise SceneError(f"scene {scene}: joint {j!r} is not a hinge or slide joint")
     return names
 

@@ -7,9 +7,10 @@ sweep goes on.
 
 Engines (``cluster``):
 
-- ``None``: a pool of ``jobs`` spawned processes (default: the CPU count), no server.
-  A worker that dies (segfault, OOM kill) breaks the pool: a new one is started and
-  the unfinished cells are submitted again (each at most :data:`MAX_ATTEMPTS` times).
+- ``None``: ``jobs`` spawned processes (default: the CPU count), no server: the
+  :class:`~qp_servo.runs.pool.EpisodePool` of every local run. A worker that dies
+  (segfault, OOM kill) breaks the pool: a new one is started and the unfinished cells
+  are submitted again (each at most :data:`MAX_ATTEMPTS` times).
 - ``"local:N"``: a Dask ``LocalCluster`` of N worker processes, one thread each.
 - ``"tcp://HOST:PORT"`` (or any Dask scheduler address): a running Dask cluster. The
   scheduler reschedules the tasks of a worker that dies on the other workers
@@ -25,6 +26,7 @@ Each run renders in its worker process with its own renderer (one per run).
 from __future__ import annotations
 
 import contextlib
+import logging
 import os
 import socket
 import sys
@@ -32,19 +34,24 @@ import time
 import traceback
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from ..json_files import write_json
+from ..outputs.progress import Progress
+from ..runs.episode import run_recorded
+from ..runs.pool import MAX_ATTEMPTS, EpisodePool
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
 
-#: Attempts per cell when local worker processes die.
-MAX_ATTEMPTS = 3
-#: Seconds to wait for a cluster's scheduler, then for its first worker.
+#: Most local worker processes a sweep starts unless asked (``--yes``): each renders
+#: with its own OpenGL context and holds a few hundred MB.
+MAX_WORKERS = 64
+#: Rendered control steps a worker runs per second, for the sweep's time estimate
+#: (``benchmarks/loop_rate.py`` measures about 240 on 2 cores with a recording).
+STEPS_PER_S = 200.0
+#: Default seconds to wait for a cluster's scheduler, then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
 WORKER_TIMEOUT_S = 60.0
 
@@ -84,18 +91,15 @@ class SweepResult:
 
 def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one cell (in a worker process) and return its row; never raises for a
-    failing run: the row then has an ``error`` and no metrics."""
-    from ..runs.episode import run_controller
-
+    failing run: the row then has an ``error`` and no metrics. A cell with a
+    ``record`` path writes its recording there (entities at the root)."""
     start = time.perf_counter()
     row: dict[str, Any] = dict(task["labels"])
     metrics: dict[str, Any] = {}
     error = ""
     try:
-        if task.get("record"):
-            metrics = _run_recorded(task)
-        else:
-            metrics = run_controller(task["controller_spec"], task["scenario"]).metrics
+        spec, scenario = task["controller_spec"], task["scenario"]
+        metrics = run_recorded(spec, scenario, task.get("record"), prefix="").metrics
     except Exception as exc:  # A failing run is a row, not the end of the sweep.
         error = _one_line(exc)
         if os.environ.get("QP_SERVO_SWEEP_TRACEBACK"):
@@ -111,21 +115,6 @@ def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
         cell_index=task["cell_index"],
     )
     return row
-
-
-def _run_recorded(task: Mapping[str, Any]) -> dict[str, Any]:
-    from ..recording import close_stream, open_stream
-    from ..runs.episode import recorder_factory, run_controller
-
-    path = Path(task["record"])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stream = open_stream("qp_servo", rrd=str(path))
-    try:
-        spec = task["controller_spec"]
-        observers = recorder_factory(stream, spec.name, "", 1)
-        return run_controller(spec, task["scenario"], observers, keep_images=True).metrics
-    finally:
-        close_stream(stream)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -148,62 +137,21 @@ def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
 
 
 def _local(tasks: list[dict], jobs: int | None) -> Iterator[dict[str, Any]]:
-    """Rows of ``tasks`` as they finish, from a pool of spawned processes."""
+    """Rows of ``tasks`` as they finish, from spawned worker processes; a cell whose
+    worker died :data:`MAX_ATTEMPTS` times is a row with that error."""
     jobs = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
-    attempts = {t["cell_id"]: 0 for t in tasks}
-    pending = list(reversed(tasks))  # pop() takes them in order.
-    window = 2 * jobs  # Submitted but unfinished at most: Ctrl-C stops quickly.
-    while pending:
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"))
-        futures: dict = {}
-        broken = False
-        try:
-            while pending or futures:
-                while pending and len(futures) < window and not broken:
-                    task = pending.pop()
-                    attempts[task["cell_id"]] += 1
-                    futures[pool.submit(run_cell, task)] = task
-                if not futures:
-                    break
-                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
-                for future in finished:
-                    task = futures.pop(future)
-                    try:
-                        yield future.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        if attempts[task["cell_id"]] >= MAX_ATTEMPTS:
-                            yield _error_row(task, "worker process died (3 attempts)")
-                        else:
-                            pending.append(task)
-                if broken:
-                    for future, task in futures.items():
-                        future.cancel()
-                        if attempts[task["cell_id"]] >= MAX_ATTEMPTS:
-                            yield _error_row(task, "worker process died (3 attempts)")
-                        else:
-                            pending.append(task)
-                    futures.clear()
-                    break
-        finally:
-            _stop_pool(pool)
-
-
-def _stop_pool(pool: ProcessPoolExecutor) -> None:
-    """End the workers now: queued runs are cancelled, running ones killed."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.terminate()
-    for process in processes:
-        with contextlib.suppress(Exception):
-            process.join(timeout=5)
+    died = f"worker process died ({MAX_ATTEMPTS} attempts)"
+    with EpisodePool(jobs, attempts=MAX_ATTEMPTS) as pool:
+        rows = pool.imap_unordered(
+            run_cell, [(t,) for t in tasks], died=lambda i: _error_row(tasks[i], died)
+        )
+        for _, row in rows:
+            yield row
 
 
 def _import_distributed():
     try:
-        import distributed
+        import distributed  # Lazy: Dask is the optional extra qp_servo[cluster].
     except ImportError:
         raise ClusterError(
             "--cluster needs Dask: pip install 'qp_servo[cluster]' (dask and distributed)"
@@ -211,18 +159,36 @@ def _import_distributed():
     return distributed
 
 
-def parse_cluster(cluster: str) -> tuple[str, int | str]:
+def check_workers(count: int, flag: str, max_workers: int | None = None) -> int:
+    """``count`` worker processes on this machine, unless more than ``max_workers``
+    (default :data:`MAX_WORKERS`; None here means that default, use a large number to
+    allow more).
+
+    Raises:
+        ClusterError: Too many (each is a process with its own renderer).
+    """
+    limit = MAX_WORKERS if max_workers is None else max_workers
+    if count > limit:
+        raise ClusterError(
+            f"{flag} asks for {count} worker processes on this machine, more than "
+            f"{limit}: pass --yes to start them all"
+        )
+    return count
+
+
+def parse_cluster(cluster: str, max_workers: int | None = None) -> tuple[str, int | str]:
     """``("local", N)`` for ``local:N``, ``("address", ADDRESS)`` otherwise.
 
     Raises:
-        ClusterError: A malformed value.
+        ClusterError: A malformed value, or ``local:N`` with N above ``max_workers``
+            (:func:`check_workers`).
     """
     text = cluster.strip()
     if text.startswith("local:") or text == "local":
         count = text.partition(":")[2]
         if not count.isdigit() or int(count) < 1:
             raise ClusterError(f"--cluster local:N needs a worker count N >= 1 (got {cluster!r})")
-        return "local", int(count)
+        return "local", check_workers(int(count), "--cluster", max_workers)
     scheme, sep, rest = text.partition("://")
     if not sep or not rest or scheme not in ("tcp", "tls", "inproc", "ucx", "ws", "wss"):
         raise ClusterError(
@@ -233,18 +199,25 @@ def parse_cluster(cluster: str) -> tuple[str, int | str]:
 
 
 @contextlib.contextmanager
-def connect(cluster: str):
+def connect(
+    cluster: str,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
+):
     """A ``distributed.Client`` for ``cluster`` (``local:N`` starts a LocalCluster of N
     worker processes with one thread each), closed on exit.
 
+    Args:
+        cluster: ``local:N`` or a scheduler address (:func:`parse_cluster`).
+        connect_timeout_s: Seconds to wait for the scheduler at an address.
+        worker_timeout_s: Seconds to wait for the cluster's first worker.
+
     Raises:
         ClusterError: Dask missing, address unreachable or no worker within
-            :data:`WORKER_TIMEOUT_S`.
+            ``worker_timeout_s``.
     """
     kind, value = parse_cluster(cluster)
     distributed = _import_distributed()
-    import logging
-
     local = None
     try:
         if kind == "local":
@@ -257,7 +230,7 @@ def connect(cluster: str):
             )
             client = distributed.Client(local)
         else:
-            client = distributed.Client(value, timeout=CONNECT_TIMEOUT_S)
+            client = distributed.Client(value, timeout=connect_timeout_s)
     except ClusterError:
         raise
     except Exception as exc:
@@ -266,10 +239,10 @@ def connect(cluster: str):
         raise ClusterError(f"cannot reach the cluster at {cluster}: {_one_line(exc)}") from None
     try:
         try:
-            client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+            client.wait_for_workers(1, timeout=worker_timeout_s)
         except Exception:
             raise ClusterError(
-                f"the cluster at {cluster} has no worker (waited {WORKER_TIMEOUT_S:g} s)"
+                f"the cluster at {cluster} has no worker (waited {worker_timeout_s:g} s)"
             ) from None
         yield client
     finally:
@@ -282,7 +255,7 @@ def connect(cluster: str):
 
 def _dask(tasks: list[dict], client) -> Iterator[dict[str, Any]]:
     """Rows of ``tasks`` as they finish on a Dask cluster."""
-    from distributed import as_completed
+    from distributed import as_completed  # Lazy: Dask is the optional extra.
 
     session = uuid.uuid4().hex[:8]
     futures = {}
@@ -347,18 +320,13 @@ def check_record(spec: SweepSpec, record: Sequence[Mapping[str, Any]]) -> None:
 
 
 def _progress_bar(total: int) -> Callable[[SweepStatus], None]:
-    from ..outputs.progress import Progress
-
+    """The sweep's progress line (off a terminal, at most one every few seconds:
+    :class:`~qp_servo.outputs.progress.Progress`)."""
     bar = Progress(total, "cells")
-    # Off a terminal, a line each tenth of the sweep (and for each failure) is enough.
-    every = 1 if bar._tty else max(1, total // 10)
 
     def show(status: SweepStatus) -> None:
         eta = "?" if status.eta_s is None else _duration(status.eta_s)
-        note = f"{status.failed} failed, {status.left} left, ~{eta} left"
-        failed_now = bool(status.last and status.last.get("error"))
-        due = status.done % every == 0 or status.left == 0 or failed_now
-        bar.advance(note if due else "")
+        bar.advance(f"{status.failed} failed, {status.left} left, ~{eta} left")
         if status.left == 0:
             bar.close()
 
@@ -383,6 +351,8 @@ def run_sweep(
     jobs: int | None = None,
     record: Sequence[Mapping[str, Any]] = (),
     client=None,
+    connect_timeout_s: float = CONNECT_TIMEOUT_S,
+    worker_timeout_s: float = WORKER_TIMEOUT_S,
 ) -> SweepResult:
     """Run the sweep's cells and write their rows to ``out_dir`` (see the module doc).
 
@@ -398,18 +368,17 @@ def run_sweep(
         record: Selectors (column -> value): matching cells also write a Rerun
             recording ``DIR/recordings/CELL_ID.rrd`` (on the worker's file system).
         client: An existing ``distributed.Client`` to use instead of ``cluster``.
+        connect_timeout_s: Seconds to wait for ``cluster``'s scheduler (:func:`connect`).
+        worker_timeout_s: Seconds to wait for ``cluster``'s first worker.
 
     Raises:
         InvalidSweep: Rows already in ``out_dir`` without ``resume``, rows there that are
             not cells of ``spec``, a bad ``record``.
         ClusterError: The cluster cannot be used; raised before any run starts.
     """
-    import json
-
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     check_record(spec, record)
-    store = RowStore(out)
+    store = RowStore(out)  # Reads the rows already there; creates nothing.
     if store.rows and not resume:
         raise InvalidSweep(
             f"{out} already holds {len(store.rows)} rows of a sweep: "
@@ -427,9 +396,7 @@ def run_sweep(
     finished = store.finished()
     todo = [c for c in cells if c.cell_id not in finished]
     tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
-    (out / "spec.json").write_text(json.dumps(spec.to_dict(), indent=2, default=str) + "\n")
     callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
-    start = time.perf_counter()
     failed = ran = 0
     with contextlib.ExitStack() as stack:
         if not tasks:
@@ -437,9 +404,14 @@ def run_sweep(
         elif client is not None:
             rows = _dask(tasks, client)
         elif cluster is not None:
-            rows = _dask(tasks, stack.enter_context(connect(cluster)))
+            connected = connect(cluster, connect_timeout_s, worker_timeout_s)
+            rows = _dask(tasks, stack.enter_context(connected))
         else:
             rows = _local(tasks, jobs)
+        # The first run can start (the cluster answered): only now is anything written.
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "spec.json", spec.to_dict(), default=str)
+        start = time.perf_counter()
         try:
             for row in rows:
                 store.add(row)

@@ -13,11 +13,14 @@ from __future__ import annotations
 import itertools
 import json
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from .report import MAIN_METRICS
+from matplotlib.figure import Figure
+
+from ..outputs.palette import controller_colors, hex_color
+from .stats import MAIN_METRICS
 
 MAX_PANELS = 6
 HEATMAP_METRICS = ("success", "center_error_px_steady")
@@ -54,35 +57,48 @@ def _others(cond: Mapping[str, Any], keys) -> str:
 
 
 def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
-    """Write the line plots and heat maps; return their paths."""
-    import matplotlib
+    """Write the line plots and heat maps (:func:`summary_figures`); return their paths."""
+    written = []
+    for name, fig in summary_figures(summary):
+        path = Path(out_dir) / name
+        fig.savefig(path, dpi=90)
+        written.append(path)
+    return written
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    out_dir = Path(out_dir)
+def summary_figures(summary: Mapping[str, Any]) -> Iterator[tuple[str, Figure]]:
+    """(file name, figure) of each plot: a metric against each grid key per controller
+    (in the palette's colours, log axes where values span decades), and heat maps of
+    two keys."""
     keys = _numeric_keys(summary)
     ctrls = summary["controllers"]
     metrics = ["success"] + [m for m in MAIN_METRICS if m in summary["metrics"]]
     conds = summary["conditions"]
-    written: list[Path] = []
+    colors = controller_colors(ctrls)  # The comparisons' and recordings' colours.
     for key in keys:
         panels: dict[str, list] = {}
         for c in conds:
             panels.setdefault(_others(c["condition"], {key}), []).append(c)
         panel_items = list(panels.items())[:MAX_PANELS]
         for metric in metrics:
-            fig, axes = plt.subplots(
+            fig, axes = _subplots(
                 1, len(panel_items), figsize=(4.5 * len(panel_items), 3.6), squeeze=False
             )
             for ax, (label, items) in zip(axes[0], panel_items, strict=True):
                 items = sorted(items, key=lambda c: c["condition"][key])
                 xs = [c["condition"][key] for c in items]
+                drawn = []
                 for name in ctrls:
                     vals = [_value(c["controllers"][name], metric) for c in items]
                     ys, lo, hi = zip(*vals, strict=True)
-                    (line,) = ax.plot(xs, ys, marker="o", label=name)
-                    ax.fill_between(xs, lo, hi, color=line.get_color(), alpha=0.2)
+                    color = hex_color(colors[name])
+                    ax.plot(xs, ys, marker="o", label=name, color=color)
+                    ax.fill_between(xs, lo, hi, color=color, alpha=0.2)
+                    drawn.extend(v for v in (*ys, *lo, *hi) if math.isfinite(v))
+                if metric != "success" and _spans_decades(drawn):
+                    ax.set_yscale("log")  # Values over decades: a linear axis hides the small.
+                if _spans_decades([x for x in xs if isinstance(x, int | float)]):
+                    ax.set_xscale("log")
                 ax.set_xlabel(key)
                 ax.set_title(
                     ", ".join(f"{k}={v}" for k, v in json.loads(label).items()), fontsize=8
@@ -91,10 +107,7 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             axes[0][0].set_ylabel("success rate" if metric == "success" else metric)
             axes[0][0].legend(fontsize=8)
             fig.tight_layout()
-            path = out_dir / f"{_safe(metric)}__vs__{_safe(key)}.png"
-            fig.savefig(path, dpi=90)
-            plt.close(fig)
-            written.append(path)
+            yield f"{_safe(metric)}__vs__{_safe(key)}.png", fig
     for kx, ky in itertools.combinations(keys, 2):
         xs = sorted({c["condition"][kx] for c in conds})
         ys = sorted({c["condition"][ky] for c in conds})
@@ -104,7 +117,7 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
             rows.setdefault(_others(c["condition"], {kx, ky}), {})[cell] = c
         row_items = list(rows.items())[: MAX_PANELS // 2 or 1]
         for metric in [m for m in HEATMAP_METRICS if m in metrics]:
-            fig, axes = plt.subplots(
+            fig, axes = _subplots(
                 len(row_items),
                 len(ctrls),
                 figsize=(3.8 * len(ctrls), 3.2 * len(row_items)),
@@ -144,14 +157,26 @@ def plot_summary(summary: Mapping[str, Any], out_dir: Path) -> list[Path]:
                     fig.colorbar(im, ax=ax)
             fig.suptitle("success rate" if metric == "success" else metric)
             fig.tight_layout()
-            path = out_dir / f"heatmap__{_safe(metric)}__{_safe(kx)}__{_safe(ky)}.png"
-            fig.savefig(path, dpi=90)
-            plt.close(fig)
-            written.append(path)
-    return written
+            yield f"heatmap__{_safe(metric)}__{_safe(kx)}__{_safe(ky)}.png", fig
+
+
+def _spans_decades(values, decades: float = 2.0) -> bool:
+    """Whether positive values span more than ``decades`` powers of ten (log axes); a
+    zero or negative value keeps the axis linear."""
+    numbers = [float(v) for v in values if math.isfinite(float(v))]
+    if not numbers or min(numbers) <= 0.0:
+        return False
+    return math.log10(max(numbers) / min(numbers)) > decades
 
 
 def _enumerate2(grid):
     for yi, row in enumerate(grid):
         for xi, v in enumerate(row):
             yield (yi, xi), v
+
+
+def _subplots(*args, figsize=None, **kwargs):
+    """``pyplot.subplots`` on a new :class:`~matplotlib.figure.Figure`, without pyplot's
+    global figure manager or backend."""
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*args, **kwargs)

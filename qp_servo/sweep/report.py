@@ -13,18 +13,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..json_files import write_json
 from . import stats
+from .plots import plot_summary
+from .spec import InvalidSweep
+from .stats import MAIN_METRICS
 from .store import read_rows
-
-#: Metrics of the markdown tables (summary.json has every numeric metric), with labels.
-MAIN_METRICS = {
-    "center_error_px_steady": "steady centre error (px)",
-    "depth_error_m_steady": "steady depth error (m)",
-    "mae_px_steady": "steady MAE of own descriptor (px)",
-    "jitter_rad_s2": "jitter (rad/s²)",
-    "settling_time_s": "settling time (s)",
-    "joint_travel_rad": "joint travel (rad)",
-}
 
 
 def _spec_info(out: Path, rows: Sequence[Mapping]) -> dict[str, Any]:
@@ -125,6 +119,9 @@ def _cond_label(cond: Mapping[str, Any]) -> str:
 def _mean_cell(d: Mapping[str, Any]) -> str:
     if not d or d.get("mean") is None:
         return "—"
+    if d["n"] > 1 and d["ci_low"] == d["ci_high"] == d["mean"]:
+        # Every seed gave the same value: nothing in the run depends on the seed.
+        return f"{_fmt(d['mean'])} (all {d['n']} seeds alike)"
     return (
         f"{_fmt(d['mean'])} [{_fmt(d['ci_low'])}, {_fmt(d['ci_high'])}] "
         f"(med {_fmt(d['median'])}, n {d['n']})"
@@ -142,7 +139,9 @@ def markdown(summary: Mapping[str, Any], title: str = "Sweep") -> str:
         f"Intervals: {d['interval']}. Success: {d['success']}. Paired: {d['paired']}. "
         f"Errors: {d['errors']}.",
         "",
-        "Cells: mean [95 % interval] (median, number of seeds).",
+        "Cells: mean [95 % interval] (median, number of seeds). 'All n seeds alike': every "
+        "seed gave the same value, as a scenario without noise, dropped frames or a random "
+        "trajectory does (the seed changes nothing in it): no interval to give.",
         "",
     ]
     header = "| condition | " + " | ".join(ctrls) + " |"
@@ -211,8 +210,6 @@ def summarise(out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
     Raises:
         InvalidSweep: The folder has no rows.
     """
-    from .spec import InvalidSweep
-
     out = Path(out_dir)
     rows = read_rows(out)
     if not rows:
@@ -224,13 +221,11 @@ def summarise(out_dir: str | Path, plots: bool = True) -> dict[str, Any]:
     summary["spec"] = info
     summary["rows"] = len(rows)
     summary = _json_safe(summary)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_json(out / "summary.json", summary)
     title = f"Sweep {Path(info.get('source') or out.name).stem}"
     if info.get("description"):
         title += f": {info['description']}"
     (out / "summary.md").write_text(markdown(summary, title))
     if plots:
-        from .plots import plot_summary
-
         summary["plots"] = [str(p) for p in plot_summary(summary, out)]
     return summary

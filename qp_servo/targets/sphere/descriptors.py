@@ -1,6 +1,6 @@
 r"""Feature descriptors of the sphere and their interaction matrices.
 
-A descriptor turns a :class:`~qp_servo.vision.SphereDetection` into a feature vector
+A descriptor turns a :class:`~.detection.SphereDetection` into a feature vector
 :math:`s`, gives the desired vector :math:`s^*` for the desired relative pose (the
 sphere centred in the image at depth :math:`Z^*`, 0.8 m by default), and the
 interaction matrix :math:`L` with :math:`\dot s = L \, \xi`, where
@@ -25,7 +25,7 @@ Point descriptors (the paper's): the feature vector stacks pixel coordinates
   triangle around the circumference (3.3).
 
 The depth :math:`Z` in :math:`L_p` is the sphere centre's, estimated from the
-apparent size (known radius :math:`R`, :func:`~qp_servo.camera.sphere_from_ellipse`).
+apparent size (known radius :math:`R`, :func:`~.geometry.sphere_from_ellipse`).
 Silhouette points are not fixed 3-D points (design erratum 5), so for them
 :math:`L_p` is the paper's approximation, not the exact derivative.
 
@@ -66,7 +66,7 @@ class Descriptor(FeatureDescriptor):
 
     Attributes:
         sphere_radius: The sphere's known radius R in metres (read from the scene:
-            :attr:`qp_servo.scene.Scene.target_radius`).
+            :attr:`.target.SphereTarget.radius`).
         desired_depth: Desired depth Z* of the sphere centre in metres.
     """
 
@@ -97,7 +97,7 @@ class Descriptor(FeatureDescriptor):
         """Feature vector s of a sphere whose image is ``ellipse``."""
 
     def features(self, detection, intrinsics: CameraIntrinsics) -> np.ndarray:
-        """Feature vector s of a :class:`~qp_servo.vision.SphereDetection`."""
+        """Feature vector s of a :class:`~.detection.SphereDetection`."""
         return self.features_from_ellipse(detection.ellipse, intrinsics)
 
     def measure_ellipse(
@@ -107,7 +107,7 @@ class Descriptor(FeatureDescriptor):
         return self.features_from_ellipse(ellipse, intrinsics), self.depth(ellipse, intrinsics)
 
     def measure(self, detection, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float] | None:
-        """Features s and depth Z (m) of a :class:`~qp_servo.vision.SphereDetection`;
+        """Features s and depth Z (m) of a :class:`~.detection.SphereDetection`;
         None when the detection cannot be used (cut by the image border: its
         silhouette points and moments are not trustworthy).
 
@@ -269,6 +269,17 @@ def _desired_ellipse(depth: float, radius: float, intrinsics: CameraIntrinsics) 
     return ellipse
 
 
+#: Each descriptor of the sphere: its class and the fields that make it.
+_DESCRIPTORS: dict[str, tuple[type[Descriptor], dict]] = {
+    "centroid": (PointDescriptor, {"with_centroid": True, "angles_deg": ()}),
+    "line": (PointDescriptor, {"with_centroid": True, "angles_deg": (90.0, 270.0)}),
+    "triangle": (PointDescriptor, {"with_centroid": False, "angles_deg": (90.0, 210.0, 330.0)}),
+    "sphere": (SphereDescriptor, {}),
+}
+#: The sphere's descriptor names, in documentation order.
+DESCRIPTOR_NAMES = tuple(_DESCRIPTORS)
+
+
 def make_descriptor(
     name: str,
     sphere_radius: float,
@@ -281,21 +292,8 @@ def make_descriptor(
         InvalidDescriptor: For an unknown name or invalid R, Z*.
     """
     check_descriptor_name(name)
-    common = {"sphere_radius": sphere_radius, "desired_depth": desired_depth, "name": name}
-    if name == "centroid":
-        return PointDescriptor(**common, with_centroid=True, angles_deg=())
-    if name == "line":
-        return PointDescriptor(**common, with_centroid=True, angles_deg=(90.0, 270.0))
-    if name == "triangle":
-        return PointDescriptor(**common, with_centroid=False, angles_deg=(90.0, 210.0, 330.0))
-    if name == "sphere":
-        return SphereDescriptor(**common)
-    raise InvalidDescriptor(
-        f"unknown descriptor {name!r} (choose from: {', '.join(DESCRIPTOR_NAMES)})"
-    )
-
-
-DESCRIPTOR_NAMES = ("centroid", "line", "triangle", "sphere")
+    cls, fields = _DESCRIPTORS[name]
+    return cls(sphere_radius=sphere_radius, desired_depth=desired_depth, name=name, **fields)
 
 
 def check_descriptor_name(name: str, names: Sequence[str] = DESCRIPTOR_NAMES) -> None:

@@ -22,17 +22,17 @@ Pipeline of :func:`detect_sphere`:
    - the centre is the centroid :math:`\bar u = \frac{1}{N}\sum_k u_k`;
    - the covariance :math:`\Sigma = \frac{1}{N}\sum_k (u_k - \bar u)(u_k - \bar u)^T`
      gives the ellipse with the same second moments,
-     :math:`S = \Sigma^{-1}/4` (:meth:`qp_servo.camera.Ellipse.from_moments`);
+     :math:`S = \Sigma^{-1}/4` (:meth:`.geometry.Ellipse.from_moments`);
    - the radius is the equal-area radius :math:`\sqrt{N/\pi}`.
 
    Without multisampling a pixel is the sphere's exactly when its centre is inside
    the rendered silhouette, so these are unbiased estimates of the centre, moments
    and area of that silhouette (pixel sums as midpoint-rule integrals). MuJoCo's
    sphere mesh makes it ~0.8 % smaller in area than the exact
-   :func:`qp_servo.camera.sphere_image`. Measured on ~190 rendered whole views
+   :func:`.geometry.sphere_image`. Measured on ~190 rendered whole views
    (radius 11-54 px): centre within 0.13 px, radius -0.24..+0.01 px, area
    -1.9..+0.2 % of the exact image; the centre recovered by
-   :func:`qp_servo.camera.sphere_from_ellipse` within 1.2 % of the distance (depth
+   :func:`.geometry.sphere_from_ellipse` within 1.2 % of the distance (depth
    biased ~+0.4 % by the mesh). About 1 ms per 640x480 frame.
 4. **Truncation**: if the blob touches the image border, its moments describe only
    the visible part. The ellipse is then fitted (``cv2.fitEllipse``, least squares
@@ -58,8 +58,10 @@ import numpy as np
 
 from ...camera import pixel_noise_sigma
 from ...exceptions import InvalidImage
+from ...lens import Lens
 from ...outputs.palette import DETECTED_COLOR, MARK_COLOR
 from .geometry import Ellipse
+from .undistortion import blob_pixel_centres, local_affine, undistorted_moments
 
 #: Red hue band around 0, in OpenCV units (degrees / 2): hue <= 10 or hue >= 170,
 #: i.e. +-20 degrees. The sphere (rgba 0.85 0.05 0.05, lit by white lights) renders
@@ -185,7 +187,7 @@ class SphereDetection:
         r"""Points of the silhouette ellipse at image angles ``angles`` (rad).
 
         Counter-clockwise as seen in the image, :math:`\pi/2` straight up; see
-        :meth:`qp_servo.camera.Ellipse.point_at`. Shape (2,) for a scalar angle,
+        :meth:`.geometry.Ellipse.point_at`. Shape (2,) for a scalar angle,
         (n, 2) for n angles.
         """
         return self.ellipse.point_at(angles)
@@ -193,6 +195,49 @@ class SphereDetection:
     def with_pixel_noise(self, sigma_px: float, rng: np.random.Generator) -> SphereDetection:
         """This detection with Gaussian pixel noise; see :func:`with_pixel_noise`."""
         return with_pixel_noise(self, sigma_px, rng)
+
+    def undistorted(self, lens: Lens) -> SphereDetection:
+        r"""This detection in the pinhole pixels of ``lens`` (:attr:`Lens.pinhole`), as
+        an ideal camera would have measured the same rays.
+
+        From the blob's pixels (:mod:`.undistortion`): centre, moments, ellipse and
+        area of the undistorted blob (the ellipse from its moments, or for a
+        truncated blob fitted to its undistorted boundary off the border). Without
+        pixels (a detection built by hand) the ellipse is mapped through the
+        undistortion's Jacobian at its centre, exact to first order in its size.
+        ``truncated``, ``bbox`` and ``image_size`` stay those of the real image (where
+        the pixels are); the result has no :attr:`boundary` (its pixels are the real
+        image's).
+        """
+        if self.boundary is None:
+            return _undistorted_ellipse(self, lens)
+        pixels = blob_pixel_centres(self.boundary.blob, self.boundary.x0, self.boundary.y0)
+        area, centroid, cov = undistorted_moments(pixels, lens)
+        if np.linalg.det(cov) <= 1e-9 * max(np.trace(cov), 1.0) ** 2:
+            cov = cov + np.eye(2) / 12.0  # A blob one pixel thick, as detect_sphere.
+        ellipse = Ellipse.from_moments(centroid, cov)
+        method = "moments"
+        if self.truncated:
+            width, height = self.image_size
+            contour = self.boundary.crack_points
+            inner = contour[
+                (contour[:, 0] > 0.0)
+                & (contour[:, 0] < width)
+                & (contour[:, 1] > 0.0)
+                & (contour[:, 1] < height)
+            ]
+            fitted = _fit_ellipse(lens.to_pinhole(inner), area) if len(inner) else None
+            if fitted is not None:
+                ellipse, method = fitted, "contour-fit"
+        return replace(
+            self,
+            center=_frozen(centroid),
+            radius=float(np.sqrt(area / np.pi)),
+            area_px=int(round(area)),
+            ellipse=ellipse,
+            ellipse_method=method,
+            boundary=None,
+        )
 
     def summary(self) -> str:
         """The silhouette's centre and radius, px (and whether it is cut by the border)."""
@@ -251,6 +296,25 @@ def with_pixel_noise(
         center=_frozen(detection.center + delta),
         radius=float(np.sqrt(semi[0] * semi[1])),
         ellipse=ellipse,
+    )
+
+
+def _undistorted_ellipse(detection: SphereDetection, lens: Lens) -> SphereDetection:
+    r""":meth:`SphereDetection.undistorted` without pixels: the centres mapped exactly,
+    the ellipse's shape through the undistortion's Jacobian :math:`A` at its centre,
+    :math:`S' = A^{-T} S A^{-1}`, and the radius scaled by :math:`\sqrt{\det A}`."""
+    centre = lens.to_pinhole(np.asarray(detection.ellipse.center, dtype=float))
+    affine = local_affine(lens, detection.ellipse.center)
+    inverse = np.linalg.inv(affine)
+    shape = inverse.T @ detection.ellipse.shape @ inverse
+    scale = float(np.sqrt(abs(np.linalg.det(affine))))
+    return replace(
+        detection,
+        center=_frozen(lens.to_pinhole(np.asarray(detection.center, dtype=float))),
+        radius=detection.radius * scale,
+        area_px=int(round(detection.area_px * scale**2)),
+        ellipse=Ellipse(centre, 0.5 * (shape + shape.T)),
+        boundary=None,
     )
 
 
