@@ -15,7 +15,8 @@ What it does:
    round-off on these strictly convex QPs), cross-checked against ProxQP and
    Clarabel at tolerances of 1e-12.
 4. Replays the captured Observations through a fresh ``qp`` law to time the QP
-   assembly (``mink.build_ik``) of each step; the "step" time of a backend is
+   assembly (``QPLaw.build_problem``: mink.build_ik's problem, assembled by
+   :mod:`qp_servo.laws.qp.problem`) of each step; the "step" time of a backend is
    assembly + solve of the same problem.
 5. Replays the Observations through fresh ``pinv`` and ``resolved_rates`` laws
    (sphere descriptor), the ``qp`` law and the ``qp`` law with each backend
@@ -163,8 +164,8 @@ class CapturingBackend:
 
 
 class AssemblyTimer:
-    """A backend that times the law's QP assembly (``law.build_problem``, i.e. mink's
-    ``build_ik``) ``repeats`` times per solve, then solves with DAQP."""
+    """A backend that times the law's QP assembly (``law.build_problem``, i.e.
+    mink.build_ik's problem) ``repeats`` times per solve, then solves with DAQP."""
 
     def __init__(self, repeats: int) -> None:
         self.inner = make_backend("daqp")
@@ -317,7 +318,7 @@ def accuracy(captured, solutions, reference, period) -> dict:
 
 
 def replay_assembly(loop, observations, captured, repeats: int):
-    """Per captured problem: median build_ik time (us) in a fresh ``qp`` law.
+    """Per captured problem: median assembly time (us) in a fresh ``qp`` law.
 
     Also checks that the replayed problems equal the captured ones (the law is
     deterministic given its observations).
@@ -581,7 +582,7 @@ def markdown(report: dict) -> str:
         )
     lines += [
         "",
-        f"Assembly (mink.build_ik) median: {_fmt(report['assembly_us_median'])} µs "
+        f"Assembly (law.build_problem) median: {_fmt(report['assembly_us_median'])} µs "
         f"(replay matches capture: {ep['replay_matches_capture']}).",
         "Cross-check of the reference: "
         + ", ".join(
