@@ -10,6 +10,7 @@ from qp_servo.camera import CameraIntrinsics, optical_pose, world_to_camera
 from qp_servo.laws.base import Observation
 from qp_servo.laws.presets import make_factory
 from qp_servo.laws.qp.backends import available_solvers
+from qp_servo.runs.episode import run_episode
 from qp_servo.scene.contract import load_scene
 from qp_servo.targets.sphere.descriptors import make_descriptor
 from qp_servo.targets.sphere.geometry import sphere_image
@@ -40,6 +41,14 @@ class FailingBackend:
 
     def solve(self, problem):
         return None
+
+
+class OutOfBoundsBackend:
+    """A QP backend that reports success with a solution far outside the bounds (what
+    DAQP returned on an image with 1e6 px of noise): the law must not use it."""
+
+    def solve(self, problem):
+        return np.full(problem.P.shape[0], 1e5)
 
 
 def sphere_in_camera(model, data, q, target_world):
@@ -172,6 +181,27 @@ def test_failed_solves_fall_back_to_a_bounded_deceleration(model, kin):
     assert cmd.status == "fallback"
     assert np.all(np.abs(cmd.qdot) <= np.abs(before))
     assert np.all(np.abs(cmd.qdot - before) <= law.acceleration_limit.a_max * T + 1e-12)
+
+
+def test_a_solution_outside_the_bounds_is_a_failed_solve(model, kin):
+    """A backend's "success" that violates G dq <= h is not used: the law falls back
+    (counted as a solver failure) and the command stays within the velocity bounds."""
+    law = make_factory("qp", backend=OutOfBoundsBackend())(kin, K, SphereTarget(R), T)
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
+    detection = detection_of(sphere_in_camera(model, data, QN, target))
+    cmd = law.compute(Observation(0.0, QN.copy(), np.zeros(6), detection))
+    assert cmd.status == "fallback"
+    assert np.all(np.isfinite(cmd.qdot))
+    assert np.all(np.abs(cmd.qdot) <= kin.limits.qdot_max)
+
+
+def test_huge_pixel_noise_never_exceeds_a_velocity_bound():
+    """The fault probe: 1e6 px of noise made DAQP return 5e6 rad/s with status ok."""
+    result = run_episode("qp", duration_s=1.0, pixel_noise_px=1e6, seed=0)
+    assert result.metrics["velocity_limit_violations"] == 0
+    assert result.metrics["nonfinite_commands"] == 0
+    assert result.metrics["solver_failures"] > 0  # The bad solutions were counted.
 
 
 def test_lost_target_decelerates_to_rest_within_bounds(model, kin):

@@ -24,7 +24,7 @@ def test_the_filter_follows_its_model_exactly(order):
     acceleration for order 2), and predicts ahead exactly."""
     p0, v0, a0 = np.array([1.0, -0.5, 0.7]), np.array([0.1, 0.2, -0.05]), np.array([0.3, 0, 0])
     accel = a0 if order == 2 else np.zeros(3)
-    kf = WorldTargetFilter(1e-6, order=order)
+    kf = WorldTargetFilter(1e-6, order=order, jump_gate=None)
     cov = 1e-6 * np.eye(3)
     for k in range(400):
         t = k * T
@@ -37,7 +37,7 @@ def test_the_filter_follows_its_model_exactly(order):
 
 def test_the_filter_smooths_noise():
     rng = np.random.default_rng(0)
-    kf = WorldTargetFilter(1e-4, order=2)
+    kf = WorldTargetFilter(1e-4, order=2, jump_gate=None)
     sigma = 1e-3
     errors = []
     for k in range(500):
@@ -81,7 +81,8 @@ def test_the_innovation_gate_restarts_the_filter_at_a_jump():
     """A still point that jumps 0.3 m: with the gate the filter restarts there at rest
     (one restart); without it the velocity state winds up and overshoots."""
     cov = (1e-3) ** 2 * np.eye(3)
-    gated, plain = WorldTargetFilter(0.01, order=2, jump_gate=1000.0), WorldTargetFilter(0.01, 2)
+    gated = WorldTargetFilter(0.01, order=2, jump_gate=1000.0)
+    plain = WorldTargetFilter(0.01, order=2, jump_gate=None)
     for kf in (gated, plain):
         for k in range(100):
             kf.update(np.zeros(3), cov, k * T)

@@ -19,7 +19,13 @@ the robot and solved by a backend (the ``solver`` setting names one,
 :mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
 dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
-Failure handling. A solve that fails is retried without the visibility limit, then
+Failure handling. A backend's solution is used only if it is finite and satisfies
+:math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
+:math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
+solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
+with 1e6 px of noise); anything else is a failed solve. Round-off below that tolerance
+is left to the metrics, which count every step over a velocity bound. A solve that
+fails is retried without the visibility limit, then
 without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
 the acceleration bound a property of the arm, so it goes last); if that fails too, the
 law decelerates:
@@ -47,7 +53,7 @@ from .estimators.image_filter import TargetMotionFilter
 from .estimators.world_filter import WorldTargetFilter
 from .limits.acceleration_limit import AccelerationLimit
 from .limits.constant_limit import ConstantLimit
-from .limits.held_dofs_limit import _HeldDofs
+from .limits.held_dofs_limit import HeldDofsLimit
 from .limits.hinge_configuration_limit import HingeConfigurationLimit
 from .limits.visibility_limit import VisibilityLimit
 from .problem import build_ik
@@ -55,6 +61,11 @@ from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
 from .tasks.smoothness_task import SmoothnessTask
+
+#: Relative slack of a backend's solution over its constraints (of
+#: :math:`\max(1, \|h\|_\infty)`, in the QP's :math:`\Delta q` units, rad or m)
+#: before the solve counts as failed: well above solver round-off, far below a fault.
+SOLUTION_TOLERANCE = 1e-6
 
 
 class QPLaw(Law):
@@ -156,7 +167,7 @@ class QPLaw(Law):
         )
         held = np.setdiff1d(np.arange(nv), self._dofs)
         self._all_dofs = held.size == 0 and np.array_equal(self._dofs, np.arange(nv))
-        self.held_limit = None if held.size == 0 else _HeldDofs(nv, held)
+        self.held_limit = None if held.size == 0 else HeldDofsLimit(nv, held)
         self._build()
 
     def metadata(self) -> dict[str, object]:
@@ -224,9 +235,16 @@ class QPLaw(Law):
         return build_ik(self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index])
 
     def _solve(self, index: int) -> np.ndarray | None:
-        x = self._backends[index].solve(self.build_problem(index))
+        """The joint velocities (n,) rad/s of limit set ``index``'s QP, or None if the
+        backend failed or its solution is not finite or not within the constraints."""
+        problem = self.build_problem(index)
+        x = self._backends[index].solve(problem)
         if x is None or not all(np.isfinite(x).tolist()):
             return None
+        if problem.G is not None and problem.h.size:
+            slack = SOLUTION_TOLERANCE * max(1.0, float(np.max(np.abs(problem.h))))
+            if float(np.max(problem.G.dot(x) - problem.h)) > slack:
+                return None
         return (x if self._all_dofs else x[self._dofs]) / self.period
 
     def _world_estimate(self, state, image_q, observation, pose_now):

@@ -59,6 +59,10 @@ class WorldTargetFilter:
     """Kalman filter of a target point in the world frame, constant velocity
     (``order`` 1) or constant acceleration (``order`` 2).
 
+    The QP law builds it from its settings (:class:`~qp_servo.laws.qp.settings.QPSettings`:
+    ``target_noise_psd``, ``target_model``, ``target_jump_gate``), which hold the
+    defaults.
+
     Args:
         noise_psd: :math:`q`, the density of the white noise driving the highest
             derivative: acceleration (m²/s³) for order 1, jerk (m²/s⁵) for order 2.
@@ -72,10 +76,11 @@ class WorldTargetFilter:
 
     def __init__(
         self,
-        noise_psd: float = 0.05,
-        order: int = 1,
+        noise_psd: float,
+        order: int,
         initial_speed: float = 0.5,
-        jump_gate: float | None = None,
+        *,
+        jump_gate: float | None,
     ):
         if not noise_psd > 0.0:
             raise ValueError(f"noise_psd must be positive, got {noise_psd}")

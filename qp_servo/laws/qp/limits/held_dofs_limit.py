@@ -10,7 +10,7 @@ import mink
 import numpy as np
 
 
-class _HeldDofs(mink.Limit):
+class HeldDofsLimit(mink.Limit):
     """Dofs of the law's model that are not controlled: :math:`\\Delta q_i = 0`."""
 
     def __init__(self, nv: int, dofs: np.ndarray) -> None:

@@ -36,7 +36,7 @@ class VisibilityLimit(mink.Limit):
             may be covered in one step.
     """
 
-    def __init__(self, intrinsics: CameraIntrinsics, margin_px: float = 20.0, gain: float = 0.5):
+    def __init__(self, intrinsics: CameraIntrinsics, margin_px: float, gain: float = 0.5):
         if not 0.0 < gain <= 1.0:
             raise mink.LimitDefinitionError("visibility gain must be in (0, 1]")
         if margin_px < 0.0:

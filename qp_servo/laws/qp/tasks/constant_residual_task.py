@@ -1,8 +1,8 @@
-"""Caching for tasks and limits whose QP terms do not depend on the configuration.
+"""A task whose QP terms do not depend on the configuration, computed once.
 
-mink evaluates every task and limit every step. A joint velocity limit (G, h) and a
-uniform damping task (its residual is cost * I and 0) are the same at every step of a
-run with a fixed period, so they are computed once and then reused.
+mink evaluates every task every step. A uniform damping task (its residual is
+cost * I and 0) is the same at every step of a run, so its residual is computed once
+and then reused (the limits' counterpart: :mod:`..limits.constant_limit`).
 """
 
 from __future__ import annotations

@@ -13,10 +13,11 @@ feature error :math:`e = s - s^*` at the rate :math:`\lambda` (1/s), with the ta
 own feature motion :math:`\dot e_{target}` (the feed-forward) cancelled. :math:`L` is
 the descriptor's interaction matrix, :math:`J_c` the camera Jacobian (optical frame,
 from the robot's kinematics), :math:`W` a diagonal weight that expresses
-every feature coordinate in pixels (:attr:`Descriptor.pixel_scale`).
+every feature coordinate in pixels
+(:attr:`~qp_servo.targets.base.FeatureDescriptor.pixel_scale`).
 
-The features are measured from the image, not computed from q: the loop sets them
-each step with :meth:`FeatureTask.set_features`; :meth:`compute_qp_residual` then
+The features are measured from the image, not computed from q: the QP law sets
+them each step with :meth:`FeatureTask.set_features`; :meth:`compute_qp_residual` then
 builds the Jacobian and error once per step.
 """
 

@@ -8,8 +8,11 @@ out of the command.
 It also keeps velocity alive in the feature task's null space: with the damping task
 (weight :math:`\sqrt{\mu}`) alone acting there, a null-space velocity decays per step
 by :math:`\rho/(\rho + \mu)`, i.e. with a time constant
-:math:`\tau \approx T\rho/\mu`. The QP law's defaults keep :math:`\tau` near 0.2 s;
-with :math:`\rho \gg \mu` the arm drifts through its null space after any transient.
+:math:`\tau = -T/\ln(\rho/(\rho+\mu)) \approx T(\rho/\mu + 1/2)`. The QP law's
+defaults (:math:`\sqrt\rho` = 400, :math:`\sqrt\mu` = 60 px per rad,
+:class:`~qp_servo.laws.qp.settings.QPSettings`) give :math:`\rho/\mu \approx 44`,
+so :math:`\tau \approx` 0.9 s at 50 Hz: a null-space velocity left by a transient
+dies out in a few seconds; a larger :math:`\rho/\mu` lets the arm drift for longer.
 """
 
 from __future__ import annotations
