@@ -123,11 +123,23 @@ def main(argv: list[str] | None = None) -> int:
             rewritten.setdefault(t.page, []).append((t, now))
     if args.write:
         for page, changes in rewritten.items():
+            # The page as it is now (it may have been edited while the commands ran):
+            # each table found again by its command and its place among those.
+            current = tables(page)
             text = page.read_text()
-            for t, now in sorted(changes, key=lambda c: c[0].start, reverse=True):
+            spans = []
+            for t, now in changes:
+                same = [c for c in found if c.page == page and c.command == t.command]
+                nth = same.index(t)
+                again = [c for c in current if c.command == t.command]
+                if nth >= len(again):
+                    print(f"not rewritten (its block is gone): {t.label}", file=sys.stderr)
+                    continue
+                spans.append((again[nth], now))
+            for t, now in sorted(spans, key=lambda c: c[0].start, reverse=True):
                 text = text[: t.start] + now + text[t.end :]
             page.write_text(text)
-            print(f"rewrote {len(changes)} table(s) of {page.relative_to(ROOT)}")
+            print(f"rewrote {len(spans)} table(s) of {page.relative_to(ROOT)}")
         return 0
     print(f"{len(todo)} tables checked, {differ} differ")
     return 1 if differ else 0

@@ -11,7 +11,7 @@ real-time factor is below 0.3 (tests/franky_sim_process.py).
 
 from __future__ import annotations
 
-import importlib
+import subprocess
 import sys
 import time
 
@@ -28,12 +28,25 @@ HOLD_S = 0.06  # three periods: the dead-man hold
 REST = 0.01  # rad/s: at rest (franky-sim's friction leaves ~0.003 rad/s)
 
 
-def test_import_without_franky_tells_how_to_install_it(monkeypatch):
-    monkeypatch.setitem(sys.modules, "franky", None)  # `import franky` raises ImportError
-    monkeypatch.delitem(sys.modules, "qp_servo.robots.franky_driver", raising=False)
-    with pytest.raises(DriverError, match=r"pip install 'qp_servo\[franka\]'") as info:
-        importlib.import_module("qp_servo.robots.franky_driver")
-    assert "\n" not in str(info.value)
+def test_import_without_franky_tells_how_to_install_it():
+    """In a fresh interpreter where ``import franky`` fails (a None entry in sys.modules
+    is Python's own way to make an import raise ImportError), the driver module says how
+    to install the extra, in one line."""
+    code = (
+        "import sys; sys.modules['franky'] = None\n"
+        "from qp_servo.exceptions import DriverError\n"
+        "try:\n"
+        "    import qp_servo.robots.franky_driver\n"
+        "except DriverError as e:\n"
+        "    print('REFUSED', e)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    lines = proc.stdout.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("REFUSED"), proc.stdout
+    assert "pip install 'qp_servo[franka]'" in lines[0]
 
 
 @pytest.fixture
