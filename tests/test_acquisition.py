@@ -90,6 +90,7 @@ def test_visible_fraction_counts_corners_inside_the_image():
     assert visible_fraction(lens, BOARD, behind) == 0.0
 
 
+@pytest.mark.slow
 def test_collect_writes_the_folder_and_the_truth(fr3, tmp_path):
     """Two views on the FR3: poses.json names the flange in the base, each pose is
     the flange's, the truth mount is scenes/fr3_eye_mount.json; the same seed gives
@@ -113,6 +114,7 @@ def test_collect_writes_the_folder_and_the_truth(fr3, tmp_path):
     assert image.shape == (480, 640, 3) and detect_board(image, BOARD) is not None
 
 
+@pytest.mark.slow
 def test_free_camera_acquisition_calibrates_end_to_end(tmp_path):
     """12 views with a free camera: intrinsics and mount from the folder, against the
     truth (the camera's mocap body is the parent, the world the base)."""

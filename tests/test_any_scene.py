@@ -32,6 +32,7 @@ def _seven_joint_scene(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_a_seven_joint_arm_from_a_file_tracks_the_circle(tmp_path):
     """qp on the reference circle, dynamic and rendered: <= 1 px steady, no violation,
     and a quiet null space (no drift once the transient is over)."""
@@ -45,6 +46,7 @@ def test_a_seven_joint_arm_from_a_file_tracks_the_circle(tmp_path):
     assert m["joint_travel_rad"] < 10.0  # Bounded: the 7th joint does not wander.
 
 
+@pytest.mark.slow
 def test_seven_joint_null_space_is_quiet_after_a_static_target_is_reached(tmp_path):
     path = _seven_joint_scene(tmp_path)
     scenario = load_scenario("static").with_overrides(duration_s=6.0, kinematic=True)
@@ -61,6 +63,7 @@ def test_seven_joint_null_space_is_quiet_after_a_static_target_is_reached(tmp_pa
     assert drift < 5e-3
 
 
+@pytest.mark.slow
 def test_free_camera_pinv_follows_the_discrete_time_ideal():
     """Free camera, pinv (lambda = 2/s, T = 0.02 s) on a still sphere: the exact sphere
     features decay as e_k = e_0 (1 - lambda T)^k within 5 % while above 1 px."""
@@ -78,6 +81,7 @@ def test_free_camera_pinv_follows_the_discrete_time_ideal():
     np.testing.assert_allclose(norms[above], ideal[above], rtol=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("rate", [50.0, 200.0, 30.0])
 def test_simulated_time_is_steps_times_period_at_any_rate(rate):
     steps, timestep = physics_steps(1.0 / rate, 0.002)
@@ -123,6 +127,7 @@ def test_contract_violations_exit_2_with_one_line(extra, fragment, capsys):
     assert code == 2 and fragment in err and err.count("\n") == 1, err
 
 
+@pytest.mark.slow
 def test_a_joint_without_actuator_needs_kinematic_mode(tmp_path, capsys):
     path = str(_no_actuators(tmp_path))
     code = main(["run", "--controller", "qp", "--duration", "0.1", "--quiet", "--scene", path])
@@ -132,6 +137,7 @@ def test_a_joint_without_actuator_needs_kinematic_mode(tmp_path, capsys):
     assert main([*ok, "--scene", path]) == 0  # Bounds: --velocity-limit's default.
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scene", ["sphere_tracking", "panda_sphere", "ur5e_sphere"])
 def test_every_built_in_arm_tracks_the_circle_with_qp(scene):
     """qp on the reference circle, dynamic and rendered (10 s: the second half is
@@ -146,6 +152,7 @@ def test_every_built_in_arm_tracks_the_circle_with_qp(scene):
         assert paper["steps"] == 50 and paper["target_lost_steps"] == 0
 
 
+@pytest.mark.slow
 def test_free_camera_qp_keeps_its_twist_bounds():
     """The QP on the free camera: the twist stays within its bounds (0.1 m/s here, so
     that they bind) and the sphere is centred."""
@@ -182,6 +189,7 @@ def test_a_law_built_from_its_class_has_its_presets_defaults():
             assert by_class.use_feedforward == by_preset.use_feedforward
 
 
+@pytest.mark.slow
 def test_importing_mujoco_first_still_renders_headless():
     """``import mujoco`` before ``import qp_servo`` (sorted imports) makes MuJoCo pick
     GLFW, which has no display here; the renderer switches it to EGL."""

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 #: Optional scripts other engineers may add; smoke-tested only if present.
 OPTIONAL = (

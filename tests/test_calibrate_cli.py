@@ -87,6 +87,7 @@ def _refused(argv: list[str], fragment: str, capsys) -> None:
     assert fragment in err, err
 
 
+@pytest.mark.slow
 def test_intrinsics_then_hand_eye_recover_the_camera_and_mount(
     calibration_folder, hand_eye_folder, tmp_path, capsys
 ):
@@ -125,6 +126,7 @@ def test_intrinsics_refuses_too_few_views(calibration_folder, tmp_path, capsys):
     )
 
 
+@pytest.mark.slow
 def test_intrinsics_refuses_too_few_corners(calibration_folder, tmp_path, capsys):
     """Views showing only a corner of the board (4 corners each) are skipped, named,
     and leave too few views."""
@@ -159,6 +161,7 @@ def test_intrinsics_refuses_mixed_image_sizes(calibration_folder, tmp_path, caps
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "flags", [["--dictionary", "DICT_4X4_100"], ["--squares", "5x4"], ["--dictionary", "4X4_1000"]]
 )

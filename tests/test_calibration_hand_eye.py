@@ -40,6 +40,7 @@ def poses():
     return flanges, boards
 
 
+@pytest.mark.slow
 def test_mount_within_a_millimetre_and_a_tenth_of_a_degree(poses):
     result = calibrate_hand_eye(*poses)
     print("\n" + result.summary())  # Shown with pytest -s.

@@ -40,6 +40,7 @@ def result(views):
     return result
 
 
+@pytest.mark.slow
 def test_calibration_recovers_the_camera(result):
     fx, fy, cx, cy = result.K[0, 0], result.K[1, 1], result.K[0, 2], result.K[1, 2]
     assert fx == pytest.approx(K[0, 0], rel=0.002)

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from qp_servo.cli.main import main
+from qp_servo.laws.qp.settings import QPSettings
 from qp_servo.metrics import METRIC_KEYS
 
 COMMANDS = ["list", "demo", "run", "compare"]
@@ -164,13 +165,19 @@ def test_list_names_solvers_and_presets(capsys):
 
 
 @pytest.mark.parametrize("word", ["no", "off", "0", "false", "No"])
-def test_boolean_law_options_are_typed(word, tmp_path):
-    """``feedforward=no`` (off, 0, false) switches the feed-forward off: the same run
-    as ``--no-feedforward``, and not the run with it on."""
+def test_boolean_law_option_words_parse_as_false(word):
+    """``feedforward=no`` (off, 0, false, any case) is the boolean False, not a string."""
+    assert QPSettings.parse_text([("feedforward", word)]) == {"feedforward": False}
+
+
+@pytest.mark.slow
+def test_a_boolean_law_option_switches_the_run(tmp_path):
+    """``--law-option feedforward=off`` is the same run as ``--no-feedforward``, and not
+    the run with it on."""
     base = ["run", "--controller", "qp", "--duration", "1", "--kinematic", "--quiet"]
     runs = {}
     for name, extra in (
-        ("word", ["--law-option", f"feedforward={word}"]),
+        ("word", ["--law-option", "feedforward=off"]),
         ("flag", ["--no-feedforward"]),
         ("on", ["--law-option", "feedforward=yes"]),
     ):
@@ -181,6 +188,7 @@ def test_boolean_law_options_are_typed(word, tmp_path):
     assert runs["word"][key] == runs["flag"][key] != runs["on"][key]
 
 
+@pytest.mark.slow
 def test_compare_into_an_old_folder_leaves_no_stale_recording(tmp_path):
     stale = tmp_path / "comparison.rrd"
     stale.write_bytes(b"an older comparison")
@@ -204,6 +212,7 @@ def test_help_shows_defaults(capsys):
     assert "(default: circle)" in out and "(default: eye)" in out and "(default: text)" in out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", ["markdown", "csv", "json"])
 def test_table_formats(fmt, capsys):
     argv = ["run", "--controller", "paper-a", "--duration", "0.2", "--kinematic", "--quiet"]

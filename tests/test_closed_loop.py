@@ -11,16 +11,19 @@ from qp_servo.scenario import load_scenario
 STATIC = load_scenario("static").with_overrides(kinematic=True, duration_s=6.0)
 
 
+SLOW = pytest.mark.slow
+
+
 @pytest.mark.parametrize(
     ("controller", "descriptor"),
     [
-        ("paper-a", None),
-        ("paper-b", None),
-        ("resolved_rates", "centroid"),
-        ("resolved_rates", "sphere"),
-        ("pinv", "sphere"),
-        ("qp", None),
-        ("qp-triangle", None),
+        pytest.param("paper-a", None, marks=SLOW),
+        pytest.param("paper-b", None, marks=SLOW),
+        pytest.param("resolved_rates", "centroid", marks=SLOW),
+        pytest.param("resolved_rates", "sphere", marks=SLOW),
+        pytest.param("pinv", "sphere", marks=SLOW),
+        ("qp", None),  # One closed loop in the fast suite.
+        pytest.param("qp-triangle", None, marks=SLOW),
     ],
 )
 def test_each_law_converges_on_a_static_target(controller, descriptor):
@@ -34,6 +37,7 @@ def test_each_law_converges_on_a_static_target(controller, descriptor):
     assert result.metrics["target_lost_steps"] == 0
 
 
+@pytest.mark.slow
 def test_paper_c_converges_but_its_tail_is_slow():
     """Resolved rates + triangle (paper-c) does converge on a static target, but its
     normalised direction is dominated by the triangle matrix's weak singular vector
@@ -47,6 +51,7 @@ def test_paper_c_converges_but_its_tail_is_slow():
     assert np.all(np.diff(mae[::25]) < 0.5)  # No divergence along the way.
 
 
+@pytest.mark.slow
 def test_paper_laws_are_not_clipped_and_violations_are_counted():
     """A high gain on a far target makes eq. 5 command more than the arm's bounds:
     the command is passed as is and the steps are counted."""
@@ -57,6 +62,7 @@ def test_paper_laws_are_not_clipped_and_violations_are_counted():
     assert qp.metrics["velocity_limit_violations"] == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinematic", [True, False])
 def test_runs_are_deterministic_for_a_seed(kinematic):
     scenario = load_scenario("circle").with_overrides(
@@ -81,6 +87,7 @@ def figure4(tmp_path_factory):
     return out, {r.metrics["controller"]: r for r in runs}
 
 
+@pytest.mark.slow
 def test_figure4_a_centroid_only_lets_the_depth_drift(figure4):
     """Claim (a): with the centroid only, the distance to the sphere drifts."""
     _, runs = figure4

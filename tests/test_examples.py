@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: What each example prints, as its docstring's ``Run:`` line says: patterns its output

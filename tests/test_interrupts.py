@@ -18,6 +18,8 @@ import pytest
 
 from qp_servo.sweep import read_rows
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 REPO = Path(__file__).resolve().parents[1]
 SMALL = ["--duration", "2", "--kinematic", "--width", "160", "--height", "120"]
 #: Seconds the command may take to exit once signalled (two shared cores).

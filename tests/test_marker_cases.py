@@ -15,6 +15,8 @@ from qp_servo.scenario import load_scenario
 from qp_servo.scene.contract import load_scene
 from qp_servo.scene.files import scenes_dir
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 FREE = SceneSpec(None, "free-camera")
 
 

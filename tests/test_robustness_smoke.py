@@ -13,6 +13,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 TIMEOUT_S = 120
 

@@ -27,6 +27,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 SOAK_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "soak.py"
 STEPS = 3000
 WARMUP_STEPS = 500

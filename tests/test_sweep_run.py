@@ -17,6 +17,8 @@ import pytest
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 pytest.importorskip("distributed")
 
 REPO = Path(__file__).resolve().parents[1]
