@@ -98,6 +98,7 @@ def test_figure4_a_centroid_only_lets_the_depth_drift(figure4):
     assert a.metrics["depth_error_m_steady"] > 5 * b.metrics["depth_error_m_steady"]
 
 
+@pytest.mark.slow
 def test_figure4_b_line_holds_depth_but_lags(figure4):
     """Claim (b): more consistent (depth held), still a large image error."""
     _, runs = figure4
@@ -106,6 +107,7 @@ def test_figure4_b_line_holds_depth_but_lags(figure4):
     assert b.metrics["center_error_px_steady"] > 10.0
 
 
+@pytest.mark.slow
 def test_figure4_c_resolved_rates_is_the_most_jittery(figure4):
     """Claim (c), jitter part: paper-c's commanded acceleration is the largest. (Its
     'fastest convergence' does not hold here: see the README.)"""
@@ -115,6 +117,7 @@ def test_figure4_c_resolved_rates_is_the_most_jittery(figure4):
     assert c > 5 * runs["paper-b"].metrics["jitter_rad_s2"]
 
 
+@pytest.mark.slow
 def test_compare_writes_metrics_and_plot(figure4):
     import json
 
@@ -150,6 +153,7 @@ def limit_scenarios(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_joint_limit_scenario_pinv_crosses_and_qp_does_not(limit_scenarios):
     runs = limit_scenarios["joint_limit"]
     assert runs["pinv"]["joint_limit_violations"] > 0
@@ -158,6 +162,7 @@ def test_joint_limit_scenario_pinv_crosses_and_qp_does_not(limit_scenarios):
     assert runs["qp"]["center_error_px_steady"] < 2.0
 
 
+@pytest.mark.slow
 def test_visibility_scenario_paper_c_loses_the_sphere_and_qp_keeps_it(limit_scenarios):
     runs = limit_scenarios["visibility"]
     assert runs["paper-c"]["target_lost_steps"] > 0
@@ -165,6 +170,7 @@ def test_visibility_scenario_paper_c_loses_the_sphere_and_qp_keeps_it(limit_scen
     assert _no_violations(runs["qp"])
 
 
+@pytest.mark.slow
 def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
     for controller in ("qp", "qp-triangle"):
         for scenario in ("static", "circle"):
@@ -176,6 +182,7 @@ def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
             assert metrics["solver_failures"] == 0
 
 
+@pytest.mark.slow
 def test_qp_tracks_a_late_camera():
     """Two steps (40 ms) of camera latency: the feed-forward, extrapolated to now,
     keeps the QP within a pixel of the moving target, within its limits."""
@@ -231,6 +238,7 @@ def test_a_loop_leaves_the_callers_scene_as_it_was():
         fresh.close()
 
 
+@pytest.mark.slow
 def test_compare_takes_names_and_refuses_a_controller_twice(tmp_path):
     """The Python API as the command line: names for the scenario and the controllers, a
     str path; one controller twice would share one recording's entities."""

@@ -25,6 +25,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("scenario", "scene", "robot", "preset"), CASES)
 def test_closed_loop_frames_are_bit_identical(scenario, scene, robot, preset):
     sc = load_scenario(scenario).with_overrides(duration_s=2.0)

@@ -29,10 +29,33 @@ def _resolve(node: ast.ImportFrom, module: str, is_package: bool) -> str:
     return ".".join(base + ([node.module] if node.module else []))
 
 
+def _wraps_an_extra(tree: ast.Module) -> bool:
+    """Whether a module imports an optional extra at its top: it is then optional too
+    (e.g. the franky driver), and may be imported where it is used."""
+    for node in tree.body:
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names = [node.module or ""]
+        elif isinstance(node, ast.Try):  # try: import franky / except ImportError: ...
+            names = [
+                a.name if isinstance(n, ast.Import) else (n.module or "")
+                for n in node.body
+                if isinstance(n, ast.Import | ast.ImportFrom)
+                for a in (n.names if isinstance(n, ast.Import) else [n])
+            ]
+        if any(n.split(".")[0] in OPTIONAL for n in names):
+            return True
+    return False
+
+
 def _graph() -> tuple[dict[str, set[str]], list[str]]:
     """Module -> the qp_servo modules it imports (at any depth), and the imports of
-    qp_servo modules made inside functions."""
+    qp_servo modules made inside functions (other than of modules that wrap an
+    optional extra)."""
     modules = {_module_name(p): p for p in ROOT.rglob("*.py")}
+    optional = {m for m, p in modules.items() if _wraps_an_extra(ast.parse(p.read_text()))}
     graph: dict[str, set[str]] = {m: set() for m in modules}
     inner: list[str] = []
     for name, path in modules.items():
@@ -60,7 +83,7 @@ def _graph() -> tuple[dict[str, set[str]], list[str]]:
                 targets = [a.name for a in node.names]
             found = [t for t in targets if t in modules]
             graph[name].update(found)
-            if found and id(node) in in_function:
+            if found and id(node) in in_function and not set(found) <= optional:
                 inner.append(f"{name}: {', '.join(sorted(set(found)))}")
     return graph, inner
 
