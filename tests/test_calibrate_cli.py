@@ -196,9 +196,10 @@ def test_intrinsics_refuses_a_board_that_matches_nothing(
             "--out {tmp}/c".split(),
             "folds the 640x480 image",
         ),
-        (
+        pytest.param(
             "calibrate collect --views 1 --scene fr3_sphere --distance 3 --out {tmp}/c".split(),
             "only 0 of 1 views reachable",
+            marks=pytest.mark.slow,  # The reachability search tries every pose: long.
         ),
     ],
 )

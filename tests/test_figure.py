@@ -7,6 +7,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import numpy as np
+import pytest
 
 from qp_servo.laws.presets import PRESETS
 from qp_servo.loop.closed_loop import RunResult
@@ -113,6 +114,7 @@ def test_tick_labels_and_sliding_rms() -> None:
     assert np.allclose(rms, [3.0, np.sqrt(12.5), np.sqrt(8.0), 0.0])
 
 
+@pytest.mark.slow
 def test_labels_come_from_the_target_kind_and_the_robot(tmp_path) -> None:
     """A marker on a free camera: a corner error, and a twist (not joints) in (d)."""
     runs = _runs()

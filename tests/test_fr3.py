@@ -158,6 +158,7 @@ def _assert_same_pose(got: np.ndarray, expected: np.ndarray, atol: float) -> Non
     np.testing.assert_allclose(got[:3, :3], expected[:3, :3], rtol=0, atol=atol)
 
 
+@pytest.mark.slow
 def test_flange_matches_frankys_model_at_the_start_pose_and_after_a_motion(franky_sim):
     """At franky-sim's start pose and at a second pose reached by a short joint
     velocity motion, the MJCF flange at the measured q equals franky's flange pose for
@@ -180,6 +181,7 @@ def test_flange_matches_frankys_model_at_the_start_pose_and_after_a_motion(frank
     _assert_same_pose(arm.flange(q_moved), _franky_flange(robot, state=state), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_flange_matches_frankys_model_at_random_configurations(franky_sim):
     """franky's model evaluated at given q (identity flange-to-EE and EE-to-K): 1e-9."""
     robot = connect(franky_sim.host)
@@ -188,6 +190,7 @@ def test_flange_matches_frankys_model_at_random_configurations(franky_sim):
         _assert_same_pose(arm.flange(q), _franky_flange(robot, q=q), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_home_is_frankys_start_pose(franky_sim):
     """The keyframe `home` is franky-sim's start pose (fr3.xml rounds it to 1e-4 rad)."""
     robot = connect(franky_sim.host)
@@ -266,6 +269,7 @@ def test_ctrlrange_is_the_tighter_limit_times_the_safety_factor():
     np.testing.assert_allclose(load_scene("fr3_sphere").velocity_bounds, SAFETY_FACTOR * tighter)
 
 
+@pytest.mark.slow
 def test_frankys_limits_are_the_ones_the_bounds_assume(franky_sim):
     """Live: franky's velocity, acceleration and jerk maxima (which it cannot raise)
     are the copies above, so the ctrlrange is min(published, franky) x factor."""
@@ -330,6 +334,7 @@ def test_limits_against_franky_sims_mjcf_and_frankys_urdf():
     assert np.any(np.array(lower) < Q_MIN), "the URDF's ranges are wider (as fr3.xml says)"
 
 
+@pytest.mark.slow
 def test_frankys_urdf_is_the_one_in_franky_sim(franky_sim):
     """The URDF checked above is the one franky serves as its model."""
     robot = connect(franky_sim.host)

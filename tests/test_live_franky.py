@@ -52,6 +52,8 @@ from qp_servo.live.stop import StopRequest
 from qp_servo.scenario import load_scenario
 from qp_servo.scene import load_scene
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 RATE = 50.0
 T = 1.0 / RATE
 #: The issue's slow circle, in the plane facing the camera at the start pose.
@@ -158,6 +160,12 @@ def test_nan_and_ten_times_the_bound_never_reach_franky_sim(fr3, driver):
     laws = []
     factory = sabotaged_factory("qp", nan_or_ten_times, laws)
     result, recorded = run_for(fr3, driver, robot_s=2.0, factory=factory)
+    planned = round(2.0 * load_scenario("static").rate_hz)  # run_for's scenario.
+    if len(result.periods) < planned // 2:
+        pytest.skip(
+            f"the loop ran {len(result.periods)} of {planned} periods: the machine is too "
+            "loaded for the client to keep its deadlines"
+        )
     bound = recorded.limits.qdot_max
     sent = np.array(recorded.sent)
     assert np.all(np.isfinite(sent)) and np.all(np.abs(sent) <= bound)

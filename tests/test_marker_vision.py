@@ -186,6 +186,7 @@ def test_marker_size_missing_is_a_scene_error():
 # --- detection accuracy -------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_corner_accuracy_over_random_poses(view):
     rng = np.random.default_rng(11)
     detector = MarkerDetector()

@@ -61,6 +61,7 @@ def test_results_come_with_their_index_and_workers_leave_signals_to_the_parent()
     assert dispositions == (int(signal.SIG_IGN), int(signal.SIG_DFL))
 
 
+@pytest.mark.slow
 def test_a_dead_worker_restarts_the_pool_and_its_tasks_run_again(tmp_path):
     """Task 2 kills its worker once: the pool is started again, task 2 and the task
     that was waiting with it (3) are submitted again, every result arrives."""
@@ -72,6 +73,7 @@ def test_a_dead_worker_restarts_the_pool_and_its_tasks_run_again(tmp_path):
     assert (tmp_path / "2").exists()
 
 
+@pytest.mark.slow
 def test_a_task_whose_worker_always_dies_gives_up_after_its_attempts():
     with EpisodePool(1, attempts=2) as pool:
         rows = list(pool.imap_unordered(_die, [()], died=lambda i: f"task {i} died"))

@@ -707,6 +707,7 @@ def test_two_recorders_share_one_stream(tmp_path) -> None:
     _verify(path)
 
 
+@pytest.mark.slow
 def test_merge_parallel_parts(tmp_path) -> None:
     presets = ["paper-a", "qp"]
     parts = [str(tmp_path / f"part-{p}.rrd") for p in presets]

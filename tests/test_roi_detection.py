@@ -39,6 +39,7 @@ class Both:
         return ours
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", ["circle", "lost_and_found", "visibility"])
 def test_the_region_gives_the_full_frame_result(case):
     scenario = load_scenario(case).with_overrides(duration_s=3.0, kinematic=True)

@@ -63,6 +63,7 @@ def test_world_estimator_needs_a_3d_point():
         factory(scene.kinematics(), CameraIntrinsics.from_fovy(640, 480, 60), scene.target, T)
 
 
+@pytest.mark.slow
 def test_world_estimator_cuts_the_jitter_of_pixel_noise():
     """A finding, measured (docs/qp.md): on the reference circle with 0.5 px of noise,
     the world-frame constant-acceleration estimator keeps qp within 1 px and cuts its
@@ -94,6 +95,7 @@ def test_the_innovation_gate_restarts_the_filter_at_a_jump():
     assert abs(plain.predict(110 * T)[1][0]) > 1.0  # Wound up: m/s for a still point.
 
 
+@pytest.mark.slow
 def test_the_gate_keeps_qp_from_wandering_after_a_jump():
     """Found (docs/qp.md): on a 0.5 m sideways jump the world filter without its gate
     sends the arm 6.7 rad through its joints; with it 1.85 (qp-image: 2.33)."""
