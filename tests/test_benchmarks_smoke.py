@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 #: Optional scripts other engineers may add; smoke-tested only if present.

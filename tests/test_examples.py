@@ -9,7 +9,8 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -159,6 +159,7 @@ def _assert_same_pose(got: np.ndarray, expected: np.ndarray, atol: float) -> Non
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_flange_matches_frankys_model_at_the_start_pose_and_after_a_motion(franky_sim):
     """At franky-sim's start pose and at a second pose reached by a short joint
     velocity motion, the MJCF flange at the measured q equals franky's flange pose for
@@ -182,6 +183,7 @@ def test_flange_matches_frankys_model_at_the_start_pose_and_after_a_motion(frank
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_flange_matches_frankys_model_at_random_configurations(franky_sim):
     """franky's model evaluated at given q (identity flange-to-EE and EE-to-K): 1e-9."""
     robot = connect(franky_sim.host)
@@ -191,6 +193,7 @@ def test_flange_matches_frankys_model_at_random_configurations(franky_sim):
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_home_is_frankys_start_pose(franky_sim):
     """The keyframe `home` is franky-sim's start pose (fr3.xml rounds it to 1e-4 rad)."""
     robot = connect(franky_sim.host)
@@ -270,6 +273,7 @@ def test_ctrlrange_is_the_tighter_limit_times_the_safety_factor():
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_frankys_limits_are_the_ones_the_bounds_assume(franky_sim):
     """Live: franky's velocity, acceleration and jerk maxima (which it cannot raise)
     are the copies above, so the ctrlrange is min(published, franky) x factor."""
@@ -335,6 +339,7 @@ def test_limits_against_franky_sims_mjcf_and_frankys_urdf():
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_frankys_urdf_is_the_one_in_franky_sim(franky_sim):
     """The URDF checked above is the one franky serves as its model."""
     robot = connect(franky_sim.host)

@@ -23,7 +23,8 @@ from qp_servo.robots import ArmLimits
 from qp_servo.robots.driver import DriverError, RobotDriver, RobotState
 from qp_servo.scene import load_scene
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 PERIOD_S = 0.02  # the control period of the loops below (50 Hz)
 HOLD_S = 0.06  # three periods: the dead-man hold

@@ -18,7 +18,8 @@ import pytest
 
 from qp_servo.sweep import read_rows
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = ["--duration", "2", "--kinematic", "--width", "160", "--height", "120"]

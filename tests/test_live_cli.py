@@ -89,6 +89,7 @@ def test_without_franky_the_command_says_which_extra_to_install():
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 def test_sigterm_stops_the_run_and_exits_143(tmp_path):
     metrics_path = tmp_path / "m.json"
     env = dict(os.environ, PYTHONUNBUFFERED="1")

@@ -52,7 +52,8 @@ from qp_servo.live.stop import StopRequest
 from qp_servo.scenario import load_scenario
 from qp_servo.scene import load_scene
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 RATE = 50.0
 T = 1.0 / RATE

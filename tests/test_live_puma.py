@@ -25,6 +25,7 @@ EQUAL = ("joint_limit_violations", "velocity_limit_violations", "target_lost_ste
 
 
 @pytest.mark.slow
+@pytest.mark.realtime
 @pytest.mark.parametrize("controller", ["qp", "paper-a"])
 def test_the_wall_clock_simulated_arm_matches_the_simulated_loop(controller):
     scene = load_scene("sphere_tracking")

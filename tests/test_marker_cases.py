@@ -15,7 +15,7 @@ from qp_servo.scenario import load_scenario
 from qp_servo.scene.contract import load_scene
 from qp_servo.scene.files import scenes_dir
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 FREE = SceneSpec(None, "free-camera")
 

@@ -15,7 +15,7 @@ from qp_servo.scenario import load_scenario
 from qp_servo.scene.contract import load_scene
 from qp_servo.targets.sphere.detection import detect_sphere
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 PRESETS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 

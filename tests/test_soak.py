@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 SOAK_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "soak.py"
 STEPS = 3000

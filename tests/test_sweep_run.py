@@ -17,7 +17,8 @@ import pytest
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
-pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 pytest.importorskip("distributed")
 
