@@ -1,7 +1,7 @@
 """Wall time of the 5-controller reference comparison, serial and in parallel, and the
 parallel efficiency (issue 14).
 
-Runs ``qp_servo.compare`` (the function ``qp-servo compare`` calls, recording on, into a
+Runs ``qp_servo.compare`` (:func:`qp_servo.runs.compare.compare`, the function ``qp-servo compare`` calls, recording on, into a
 temporary folder) with ``jobs=1`` and with ``jobs`` = the core count, and reports both
 wall times (worker start-up, the figure and the merge of recordings included: what a
 user waits for) and ``parallel_efficiency = T_serial / (T_parallel x cores used)``.
@@ -14,7 +14,7 @@ Usage::
                                       [--jobs N] [--workers W] [--repeats 3]
 
 ``--jobs N`` gives the parallel comparison N cores (default: all); it runs in
-:func:`qp_servo.compare.balanced_workers` worker processes (5 runs on 2 cores: 3), or
+:func:`qp_servo.runs.pool.balanced_workers` worker processes (5 runs on 2 cores: 3), or
 ``--workers W`` of them.
 """
 

@@ -2,7 +2,7 @@
 
 One episode per mode (``dynamic``: velocity servos and 2 ms physics substeps;
 ``kinematic``: exact integration of the command) of a controller preset (default
-``qp``) on the reference scenario ``circle``. :class:`qp_servo.sim.ClosedLoop` runs
+``qp``) on the reference scenario ``circle``. :class:`qp_servo.loop.closed_loop.ClosedLoop` runs
 unchanged and reports its stages through its ``timing`` hook (no patching):
 
 - ``scene``: placing the target, ``mj_kinematics`` and ``mj_camlight``;

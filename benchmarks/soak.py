@@ -5,7 +5,7 @@ dynamic mode (velocity servos, 2 ms physics), rendered at 640x480, with recordin
 from ``qn``, on a smooth pseudo-random 3-D motion (:data:`DEFAULT_TRAJECTORY`: a sum of
 three sinusoids per world axis, up to 0.15 m from the point 0.8 m ahead of the camera,
 mean period 6 s; quasi-periodic, so the arm never repeats a cycle exactly, and the
-depth changes too). The episode is ``qp_servo.compare.run_controller`` unchanged, with
+depth changes too). The episode is ``qp_servo.runs.episode.run_controller`` unchanged, with
 one extra step observer that tracks:
 
 - non-finite (NaN/inf) commanded joint velocities or measured joint states;
