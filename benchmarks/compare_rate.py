@@ -1,8 +1,8 @@
 """Wall time of the 5-controller reference comparison, serial and in parallel, and the
-parallel efficiency (issue 14).
+parallel efficiency.
 
-Runs ``qp_servo.compare`` (:func:`qp_servo.runs.compare.compare`, the function ``qp-servo compare`` calls, recording on, into a
-temporary folder) with ``jobs=1`` and with ``jobs`` = the core count, and reports both
+Runs :func:`qp_servo.runs.compare.compare` (what ``qp-servo compare`` calls, recording on,
+into a temporary folder) with ``jobs=1`` and with ``jobs`` = the core count, and reports both
 wall times (worker start-up, the figure and the merge of recordings included: what a
 user waits for) and ``parallel_efficiency = T_serial / (T_parallel x cores used)``.
 The two alternate ``--repeats`` times (3) and the medians are reported, with every
