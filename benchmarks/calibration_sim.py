@@ -1,5 +1,5 @@
 """Calibration on the simulated arm, against the simulation's truth: the figures of
-docs/calibration.md (issue 21's "Done when").
+docs/calibration.md.
 
 For each seed: ``qp-servo calibrate collect`` on the scene (default the FR3,
 ``fr3_sphere``: its 640x480 eye, fovy 60 deg) through the lens k1 -0.25, k2 0.08,

@@ -305,7 +305,7 @@ def bare_render_us(width: int, height: int, frames: int = 300) -> tuple[float, f
     """Median times (µs) of a bare render of the eye camera on the reference scene at
     home, in this process, without the loop: ``mujoco.Renderer``'s ``update_scene`` and
     ``render`` (in the scene's own 1280x960 buffer, every geom drawn: the floor of the
-    loop's render stage named by issue 14), and :class:`qp_servo.rendering.EyeRenderer`
+    loop's render stage), and :class:`qp_servo.rendering.renderer.EyeRenderer`
     (the loop's own renderer: a buffer of the image's size, out-of-view geoms culled),
     in alternating blocks of 25 frames so that both see the same machine (frame by
     frame, the switch between their GL contexts costs each of them about 0.3 ms)."""

@@ -1,4 +1,4 @@
-"""The QP's Pareto front from a sweep of its weights (issue 12, item 6).
+"""The QP's Pareto front from a sweep of its weights.
 
 Reads the rows of ``qp-servo sweep benchmarks/specs/qp_pareto.toml --out DIR`` and,
 per setting of the swept law options, the mean over seeds (with the 95 % bootstrap

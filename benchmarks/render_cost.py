@@ -1,4 +1,4 @@
-"""What each part of the eye's render costs (issue 14): the buffer, culling, the floor.
+"""What each part of the eye's render costs: the buffer, culling, the floor.
 
 The eye camera of the reference scene (``sphere_tracking``) at home, 640x480, rendered
 by five renderers, each with its own GL context, in alternating blocks of 25 frames
