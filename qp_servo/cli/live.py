@@ -169,21 +169,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     g.add_argument(
         "--hold-periods",
         type=number("--hold-periods", 0.0),
-        default=3.0,
+        default=LiveSettings.hold_periods,
         metavar="N",
         help="each command's dead-man hold, in periods",
     )
     g.add_argument(
         "--stale-periods",
         type=integer("--stale-periods", 1),
-        default=3,
+        default=LiveSettings.stale_periods,
         metavar="N",
         help="rest the arm after N periods without a new frame",
     )
     g.add_argument(
         "--lost-timeout",
         type=number("--lost-timeout", 0.0),
-        default=0.5,
+        default=LiveSettings.lost_timeout_s,
         metavar="S",
         help="rest the arm when the target has been lost this long",
     )
