@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
+from ctrl_c import default_ctrl_c
 
 from qp_servo.sweep import read_rows
 
@@ -40,6 +41,7 @@ def _start(tmp_path: Path, *argv: str) -> subprocess.Popen:
         stdout=(tmp_path / "stdout").open("w"),
         stderr=(tmp_path / "stderr").open("w"),
         start_new_session=True,
+        preexec_fn=default_ctrl_c,
     )
 
 

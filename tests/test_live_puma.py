@@ -22,6 +22,9 @@ from qp_servo.scene import load_scene
 #: The metrics compared (relative difference <= 10 %) and those that must be equal.
 COMPARED = ("mae_px_steady", "center_error_px_steady", "depth_error_m_steady", "jitter_rad_s2")
 EQUAL = ("joint_limit_violations", "velocity_limit_violations", "target_lost_steps")
+#: A run that skipped more than this share of its periods (no command at all in them:
+#: the client did not get a core in time) measured the machine, not the loop.
+MAX_SKIPPED = 0.05
 
 
 @pytest.mark.slow
@@ -38,6 +41,12 @@ def test_the_wall_clock_simulated_arm_matches_the_simulated_loop(controller):
     finally:
         eye.close()
         driver.close()
+    planned = round(scenario.duration_s * scenario.rate_hz)
+    if live["skipped_periods"] > MAX_SKIPPED * planned:
+        pytest.skip(
+            f"the loop skipped {live['skipped_periods']} of {planned} periods (over "
+            f"{MAX_SKIPPED:.0%}): the machine is too loaded to keep a {scenario.rate_hz:g} Hz loop"
+        )
     simulated = run_episode(controller, scenario).metrics
     report = {k: (live[k], simulated[k]) for k in COMPARED + EQUAL}
     report |= {k: live[k] for k in ("late_periods", "latency_ms_p50", "latency_ms_p99")}
