@@ -216,13 +216,13 @@ def close_stream(stream: rr.RecordingStream | None) -> None:
     """
     if stream is None:
         return
-    state = STREAMS.pop(stream, None)
     failure: RecordingError | None = None
     for recorder in [r for r in list(OPEN_RECORDERS) if r.stream is stream]:
         try:
-            recorder.close()
+            recorder.close()  # Reads the stream's state (its layouts): popped after.
         except RecordingError as exc:
             failure = failure or exc
+    state = STREAMS.pop(stream, None)
     stream.flush(timeout_sec=_FLUSH_TIMEOUT_S)
     stream.disconnect()  # Closes the sinks; the file sink writes its footer.
     if failure is not None:
