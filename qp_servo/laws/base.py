@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import abc
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -70,14 +71,41 @@ class FeatureState:
     measured: bool = True
 
 
+#: The limits a law's :class:`LawDiagnostics` may name, in the order they are drawn.
+LIMIT_NAMES = ("position", "velocity", "acceleration", "visibility")
+
+
+@dataclass(frozen=True)
+class LawDiagnostics:
+    """What held a law's command this step: its constraints at the solution (the QP's
+    internals; laws without constraints give none).
+
+    Attributes:
+        active: Rows of each limit (:data:`LIMIT_NAMES`) that the command meets within
+            the solver's tolerance, e.g. ``{"velocity": 2}``; limits with no active
+            row are left out.
+        visibility_margin_px: Distance from the kept image point nearest its margin
+            line to that line, px, at the image the law was given (negative: past
+            it); NaN without a visibility limit.
+        relaxed: The limits dropped to solve this step (visibility, then
+            acceleration); empty when the full problem was solved.
+    """
+
+    active: Mapping[str, int] = field(default_factory=dict)
+    visibility_margin_px: float = math.nan
+    relaxed: tuple[str, ...] = ()
+
+
 @dataclass(frozen=True)
 class Command:
-    """A law's output: the joint velocity command (n,), its status and the features it
-    used (None when it had none: a held or lost step)."""
+    """A law's output: the joint velocity command (n,), its status, the features it
+    used (None when it had none: a held or lost step) and, for a law with
+    constraints, what held the command (:class:`LawDiagnostics`)."""
 
     qdot: np.ndarray
     status: LawStatus = LawStatus.OK
     features: FeatureState | None = None
+    diagnostics: LawDiagnostics | None = None
 
 
 class Law(abc.ABC):

@@ -208,6 +208,7 @@ class ClosedLoop:
             target=self.target,
             target_rotation=self.target_rotation,
             scene=self.scene.name,
+            robot=self.scene.robot,
         )
 
     def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:
@@ -302,6 +303,7 @@ class ClosedLoop:
                 body_positions=data.xpos[self.arm_bodies].copy(),
                 body_quaternions=data.xquat[self.arm_bodies].copy(),
                 observation=obs,
+                diagnostics=command.diagnostics,
             )
             metrics(record)
             for observer in observers:

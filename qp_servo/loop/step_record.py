@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import CameraIntrinsics
+from ..laws.base import LawDiagnostics
 from ..targets.base import Target
 
 
@@ -34,6 +35,8 @@ class RunInfo:
         target_rotation: The target's orientation, world-from-target (3, 3), constant
             over the run.
         scene: The scene name or path.
+        robot: ``arm`` or ``free-camera`` (whose "joints" are twist components: the
+            recordings label them in m and m/s, rad and rad/s).
     """
 
     controller: str
@@ -50,6 +53,7 @@ class RunInfo:
     target: Target
     target_rotation: np.ndarray
     scene: str = ""
+    robot: str = "arm"
 
 
 @dataclass(frozen=True)
@@ -78,6 +82,9 @@ class StepRecord:
         body_positions: World positions of the arm's bodies (nbody, 3) m.
         body_quaternions: World orientations (w, x, y, z) of the bodies (nbody, 4).
         observation: What the law was given this step (its detection, joints, times).
+        diagnostics: What held the law's command (its active limits, visibility margin
+            left, relaxations: :class:`~qp_servo.laws.base.LawDiagnostics`), for a law
+            that reports them; None otherwise.
     """
 
     step: int
@@ -101,3 +108,4 @@ class StepRecord:
     body_positions: np.ndarray
     body_quaternions: np.ndarray
     observation: object | None = None
+    diagnostics: LawDiagnostics | None = None

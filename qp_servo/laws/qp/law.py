@@ -39,7 +39,8 @@ from ...camera import CameraIntrinsics
 from ...exceptions import InvalidController
 from ...robots import Kinematics
 from ...targets.base import FeatureDescriptor
-from ..base import Command, FeatureState, Law, Observation
+from ...targets.points import point_interaction_matrix
+from ..base import Command, FeatureState, Law, LawDiagnostics, Observation
 from ..status import LawStatus
 from .backends import QPBackend, make_backend
 from .estimators.image_filter import TargetMotionFilter
@@ -53,6 +54,9 @@ from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
 from .tasks.smoothness_task import SmoothnessTask
+
+#: A limit row counts as active within this fraction of its bound (``LawDiagnostics``).
+ACTIVE_TOLERANCE = 1e-3
 
 
 class QPLaw(Law):
@@ -323,7 +327,66 @@ class QPLaw(Law):
         # The solution is returned as the solver gave it: any overshoot of a bound
         # (solver tolerance) is counted by the metrics, not hidden.
         self.previous = qdot
-        return Command(qdot, status, state)
+        return Command(qdot, status, state, self._diagnostics(qdot, index))
+
+    def _diagnostics(self, qdot: np.ndarray, index: int) -> LawDiagnostics:
+        r"""What held this step's command ``qdot``, solved with limit set ``index``.
+
+        A row :math:`G_i \Delta q \le h_i` is active when the command meets it to
+        :data:`ACTIVE_TOLERANCE` of :math:`|h_i|` (solvers stop that close). The
+        visibility rows are those of :class:`VisibilityLimit`, evaluated at once over
+        all its points (:func:`~qp_servo.targets.points.point_interaction_matrix`).
+        """
+        used = self.limit_sets[index]
+        names = [
+            (self.configuration_limit, "position"),
+            (self.velocity_limit, "velocity"),
+            (self.acceleration_limit, "acceleration"),
+        ]
+        dq = self._full(qdot) * self.period
+        active: dict[str, int] = {}
+        for limit, name in names:
+            if limit is None or not any(limit is x for x in used):
+                continue
+            g, h = limit.compute_qp_inequalities(self.configuration, self.period)
+            if g is not None:
+                count = int(np.count_nonzero(g @ dq >= h - ACTIVE_TOLERANCE * np.abs(h) - 1e-12))
+                if count:
+                    active[name] = count
+        margin = float("nan")
+        vis = self.visibility_limit
+        if vis is not None and vis.points is not None and len(vis.points):
+            k = self.intrinsics
+            pu, pv = vis.points[:, 0], vis.points[:, 1]
+            m = vis.margin
+            # Distance of each point to the margin line of each border (left, right,
+            # top, bottom), px, and its motion towards it over the step.
+            distance = np.column_stack([pu - m, k.width - m - pu, pv - m, k.height - m - pv])
+            kept = (
+                np.ones_like(distance, dtype=bool)
+                if vis.borders is None
+                else (vis.borders.reshape(-1, 4))
+            )
+            margin = float(np.min(distance[kept])) if kept.any() else margin
+            if any(vis is x for x in used) and kept.any():
+                lmat = point_interaction_matrix(vis.points, vis.depths, k)
+                motion = (lmat @ (vis.camera_jacobian @ dq)).reshape(-1, 2)
+                towards = np.column_stack(
+                    [-motion[:, 0], motion[:, 0], -motion[:, 1], motion[:, 1]]
+                )
+                bound = vis.gain * np.maximum(distance, 0.0)
+                hits = kept & (towards >= bound - ACTIVE_TOLERANCE * bound - 1e-9)
+                if hits.any():
+                    active["visibility"] = int(np.count_nonzero(hits))
+        relaxed = tuple(
+            name
+            for limit, name in (
+                (self.visibility_limit, "visibility"),
+                (self.acceleration_limit, "acceleration"),
+            )
+            if limit is not None and not any(limit is x for x in used)
+        )
+        return LawDiagnostics(active, margin, relaxed)
 
 
 def _acceleration_bounds(
