@@ -4,6 +4,8 @@ Recordings are read back with Rerun's own reader (``rerun.chunk.RrdReader``: chu
 Arrow record batches) and checked with the ``rerun rrd verify`` command. The recorder
 sends its rows in batches from a worker thread: the batching tests check that no step
 is lost, doubled or altered whatever the batch size, and how the worker is closed.
+A stream that only writes a file keeps at most ``FILE_IMAGE_RATE_HZ`` images per
+simulated second: the tests that check every image pass ``file_image_rate_hz=None``.
 """
 
 from __future__ import annotations
@@ -28,11 +30,13 @@ from rerun.chunk import RrdReader
 
 from qp_servo import recording
 from qp_servo.exceptions import QpServoError
+from qp_servo.laws.base import LIMIT_NAMES
 from qp_servo.laws.presets import make_factory
 from qp_servo.laws.status import LawStatus
 from qp_servo.loop.closed_loop import ClosedLoop
 from qp_servo.outputs.palette import color_at, controller_colors, tint
 from qp_servo.recording import (
+    EVENTS,
     STATUS_CODES,
     Recorder,
     RecordingError,
@@ -42,6 +46,7 @@ from qp_servo.recording import (
     merge_recordings,
     open_stream,
 )
+from qp_servo.recording.styles import COMPONENT_COLORS
 from qp_servo.scenario import load_scenario
 from qp_servo.scene.contract import load_scene
 
@@ -115,12 +120,16 @@ class Recording:
 
 
 def _view_origins(reader: RrdReader) -> set[str]:
-    """Space origins of the views of the (last) blueprint in a recording file."""
+    """Space origins and content queries of the views of the (last) blueprint in a
+    recording file."""
     origins = set()
     for chunk in reader.stream(store=reader.blueprints()[-1]):
         batch = chunk.to_record_batch()
         if "ViewBlueprint:space_origin" in batch.schema.names:
             origins.update(o[0] for o in batch.column("ViewBlueprint:space_origin").to_pylist())
+        if "ViewContents:query" in batch.schema.names:
+            for queries in batch.column("ViewContents:query").to_pylist():
+                origins.update(q.removeprefix("+ ").strip() for q in queries or [])
     return origins
 
 
@@ -165,6 +174,7 @@ EXPECTED = [
     "/world/camera/image/detected",
     "/world/camera/image/desired",
     "/errors/features",
+    "/errors/symlog/sphere_radii",
     "/errors/mae_px",
     "/errors/center_error_px",
     "/errors/depth_error_cm",
@@ -177,6 +187,19 @@ EXPECTED = [
     "/law/step_time_rolling/p90_us",
     "/law/status_code",
     "/law/status",
+    "/law/visibility_margin_px",
+    *[f"/law/{kind}/{limit}" for kind in ("active", "relaxed") for limit in LIMIT_NAMES],
+    *[f"/events/{e}/{k}" for e in ("mae_px", "center_error_px", "depth_error_cm") for k in EVENTS],
+    "/command/ratio",
+    "/world/camera_path",
+    "/world/target_path",
+    "/world/camera/image/key",
+    "/image_plane/frame",
+    "/image_plane/desired",
+    "/image_plane/start",
+    "/image_plane/paths",
+    "/image_plane/key",
+    "/key",
 ]
 
 
@@ -191,18 +214,21 @@ def test_one_entry_per_step(run) -> None:
     n = result.metrics["steps"]
     assert n == 50
     for entity in (
-        "/world/camera/image",
         "/world/camera/image/detected",
         "/world/camera/image/desired",
         "/world/camera",
         "/world/target",
         "/world/arm/link3",
         "/joints/j2/position",
+        "/command/ratio",
         "/law/step_time_us",
     ):
         assert rec.steps(entity) == list(range(n)), entity
+    # A file keeps 10 images per simulated second: every 5th step at 50 Hz.
+    every = round(50.0 / recording.FILE_IMAGE_RATE_HZ)
+    assert rec.steps("/world/camera/image") == list(range(0, n, every))
     # sim_time is a duration timeline (ns) at k / rate.
-    sim_ns = np.array(rec.temporal["/world/camera/image"]["sim_time"], dtype="timedelta64[ns]")
+    sim_ns = np.array(rec.temporal["/world/camera"]["sim_time"], dtype="timedelta64[ns]")
     assert np.allclose(sim_ns.astype(np.int64) * 1e-9, np.arange(n) * 0.02, atol=1e-9)
 
 
@@ -302,7 +328,9 @@ def test_blueprint_is_in_the_file(run) -> None:
     path, _, _, _ = run
     reader = RrdReader(path)
     assert len(reader.blueprints()) == 1
-    assert {"/world/camera/image", "/world", "/errors/features"} <= _view_origins(reader)
+    views = _view_origins(reader)
+    assert {"/world/camera/image", "/world", "/image_plane"} <= views
+    assert {"/errors/symlog/sphere_radii", "/errors/log10/mae_px", "/command/ratio"} <= views
 
 
 def test_rrd_verify(run) -> None:
@@ -314,8 +342,12 @@ def test_image_every_and_no_images(tmp_path) -> None:
     path = tmp_path / "sparse.rrd"
     record_run(path, "paper-a", duration_s=0.4, image_every=4, jpeg_quality=50)
     rec = Recording(path)
-    assert rec.steps("/world/camera/image") == [0, 4, 8, 12, 16]
+    # Every 4th step, but at most 10 per simulated second on a file: every 5th.
+    assert rec.steps("/world/camera/image") == [0, 5, 10, 15]
     assert len(rec.steps("/world/camera/image/detected")) == 20
+    every = tmp_path / "every.rrd"
+    record_run(every, "paper-a", duration_s=0.4, image_every=4, file_image_rate_hz=None)
+    assert Recording(every).steps("/world/camera/image") == [0, 4, 8, 12, 16]
     with pytest.raises(RecordingError, match="image_every"):
         Recorder(None, None, None, np.array([]), image_every=0)  # type: ignore[arg-type]
     with pytest.raises(RecordingError, match="jpeg_quality"):
@@ -338,6 +370,8 @@ def records():
 
 
 def _replay(stream, records, info, model, bodies, **kwargs) -> Recorder:
+    """A recorder fed ``records``; every image kept unless ``kwargs`` say otherwise."""
+    kwargs.setdefault("file_image_rate_hz", None)
     recorder = Recorder(stream, info, model, bodies, **kwargs)
     for record in records:
         recorder(record)
@@ -478,6 +512,31 @@ def test_lost_target_and_status_changes(tmp_path, records) -> None:
     words[3] = "held"
     assert list(codes) == [LawStatus(w).code for w in words]
     assert len({s.code for s in LawStatus}) == len(LawStatus)
+    # Failure events: lost at 5, found at 8, the solver failed at 9; logged with their
+    # time and marked on the log10 plots where the curve is (the MAE's last value for
+    # the loss, as its curve stops there).
+    log = rec.temporal["/events/log"]
+    texts = {k: t[0] for k, t in zip(log["step"], log["TextLog:text"], strict=True)}
+    assert texts[5] == "qp: target lost at 0.10 s"
+    assert texts[8] == "qp: target found at 0.16 s"
+    assert texts[9] == "qp: solver failed at 0.18 s"
+    mae = dict(
+        zip(
+            rec.steps("/errors/log10/mae_px"),
+            rec.scalars("/errors/log10/mae_px")[:, 0],
+            strict=True,
+        )
+    )
+    assert rec.steps("/events/mae_px/lost") == [5]
+    assert rec.scalars("/events/mae_px/lost")[0, 0] == pytest.approx(mae[4])
+    assert rec.steps("/events/mae_px/found") == [8]
+    assert rec.scalars("/events/mae_px/found")[0, 0] == pytest.approx(mae[8])
+    assert rec.steps("/events/depth_error_cm/failed") == [9]
+    # The image-plane path breaks where the target was lost: two strips per point.
+    strips = rec.temporal["/image_plane/paths"]["LineStrips2D:strips"][-1]
+    points = len(rec.temporal["/world/camera/image/detected"]["Points2D:positions"][0])
+    assert len(strips) == 2 * points
+    assert [len(x) for x in strips] == [5] * points + [4] * points
 
 
 def test_close(tmp_path, records) -> None:
@@ -541,7 +600,7 @@ def test_queue_is_bounded(tmp_path, records) -> None:
 
     path = tmp_path / "slow.rrd"
     stream = open_stream(APP, rrd=str(path))
-    recorder = Recorder(stream, info, model, bodies, encode=slow)
+    recorder = Recorder(stream, info, model, bodies, encode=slow, file_image_rate_hz=None)
     for record in kept[:20]:
         recorder(record)
     recorder.close()
@@ -670,10 +729,13 @@ def test_blueprint_layouts() -> None:
     several = blueprint(["paper-a", "paper-b", "qp"]).root_container
     names = [str(c.name) for c in several.contents]
     assert names == ["side by side", "comparison", "paper-a", "paper-b", "qp"]
-    overlays = [list(map(str, v.contents)) for v in _views(several.contents[1])]
+    # Every view of the comparison tab but the key overlays every run.
+    views = _views(several.contents[1])
     runs = ("paper-a", "paper-b", "qp")
-    assert overlays and all(len(o) == 3 for o in overlays)
-    assert all(any(f"/{run}/" in e for e in o) for o in overlays for run in runs)
+    assert len(views) == 9
+    shared = [list(map(str, v.contents)) for v in views if str(v.origin) != "/key"]
+    assert len(shared) == 8
+    assert all(any(f"/{run}/" in e for e in o) for o in shared for run in runs)
 
 
 def test_two_recorders_share_one_stream(tmp_path) -> None:
@@ -688,7 +750,7 @@ def test_two_recorders_share_one_stream(tmp_path) -> None:
     close_stream(stream)
     rec = Recording(path)
     for preset in ("paper-a", "qp"):
-        assert rec.steps(f"/{preset}/world/camera/image") == list(range(20))
+        assert rec.steps(f"/{preset}/world/camera/image") == list(range(0, 20, 5))
         mae = rec.scalars(f"/{preset}/errors/mae_px")[:, 0]
         assert float(np.mean(mae)) == pytest.approx(metrics[preset]["mae_px"], rel=1e-9)
     # Recorders of one stream take the palette's colours by their position.
@@ -721,7 +783,7 @@ def test_merge_parallel_parts(tmp_path) -> None:
     assert {f"/{p}/world/camera/image" for p in presets} <= _view_origins(rec.reader)
     for preset, m in zip(presets, metrics, strict=True):
         assert f"/{preset}/world/arm/link1/geom0" in rec.entities
-        assert rec.steps(f"/{preset}/world/camera/image") == list(range(25))
+        assert rec.steps(f"/{preset}/world/camera/image") == list(range(0, 25, 5))
         mae = rec.scalars(f"/{preset}/errors/mae_px")[:, 0]
         assert float(np.mean(mae)) == pytest.approx(m["mae_px"], rel=1e-9)
     _assert_one_color_per_controller(rec, presets)
@@ -782,11 +844,20 @@ def _assert_one_color_per_controller(rec: Recording, presets: list[str]) -> None
             "law step time (us)",
             "law step time, median (us)",
             "status code",
-            "qdot_cmd j1 (rad/s)",
+            "qdot j1 commanded (rad/s)",
             "q j1 (rad)",
+            "max |qdot_cmd| / qdot_max (1)",
+            "target lost (MAE)",
         ):
             assert own[f"{preset}: {quantity}"] == mae, quantity
-        assert all(_is_tint_of(c, mae) for c in own.values()), own
+        # The feature errors get distinct hues (one plot of one run); every other
+        # series is the controller's colour or a tint of it.
+        features = {n: c for n, c in own.items() if ": e[" in n}
+        assert features and all(c in COMPONENT_COLORS for c in features.values())
+        by_entity = [c for n, c in features.items() if "signed log" not in n]
+        assert len(set(by_entity)) == len(by_entity)  # Distinct within the plot.
+        others = {n: c for n, c in own.items() if n not in features}
+        assert all(_is_tint_of(c, mae) for c in others.values()), others
         bases[preset] = mae
     assert len(set(bases.values())) == len(presets)
     assert bases == {p: color_at(i) for i, p in enumerate(presets)}

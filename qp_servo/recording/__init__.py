@@ -17,10 +17,17 @@ Modules (one concept each; everything public is re-exported here):
 
 - :mod:`.recorder`: :class:`Recorder`, the per-step observer (batching, JPEG worker).
 - :mod:`.rows`: the rows a recorder keeps between two sends.
+- :mod:`.events`: the failure events found step by step (lost, found, limit, relaxed,
+  failed) and how they are drawn.
+- :mod:`.trails`: the camera's, the target's and the image points' paths so far.
+- :mod:`.joint_axes`: labels, units and unwrapping of a robot's joint plots.
 - :mod:`.geoms`: MuJoCo geoms as Rerun primitives (the static scene).
 - :mod:`.paths`: the entity paths above, :func:`entity_root`.
-- :mod:`.blueprints`: the viewer layouts, :func:`blueprint`, :func:`eye_for`.
-- :mod:`.styles`: colours and names of the series (:func:`series_colors`).
+- :mod:`.blueprints`: the viewer layouts, :func:`blueprint`, :func:`eye_for`,
+  :class:`Framing`, :class:`RunLayout`.
+- :mod:`.key`: the ``/key`` document (colours, markers, codes).
+- :mod:`.styles`: colours and names of the series (:func:`series_colors`), the image
+  overlays' colours, the signed log scale of the feature errors.
 - :mod:`.sinks`: :func:`open_stream`, :func:`close_stream`, :func:`validate_sinks`,
   :func:`check_rrd_path`, :func:`check_connect_url`, :class:`RecordingError`.
 - :mod:`.streams`: what is known about each stream (its sinks, its open recorders).
@@ -30,12 +37,16 @@ Modules (one concept each; everything public is re-exported here):
 
 from __future__ import annotations
 
-from .blueprints import blueprint, eye_for
+from .blueprints import Framing, RunLayout, blueprint, eye_for
+from .events import EVENTS, EventDetector
 from .merge import merge_recordings
 from .paths import entity_root
 from .recorder import (
     BATCH_SECONDS,
     BATCH_STEPS,
+    FILE_BATCH_STEPS,
+    FILE_IMAGE_RATE_HZ,
+    JPEG_QUALITY,
     QUEUE_SIZE,
     STATUS_CODES,
     STEP_TIME_WINDOW,
@@ -56,12 +67,19 @@ from .styles import series_colors
 __all__ = [
     "BATCH_SECONDS",
     "BATCH_STEPS",
+    "EVENTS",
+    "FILE_BATCH_STEPS",
+    "FILE_IMAGE_RATE_HZ",
+    "JPEG_QUALITY",
     "QUEUE_SIZE",
     "SPAWN_PORT",
     "STATUS_CODES",
     "STEP_TIME_WINDOW",
+    "EventDetector",
+    "Framing",
     "Recorder",
     "RecordingError",
+    "RunLayout",
     "blueprint",
     "check_connect_url",
     "check_rrd_path",

@@ -2,8 +2,9 @@
 
 Parallel runs write one temporary ``.rrd`` each (``open_stream(rrd=tmp)`` in the
 worker) and :func:`merge_recordings` joins them into one recording, recoloured so that
-each run has its own palette colour (by its position) on every series, with a layout
-framed on the recorded camera and target.
+each run has its own palette colour (by its position) on every series and path, with
+the key of all of them and a layout framed on everything that moved in any run (its
+titles and units read from each run's ``R/info``).
 """
 
 from __future__ import annotations
@@ -17,10 +18,13 @@ import rerun.blueprint as rrb
 from rerun.chunk import LazyChunkStream, RrdReader
 
 from ..outputs.palette import RGB, controller_colors
+from . import paths as P
+from .blueprints import Framing, RunLayout
 from .blueprints import blueprint as default_layout
+from .key import key_document
 from .paths import entity_root
 from .sinks import RecordingError, close_stream, open_stream
-from .styles import series_colors
+from .styles import DESIRED, DETECTED, series_colors
 
 _IMAGE_SUFFIX = "/world/camera/image"
 #: The archetypes with a ``centers`` component (a target's shape: Target.rerun_centres).
@@ -78,8 +82,9 @@ def merge_recordings(
     assert stream is not None
     prefixes = list(dict.fromkeys(p for reader in readers for p in _recorded_prefixes(reader)))
     if blueprint is None:
-        frame = _first_frame(readers, prefixes)
-        blueprint = default_layout(prefixes, frame=frame, joint_names=joint_names)
+        frame = _framing(readers, prefixes)
+        layouts = {p: layout for reader in readers for p, layout in _layouts(reader, prefixes)}
+        blueprint = default_layout(prefixes, frame=frame, joint_names=joint_names, runs=layouts)
     stream.send_blueprint(blueprint)
     streams = [reader.stream().drop(content="/__properties/**") for reader in readers]
     if streams:
@@ -87,6 +92,13 @@ def merge_recordings(
     palette = dict(controller_colors(prefixes)) | dict(colors or {})
     for reader in readers:
         _recolor(stream, reader, palette)
+    _repaint_paths(stream, prefixes, palette)
+    ordered = [(p, palette[p]) for p in prefixes if p in palette]
+    stream.log(
+        P.KEY,
+        rr.TextDocument(key_document(ordered), media_type=rr.MediaType.MARKDOWN),
+        static=True,
+    )
     if own:
         close_stream(stream)
     return prefixes
@@ -123,6 +135,82 @@ def _recolor(stream: rr.RecordingStream, reader: RrdReader, palette: Mapping[str
                 colors=series_colors(sub, count, palette[prefix])
             )
             stream.log(path, archetype, static=True)
+
+
+def _repaint_paths(stream: rr.RecordingStream, prefixes, palette: Mapping[str, RGB]) -> None:
+    """The camera's and the image points' paths, and the image plane's key, in each
+    run's colour (static, so the latest write wins)."""
+    for prefix in prefixes:
+        if prefix not in palette:
+            continue
+        root, color = entity_root(prefix), palette[prefix]
+        stream.log(
+            P.at(root, P.CAMERA_PATH), rr.LineStrips3D.from_fields(colors=[color]), static=True
+        )
+        stream.log(
+            P.at(root, P.PLANE_PATHS), rr.LineStrips2D.from_fields(colors=[color]), static=True
+        )
+        stream.log(
+            P.at(root, P.PLANE_KEY),
+            rr.Points2D.from_fields(colors=[DETECTED, color, DESIRED]),
+            static=True,
+        )
+
+
+def _layouts(reader: RrdReader, prefixes: Sequence[str]) -> list[tuple[str, RunLayout]]:
+    """Each run's :class:`RunLayout`, from the values of its ``R/info`` entity."""
+    out = []
+    for prefix in prefixes:
+        path = P.at(entity_root(prefix), P.INFO)
+        values: dict[str, object] = {}
+        for chunk in reader.stream().filter(content=path, is_static=True):
+            batch = chunk.to_record_batch()
+            for name in batch.schema.names:
+                row = batch.column(name).to_pylist()[-1]
+                if isinstance(row, list) and name not in _LIST_VALUES:
+                    row = row[0] if row else None
+                values[name] = row
+        if values:
+            out.append((prefix, RunLayout.from_values(values)))
+    return out
+
+
+#: The values of ``R/info`` that are lists (the others are one value each).
+_LIST_VALUES = ("feature_units", "joint_names", "joint_position_titles", "joint_velocity_titles")
+
+
+def _points(column) -> np.ndarray:
+    """A column of 3-D vectors (one or more per row) as an (n, 3) array."""
+    flat = column.flatten().flatten().to_numpy(zero_copy_only=False)
+    return np.asarray(flat, dtype=float).reshape(-1, 3)
+
+
+def _framing(readers: Sequence[RrdReader], prefixes: Sequence[str]) -> Framing | None:
+    """The views' framing: the first run's camera and target at its first step, the box
+    of every camera, arm body and target of every run, and the last simulated time."""
+    first = _first_frame(readers, prefixes)
+    if first is None:
+        return None
+    framing = Framing(*first)
+    for reader in readers:
+        components = ("Transform3D:translation",) + tuple(
+            f"{a}:centers" for a in _SHAPES_WITH_CENTRES
+        )
+        for component in components:
+            for chunk in reader.stream().filter(is_static=False, components=component):
+                if not chunk.entity_path.endswith(("/world/camera", "/world/target")) and (
+                    "/world/arm/" not in chunk.entity_path
+                ):
+                    continue
+                batch = chunk.to_record_batch()
+                if component not in batch.schema.names:
+                    continue
+                end = None
+                if "sim_time" in batch.schema.names:
+                    times = batch.column("sim_time").to_numpy(zero_copy_only=False)
+                    end = float(np.max(times.astype("timedelta64[ns]").astype(np.int64))) * 1e-9
+                framing = framing.including(_points(batch.column(component)), end_s=end)
+    return framing
 
 
 def _first_frame(readers: Sequence[RrdReader], prefixes: Sequence[str]):

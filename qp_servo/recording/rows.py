@@ -22,9 +22,10 @@ class Rows:
         self.body_t = np.empty((capacity, nbodies, 3))
         self.body_q = np.empty((capacity, nbodies, 4))  # MuJoCo (w, x, y, z).
         self.target = np.empty((capacity, 3))
-        self.q = np.empty((capacity, njoints))
+        self.q = np.empty((capacity, njoints))  # Unwrapped (JointAxes.unwrap).
         self.qdot = np.empty((capacity, njoints))
         self.qdot_cmd = np.empty((capacity, njoints))
+        self.ratio = np.empty(capacity)  # max |qdot_cmd| / qdot_max.
         self.law_us = np.empty(capacity)
         self.status_code = np.empty(capacity)
         self.detected: list[np.ndarray] = []
@@ -33,8 +34,18 @@ class Rows:
         self.features: list[tuple[int, np.ndarray]] = []
         self.scalars: dict[str, list[tuple[int, float]]] = {key: [] for key in ERROR_KEYS}
         self.status: list[tuple[int, str, str]] = []
+        # Failure events: (row, text, level) for the log, (row, kind, error key, y) markers.
+        self.events: list[tuple[int, str, str]] = []
+        self.markers: list[tuple[int, str, str, float]] = []
+        # The QP's internals: (row, limit) where its rows are active / it was dropped,
+        # (row, px) of the visibility margin left.
+        self.active: list[tuple[int, str]] = []
+        self.dropped: list[tuple[int, str]] = []
+        self.margin: list[tuple[int, float]] = []
         # A marker's pose estimated from the detection: (row, centre (3,), quat xyzw).
         self.estimate: list[tuple[int, np.ndarray, np.ndarray]] = []
+        # The first measured image points, if this batch has them.
+        self.start: tuple[int, np.ndarray] | None = None
 
     def indexes(self, rows: slice | list[int]) -> list[rr.TimeColumn]:
         """The ``step``, ``sim_time`` and ``log_time`` columns of ``rows``."""

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import rerun as rr
 
+from .blueprints import Framing, RunLayout
+
 if TYPE_CHECKING:
     from .recorder import Recorder
 
@@ -25,10 +27,14 @@ class _StreamState:
     rrd: Path | None = None
     live: bool = True  # False for a stream that only writes a file (no viewer).
     prefixes: list[str] = field(default_factory=list)
-    # (camera_xyz, target_xyz) at the first recorded step: what the 3-D views frame.
-    frame: tuple | None = None
+    # What the 3-D views and time axes frame (blueprints.Framing): the first recorded
+    # step's camera and target, then everything that moved, and the last time.
+    framing: Framing | None = None
     # The controlled joints of the recorded robot (the joint plots of the layout).
     joint_names: tuple[str, ...] = ()
+    # Each prefix's layout facts (blueprints.RunLayout) and controller colour.
+    layouts: dict[str, RunLayout] = field(default_factory=dict)
+    colors: dict[str, tuple[int, int, int]] = field(default_factory=dict)
 
 
 # Keyed by the stream itself (weakly): which prefixes record to it, so that each new
