@@ -9,6 +9,7 @@ from ..outputs.table import print_table
 from ..runs.compare import DEFAULT_CONTROLLERS, OUTPUTS, compare
 from ..runs.pool import EXIT_TERMINATED, Terminated, sigterm_as_interrupt
 from .args import (
+    add_calibration_flags,
     add_controller_flags,
     add_format,
     add_image_every,
@@ -49,6 +50,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     add_controller_flags(p)
     add_scene_flags(p)
     add_scenario_flags(p)
+    add_calibration_flags(p)
     return p
 
 

@@ -24,6 +24,8 @@ a benchmark or a test replaces a part by passing another, never by patching.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -31,20 +33,25 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from ..calibration.files import load_mount
 from ..camera import CameraIntrinsics, world_to_camera
-from ..exceptions import GeometryError, InvalidScenario, SceneError
+from ..exceptions import InvalidScenario
 from ..laws.base import Law, Observation
 from ..laws.presets import LawFactory
+from ..lens import Lens
 from ..metrics import MetricsAccumulator
+from ..rendering.distorted import DistortedRenderer
 from ..rendering.renderer import EyeRenderer
 from ..robots.limits import ArmLimits
 from ..scenario import Scenario
 from ..scene.contract import Scene, load_scene, reset_to_home, scene_name
 from ..scene.files import scene_path
 from ..targets.base import Detector
+from ..targets.undistortion import UndistortingDetector
 from .faults import CameraFaults
+from .placement import check_in_view, place_target
+from .step_measures import descriptor_view, truth_errors
 from .step_record import RunInfo, StepRecord
 
 #: A timing hook: called with a stage name and its wall time in seconds. Stages:
@@ -81,23 +88,31 @@ class ClosedLoop:
     Args:
         scenario: Start configuration, trajectory, duration, rate, faults...
         law_factory: Builds the law from the robot's kinematics (a private model
-            without the target), the intrinsics, the target radius and the period
+            without the target), the intrinsics, the target and the period
             (e.g. :func:`~qp_servo.laws.presets.make_factory`).
         scene: A :class:`~qp_servo.scene.Scene`, a built-in scene name or an MJCF path;
             None: the scenario's scene, else the default of ``robot``.
         robot: ``arm`` or ``free-camera`` (when ``scene`` is not a Scene).
-        detector: Image -> detection (default: the target's,
-            :func:`~qp_servo.targets.sphere.detection.detect_sphere` or a
-            :class:`~qp_servo.targets.marker.detector.MarkerDetector`).
+        detector: Image -> detection (default: the target's own,
+            :meth:`~qp_servo.targets.base.Target.detector`); with the scenario's
+            ``intrinsics`` its detections are undistorted through them
+            (:class:`~qp_servo.targets.undistortion.UndistortingDetector`).
         faults: The camera fault model (default: the scenario's noise, drops and
             latency).
         velocity_limit: Velocity bound for joints without an actuator ctrlrange in
             kinematic mode (and the free camera's linear bound).
         timing: Called with (stage, seconds) for every stage of every step.
 
+    Camera: the scenario's ``distortion`` is the real camera's lens (the images are
+    rendered through it); its ``intrinsics`` and ``camera_mount`` are what the law
+    believes of the camera (its pinhole, and its own model's camera), from the
+    calibration files. The metrics measure in the MuJoCo camera's pinhole.
+
     Raises:
         SceneError: The scene breaks the contract (one line naming what is missing).
         InvalidScenario: The scenario does not fit the scene (q0's length, its scene).
+        CalibrationError: A calibration file that cannot be read or is for another
+            image size, or a distortion that folds the image.
     """
 
     def __init__(
@@ -113,7 +128,10 @@ class ClosedLoop:
         timing: TimingHook | None = None,
     ) -> None:
         self.scenario = scenario
-        self.scene = _resolve_scene(scene, scenario, robot)
+        resolved = _resolve_scene(scene, scenario, robot)
+        # The loop sets the model's timestep (and a scenario's fovy): on its own copy, so
+        # that the caller's Scene, and the next loop built on it, keep theirs.
+        self.scene = dataclasses.replace(resolved, model=copy.copy(resolved.model))
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.period = scenario.dt
@@ -122,17 +140,33 @@ class ClosedLoop:
         cam = self.scene.camera
         if scenario.fovy_deg is not None:
             self.model.cam_fovy[self.model.camera(cam).id] = scenario.fovy_deg
+        #: The MuJoCo camera's pinhole: the truth the metrics measure in.
         self.intrinsics = CameraIntrinsics.from_model(
             self.model, cam, scenario.width, scenario.height
         )
+        #: The camera the images come from (the pinhole seen through the scenario's
+        #: distortion).
+        self.camera_lens = Lens.from_intrinsics(self.intrinsics, scenario.distortion)
+        self.camera_lens.check_invertible()
+        law_lens = None if scenario.intrinsics is None else Lens.load(scenario.intrinsics)
+        if law_lens is not None:
+            law_lens.check_size(scenario.width, scenario.height, "the scenario's images")
+        mount = None if scenario.camera_mount is None else load_mount(scenario.camera_mount)
         kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit)
         self.robot = self.scene.simulated_robot(kinematics, scenario.kinematic, steps)
         self.limits = kinematics.limits
         self.q0 = self._start(scenario)
-        # The law gets its own model of the robot alone: it cannot see the target.
+        # The law gets its own model of the robot alone: it cannot see the target. Its
+        # camera is where the calibration says (camera_mount) and as the calibration
+        # says (intrinsics); the simulation keeps the truth.
+        if mount is not None:
+            kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit, mount)
+        #: The camera the law believes in: the calibration's pinhole, else the truth's.
+        self.law_intrinsics = self.intrinsics if law_lens is None else law_lens.pinhole
         self.target = self.scene.target
-        self.law: Law = law_factory(kinematics, self.intrinsics, self.target, self.period)
-        self.detector = self.target.detector() if detector is None else detector
+        self.law: Law = law_factory(kinematics, self.law_intrinsics, self.target, self.period)
+        detector = self.target.detector() if detector is None else detector
+        self.detector = detector if law_lens is None else UndistortingDetector(detector, law_lens)
         self.faults = faults or CameraFaults(
             scenario.pixel_noise_px, scenario.drop_frames, scenario.latency_steps
         )
@@ -145,7 +179,11 @@ class ClosedLoop:
         self.target_quaternion: np.ndarray | None = None
         self.trajectory = self._place_trajectory()
         # Last, so that nothing above can fail with a GL context left open.
-        self.renderer = EyeRenderer(self.model, scenario.width, scenario.height, camera=cam)
+        self.renderer: EyeRenderer | DistortedRenderer = (
+            DistortedRenderer(self.model, scenario.distortion, scenario.width, scenario.height, cam)
+            if self.camera_lens.distorted
+            else EyeRenderer(self.model, scenario.width, scenario.height, camera=cam)
+        )
 
     # ------------------------------------------------------------------ set-up
 
@@ -156,7 +194,7 @@ class ClosedLoop:
                 f"q0 has {len(q0)} values but scene {self.scene.name} controls "
                 f"{self.scene.size} joints ({', '.join(self.scene.joints)})"
             )
-        check_start_pose(q0, self.limits, self.scene.joints)
+        check_start_in_range(q0, self.limits, self.scene.joints)
         return q0
 
     def _reset_state(self) -> None:
@@ -168,27 +206,20 @@ class ClosedLoop:
             data.mocap_quat[self.target_mocap] = self.target_quaternion
 
     def _place_trajectory(self):
-        """The scenario's trajectory, anchored at the camera's start pose."""
+        """The scenario's trajectory, anchored at the camera's start pose
+        (:func:`~qp_servo.loop.placement.place_target`)."""
         self._reset_state()
         rot, pos = self.robot.camera_pose(self.data)
-        anchor = pos + self.law.descriptor.desired_depth * rot[:, 2]
-        trajectory = self.scenario.build_trajectory().anchored(anchor, rot)
-        # The target's orientation: its home orientation, turned by the scenario's
-        # target_rotation (a rotation vector in the optical frame at the start pose).
         home = np.empty(9)
         mujoco.mju_quat2Mat(home, self.data.mocap_quat[self.target_mocap])
-        turn = Rotation.from_rotvec(self.scenario.target_rotation).as_matrix()
-        self.target_rotation = rot @ turn @ rot.T @ home.reshape(3, 3)
-        quat = np.empty(4)
-        mujoco.mju_mat2Quat(quat, self.target_rotation.ravel())
-        self.target_quaternion = quat
-        p_cam = world_to_camera(trajectory.position(0.0), rot, pos)
-        if not self.target.in_view(rot.T @ self.target_rotation, p_cam, self.intrinsics):
-            raise SceneError(
-                f"the target is out of view at the start (scene {self.scene.name}, "
-                f"scenario {self.scenario.name}): check q0 or the trajectory's centre"
-            )
-        return trajectory
+        placement = place_target(
+            self.scenario, rot, pos, home.reshape(3, 3), self.law.descriptor.desired_depth
+        )
+        self.target_rotation = placement.rotation
+        self.target_quaternion = placement.quaternion
+        where = f"scene {self.scene.name}, scenario {self.scenario.name}"
+        check_in_view(placement, self.target, rot, pos, self.intrinsics, where)
+        return placement.trajectory
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings."""
@@ -212,11 +243,9 @@ class ClosedLoop:
         )
 
     def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:
-        """Ground truth: the target's image error (px: the sphere's centre, or the mean
-        of the marker's corners, against the desired image) and depth error (m)."""
+        """Ground truth (:func:`~qp_servo.loop.step_measures.truth_errors`)."""
         depth = self.law.descriptor.desired_depth
-        image = self.target.image_error(rotation, p_cam, self.intrinsics, depth)
-        return image, abs(float(p_cam[2]) - depth)
+        return truth_errors(self.target, self.intrinsics, depth, rotation, p_cam)
 
     # ------------------------------------------------------------------ run
 
@@ -248,7 +277,7 @@ class ClosedLoop:
         self.law.reset()
         metrics = metrics or MetricsAccumulator(self.limits, sc.rate_hz)
         descriptor = self.law.descriptor
-        desired_points = descriptor.image_points(self.law.s_star, self.intrinsics)
+        desired_points = descriptor.image_points(self.law.s_star, self.law_intrinsics)
         steps = max(1, sc.n_steps)
         buffer = np.empty(self.renderer.shape, dtype=np.uint8)
         wall_start = clock()
@@ -326,23 +355,12 @@ class ClosedLoop:
         return RunResult(summary, metrics.series())
 
     def _descriptor_view(self, clean, frame, command):
-        """MAE (px), overlay points and feature error of the law's descriptor, measured
-        on the clean image (without added noise). The law's own features are reused
-        when it measured them from this very detection (not when they are an estimate)."""
-        descriptor = self.law.descriptor
-        if clean is None or not descriptor.usable(clean):
-            return float("nan"), None, None
-        try:
-            mae = float(np.mean(np.abs(descriptor.pixel_error(clean, self.intrinsics))))
-            state = command.features
-            if state is not None and state.measured and frame is not None and frame[0] is clean:
-                s = state.s
-            else:
-                s = descriptor.features(clean, self.intrinsics)
-            points = descriptor.image_points(s, self.intrinsics)
-        except GeometryError:
-            return float("nan"), None, None
-        return mae, points, s - self.law.s_star
+        """MAE (px), overlay points and feature error of the law's descriptor on the
+        clean image (:func:`~qp_servo.loop.step_measures.descriptor_view`), in the law's
+        pixels (the detections are); the law's own features are reused when it measured
+        them from this very detection."""
+        reuse = frame is not None and frame[0] is clean
+        return descriptor_view(self.law, self.law_intrinsics, clean, command, reuse)
 
     def close(self) -> None:
         """Release the renderer's OpenGL context."""
@@ -360,7 +378,7 @@ class ClosedLoop:
 MAX_ABS_Q0 = 1e4
 
 
-def check_start_pose(q0: np.ndarray, limits: ArmLimits, joints: Sequence[str]) -> None:
+def check_start_in_range(q0: np.ndarray, limits: ArmLimits, joints: Sequence[str]) -> None:
     """Refuse a start pose that is not finite or lies outside the joints' ranges.
 
     Raises:
