@@ -10,6 +10,7 @@ back with Rerun's reader (``rerun.chunk.RrdReader``) and with ``rerun rrd print`
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -278,3 +279,46 @@ def test_free_camera_is_recorded_in_metres_and_unwrapped(tmp_path) -> None:
     assert len(static["/pbvs/joints/vx/position"]["SeriesLines:names"]) == 1
     # Its feature errors in one plot per unit.
     assert {"/pbvs/errors/symlog/m", "/pbvs/errors/symlog/rad"} <= set(static)
+
+
+# --------------------------------------------------------------------------- law camera
+
+
+def _estimated_depths(tmp_path: Path, name: str, law_scale: float) -> tuple[np.ndarray, str]:
+    """A short marker run whose info says the law's focal length is ``law_scale`` times
+    the true one: the estimated target's distance from the camera per step, and the
+    info document."""
+    scenario = load_scenario("marker_textbook").with_overrides(
+        duration_s=0.1, kinematic=True, width=320, height=240
+    )
+    loop = ClosedLoop(scenario, make_factory("pbvs"))
+    path = tmp_path / f"{name}.rrd"
+    try:
+        stream = open_stream("qp_servo_test", rrd=str(path))
+        info = loop.info("pbvs")
+        k = info.intrinsics
+        law = dataclasses.replace(k, f=k.f * law_scale)
+        info = dataclasses.replace(info, law_intrinsics=law if law_scale != 1.0 else None)
+        recorder = Recorder(stream, info, loop.model, loop.arm_bodies, prefix="pbvs")
+        loop.run(observers=[recorder], keep_images=True)
+        close_stream(stream)
+    finally:
+        loop.close()
+    rows, static = _rows(RrdReader(path))
+    centres = np.array([c[0] for c in rows["/pbvs/world/target_estimate"]["Boxes3D:centers"]])
+    cameras = np.array(rows["/pbvs/world/camera"]["Transform3D:translation"])
+    steps = rows["/pbvs/world/target_estimate"]["step"]
+    camera_steps = rows["/pbvs/world/camera"]["step"]
+    at = [camera_steps.index(s) for s in steps]
+    distance = np.linalg.norm(centres - cameras[at].reshape(-1, 3), axis=1)
+    return distance, static["/pbvs/info"]["TextDocument:text"][0]
+
+
+def test_the_target_estimate_uses_the_law_camera(tmp_path) -> None:
+    """A run given calibrated intrinsics: the recorded estimate of the target's pose is
+    read with the law's camera (a focal length 10 % longer puts the marker 10 % farther)."""
+    true, true_info = _estimated_depths(tmp_path, "true", 1.0)
+    longer, law_info = _estimated_depths(tmp_path, "law", 1.1)
+    assert len(true) > 0 and len(true) == len(longer)
+    assert np.allclose(longer / true, 1.1, rtol=1e-3)
+    assert "law's camera" in law_info and "law's camera" not in true_info

@@ -240,6 +240,7 @@ class ClosedLoop:
             target_rotation=self.target_rotation,
             scene=self.scene.name,
             robot=self.scene.robot,
+            law_intrinsics=self.law_intrinsics,
         )
 
     def _truth_errors(self, rotation: np.ndarray, p_cam: np.ndarray) -> tuple[float, float]:

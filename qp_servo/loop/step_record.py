@@ -24,7 +24,7 @@ class RunInfo:
         controller: Preset name (e.g. ``paper-a``, ``qp``).
         descriptor: Feature descriptor name.
         law: Control law name (``pinv``, ``resolved_rates``, ``qp``).
-        intrinsics: The eye camera.
+        intrinsics: The eye camera (the simulation's truth: what renders the images).
         rate_hz: Control rate in Hz.
         q_min, q_max: Joint limits, shape (n,) (+-inf where unlimited).
         qdot_max: Joint velocity bounds, shape (n,).
@@ -37,6 +37,9 @@ class RunInfo:
         scene: The scene name or path.
         robot: ``arm`` or ``free-camera`` (whose "joints" are twist components: the
             recordings label them in m and m/s, rad and rad/s).
+        law_intrinsics: The camera the law believes in (a calibration's pinhole, given
+            with ``--intrinsics``); None: the same as ``intrinsics``. The law's image
+            points and its estimate of the target's pose are in this camera.
     """
 
     controller: str
@@ -54,6 +57,12 @@ class RunInfo:
     target_rotation: np.ndarray
     scene: str = ""
     robot: str = "arm"
+    law_intrinsics: CameraIntrinsics | None = None
+
+    @property
+    def law_camera(self) -> CameraIntrinsics:
+        """The camera the law believes in (:attr:`law_intrinsics`, else the truth's)."""
+        return self.intrinsics if self.law_intrinsics is None else self.law_intrinsics
 
 
 @dataclass(frozen=True)

@@ -343,7 +343,8 @@ class Recorder:
                 f"- robot: {info.robot}\n"
                 f"- control rate: {info.rate_hz:g} Hz\n"
                 f"- camera: {k.width}x{k.height} px, f = {k.f:.1f} px, "
-                f"c = ({k.cx:g}, {k.cy:g}) px\n",
+                f"c = ({k.cx:g}, {k.cy:g}) px\n"
+                f"{_law_camera_line(info)}",
                 media_type=rr.MediaType.MARKDOWN,
             ),
             rr.AnyValues(**self.layout.as_values()),
@@ -933,16 +934,25 @@ class Recorder:
         self._send_sparse(P.MARGIN, rows, rows.margin)
 
 
+def _law_camera_line(info: RunInfo) -> str:
+    """The info line of the law's camera when it is not the true one ("" otherwise)."""
+    k = info.law_camera
+    if k == info.intrinsics:
+        return ""
+    return f"- law's camera (calibrated): f = {k.f:.1f} px, c = ({k.cx:g}, {k.cy:g}) px\n"
+
+
 def _estimate(record: StepRecord, info: RunInfo):
     """The target's pose as the detection the law was given says
     (:meth:`~qp_servo.targets.base.Target.estimated_pose`), in the world frame through
     the camera's true pose: (centre (3,), quaternion xyzw), or None. Beside the true
-    target, it shows what the law believes."""
+    target, it shows what the law believes: the detection is read with the law's camera
+    (:attr:`RunInfo.law_camera`, a calibration's when the run was given one)."""
     observation = record.observation
     detection = None if observation is None else observation.detection
     if detection is None:
         return None
-    pose = info.target.estimated_pose(detection, info.intrinsics)
+    pose = info.target.estimated_pose(detection, info.law_camera)
     if pose is None:
         return None
     rot_c, t_c = pose
