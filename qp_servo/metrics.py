@@ -48,6 +48,7 @@ from __future__ import annotations
 import numpy as np
 
 from .laws.status import LawStatus
+from .loop.events import EVENT_WORDS, EventDetector, series_key
 from .loop.step_record import StepRecord
 from .robots import ArmLimits
 
@@ -90,6 +91,14 @@ class MetricsAccumulator:
         self.status: list[str] = []
         self.detected: list[bool] = []
         self.nonfinite: list[bool] = []
+        # Failure events (qp_servo.loop.events): their onset times, s, per kind.
+        self.events: dict[str, list[float]] = {kind: [] for kind in EVENT_WORDS}
+        self._detector = EventDetector(
+            [f"joint {j + 1}" for j in range(len(limits.q_min))],
+            limits.q_min,
+            limits.q_max,
+            limits.qdot_max,
+        )
 
     def __call__(self, record: StepRecord) -> None:
         self.time.append(record.time_s)
@@ -108,11 +117,14 @@ class MetricsAccumulator:
         self.status.append(record.solver_status)
         self.detected.append(bool(record.detected))
         self.nonfinite.append(not bool(np.all(np.isfinite(record.qdot_cmd))))
+        for event in self._detector(record):
+            self.events[event.kind].append(float(record.time_s))
 
     def series(self) -> dict[str, list[float]]:
         """Per-step time series (for plots): time_s, mae_px, center_error_px,
         depth_error_m, and accel_rad_s2, :math:`\\|\\dot q_{cmd,k} - \\dot q_{cmd,k-1}\\|/T`
-        (steps - 1 values: the jitter of the summary is its RMS)."""
+        (steps - 1 values: the jitter of the summary is its RMS); and the onset times
+        (s) of each kind of failure event (:func:`~qp_servo.loop.events.series_key`)."""
         qdot = np.array(self.qdot_cmd)
         accel = np.linalg.norm(np.diff(qdot, axis=0), axis=1) / self.period if len(qdot) else []
         return {
@@ -121,7 +133,7 @@ class MetricsAccumulator:
             "center_error_px": list(self.center),
             "depth_error_m": list(self.depth),
             "accel_rad_s2": [float(a) for a in accel],
-        }
+        } | {series_key(kind): list(times) for kind, times in self.events.items()}
 
     def summary(self) -> dict:
         """The run's metrics as a JSON-serialisable dict."""

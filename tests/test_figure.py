@@ -131,3 +131,34 @@ def test_labels_come_from_the_target_kind_and_the_robot(tmp_path) -> None:
     assert "joint" in sphere.axes[3].get_title(loc="left")
     unknown = plot_comparison(_runs(), tmp_path / "u.png", load_scenario("circle"))
     assert "target image error" in unknown.axes[1].get_title(loc="left")  # No kind given.
+
+
+def test_events_are_marked_on_every_panel_at_the_curve(tmp_path) -> None:
+    """A run that loses its target at 1.0 s (its curves stop) and reaches a limit at
+    0.5 s: both onsets are marked on each panel, on its curve, in its colour; the legend
+    names the event kinds drawn."""
+    lossy = _run("paper-a", 18.0)
+    t = np.asarray(lossy.series["time_s"])
+    for key in ("mae_px", "center_error_px", "depth_error_m"):
+        values = np.asarray(lossy.series[key], dtype=float)
+        values[t > 1.0 - 1e-9] = np.nan
+        lossy.series[key] = list(values)
+    lossy.series["event_lost_s"] = [1.0]
+    lossy.series["event_limit_s"] = [0.5]
+    runs = [lossy, _run("qp", 0.3)]
+    fig = plot_comparison(runs, tmp_path / "cmp.png", load_scenario("circle"))
+    colour = hex_color(controller_colors(["paper-a", "qp"])["paper-a"])
+    mae = np.asarray(lossy.series["mae_px"], dtype=float)
+    for ax in fig.axes[:3]:
+        marks = {ln.get_marker(): ln for ln in ax.lines if ln.get_linestyle() == "None"}
+        assert set(marks) == {"X", "^"}
+        assert marks["X"].get_markerfacecolor() == colour
+        assert list(marks["X"].get_xdata()) == [1.0] and list(marks["^"].get_xdata()) == [0.5]
+    # On the MAE curve: where it stopped (the last finite value) and where it was.
+    marks = {ln.get_marker(): ln for ln in fig.axes[0].lines if ln.get_linestyle() == "None"}
+    last = np.flatnonzero(np.isfinite(mae))[-1]
+    assert marks["X"].get_ydata()[0] == mae[last]
+    assert marks["^"].get_ydata()[0] == mae[np.flatnonzero(t <= 0.5 + 1e-9)[-1]]
+    labels = [text.get_text() for text in fig.legends[0].get_texts()]
+    assert "event: target lost" in labels and "event: limit reached" in labels
+    assert "event: solver failed" not in labels

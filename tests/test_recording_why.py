@@ -98,6 +98,13 @@ def test_a_loss_is_an_event_on_every_error_plot(comparison) -> None:
     # qp-points keeps the marker in view: no loss.
     qp_log = [t[0] for t in rows["/qp-points/events/log"]["TextLog:text"]]
     assert not any("target lost" in w for w in qp_log)
+    # The run's series (what comparison.png marks) holds the same onset, in s.
+    steps = rows["/ibvs-points/world/camera"]["step"]
+    times = rows["/ibvs-points/world/camera"]["sim_time"]
+    onset = times[steps.index(first_lost)]
+    seconds = onset.total_seconds() if hasattr(onset, "total_seconds") else onset * 1e-9
+    assert runs["ibvs-points"].series["event_lost_s"][0] == pytest.approx(seconds)
+    assert runs["qp-points"].series["event_lost_s"] == []
     assert "/qp-points/events/mae_px/lost" not in rows
 
 

@@ -12,6 +12,11 @@
   change of its twist), as its RMS over a sliding :data:`JITTER_WINDOW_S` (the jitter
   metric over time; the tables' jitter is its RMS over the second half): claim (c).
 
+Each controller's failure events (:mod:`qp_servo.loop.events`: target lost or found,
+limit reached, relaxed, solver failed) are marked on every panel at their onset, on
+its curve (where it is, or where it stopped), one marker shape per kind
+(:data:`EVENT_MARKERS`, named in the legend), in the controller's colour.
+
 Each controller keeps its palette colour (:mod:`qp_servo.outputs.palette`, the same as in the
 recording) and gets its own line style, width and markers, drawn widest first, so
 overlapping curves stay visible. The legend sits above the panels, covering none, and
@@ -27,10 +32,12 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from ..laws.presets import PRESETS
 from ..loop.closed_loop import RunResult
+from ..loop.events import EVENT_WORDS, series_key
 from ..scenario import Scenario
 from ..targets.registry import target_kind, target_kinds
 from ..trajectories import parse_trajectory
@@ -42,6 +49,10 @@ ACCEL_KEY = "accel_rad_s2"
 JITTER_WINDOW_S = 0.5
 #: Values below this are drawn at it on the log axes (a log axis has no zero).
 FLOORS = {"px": 1e-3, "cm": 1e-3, "rad/s^2": 1e-4}
+
+#: The matplotlib marker of each event kind (the recording's shapes: cross, circle,
+#: triangle, diamond, star).
+EVENT_MARKERS = {"lost": "X", "found": "o", "limit": "^", "relaxed": "D", "failed": "*"}
 
 _STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (8, 2)), (0, (1, 1)))
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
@@ -154,6 +165,22 @@ def _values(run: RunResult, key: str, scale: float) -> np.ndarray:
     return np.array([np.nan if v is None else float(v) for v in raw], dtype=float) * scale
 
 
+def event_points(
+    run: RunResult, kind: str, time: np.ndarray, values: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the events ``kind`` of ``run`` are drawn on a curve (``time``, ``values``):
+    at each onset time, the curve's last finite value at or before it (a lost target's
+    curve stops there); events before any finite value are left out."""
+    xs, ys = [], []
+    finite = np.isfinite(values)
+    for t in run.series.get(series_key(kind), []):
+        before = np.flatnonzero(finite & (time <= t + 1e-9))
+        if before.size:
+            xs.append(float(t))
+            ys.append(float(values[before[-1]]))
+    return np.array(xs), np.array(ys)
+
+
 def sliding_rms(values: np.ndarray, window: int) -> np.ndarray:
     """RMS of the last ``window`` values at each index (fewer at the start)."""
     v = np.nan_to_num(np.asarray(values, dtype=float)) ** 2
@@ -182,6 +209,7 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
     axes = axes[:, 0]
     n = max(len(runs), 1)
     rate = float(scenario.rate_hz)
+    kinds_drawn: set[str] = set()
     for ax, (key, title, label, unit, scale), letter in zip(axes, panels, "abcdefgh", strict=False):
         floor = FLOORS[unit]
         drawn = []
@@ -211,12 +239,32 @@ def plot_comparison(runs: Sequence[RunResult], path: Path, scenario: Scenario) -
                 label=legend_label(name),
                 zorder=2 + i,
             )
+            for kind, marker in EVENT_MARKERS.items():
+                xs, ys = event_points(run, kind, time[:count], shown)
+                if xs.size:
+                    ax.plot(
+                        xs,
+                        ys,
+                        ls="none",
+                        marker=marker,
+                        ms=10,
+                        mfc=hex_color(colors[name]),
+                        mec="black",
+                        mew=0.9,
+                        zorder=20 + i,
+                    )
+                    kinds_drawn.add(kind)
         _log_axis(ax, drawn, floor)
         ax.set_ylabel(label)
         ax.set_title(f"({letter}) {title}", loc="left", fontsize=10, fontweight="bold")
     axes[-1].set_xlabel("time (s)")
     axes[-1].set_xlim(left=0.0)
     handles, labels = axes[0].get_legend_handles_labels()
+    for kind in (k for k in EVENT_MARKERS if k in kinds_drawn):
+        handles.append(
+            Line2D([], [], ls="none", marker=EVENT_MARKERS[kind], ms=8, mfc="0.6", mec="black")
+        )
+        labels.append(f"event: {EVENT_WORDS[kind]}")
     fig.suptitle(describe_scenario(scenario), fontsize=11)
     fig.legend(
         handles,

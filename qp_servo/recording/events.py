@@ -1,20 +1,6 @@
-"""Failure events of a run, found step by step: what a recording marks on its plots.
-
-An event is a change that explains a curve (:data:`EVENTS`):
-
-- ``lost``: the law's features became unusable (no usable detection): its error curves
-  stop there;
-- ``found``: usable again after a loss;
-- ``limit``: a kind of limit became reached: a joint at the end of its range (or at
-  the QP's position margin), a commanded velocity at its bound
-  (:math:`|\\dot q_{cmd}| \\ge (1 - \\epsilon)\\,\\dot q_{max}`, or above it), the
-  QP's acceleration or visibility rows active
-  (:class:`~qp_servo.laws.base.LawDiagnostics`);
-- ``relaxed``: the QP dropped limits to solve (status ``relaxed``);
-- ``failed``: the law's solver failed and it decelerated (status ``fallback``).
-
-Each is reported at its onset: one ``limit`` event when a kind of limit starts being
-reached, not one per step while it stays reached.
+"""How a run's failure events (:mod:`qp_servo.loop.events`) are drawn in a recording:
+a marker per kind on the error plots (in the controller's colour) and a log level in
+the events log.
 """
 
 from __future__ import annotations
@@ -22,12 +8,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import rerun as rr
 
-from ..laws.base import LIMIT_NAMES
-from ..laws.status import LawStatus
-from ..loop.step_record import RunInfo, StepRecord
+from ..loop.events import EVENT_WORDS, Event, EventDetector
+
+__all__ = ["EVENTS", "Event", "EventDetector", "EventKind", "last_finite"]
 
 
 @dataclass(frozen=True)
@@ -39,94 +24,17 @@ class EventKind:
     level: str
 
 
-#: The event kinds, in the order of their keys.
-EVENTS: dict[str, EventKind] = {
-    "lost": EventKind("target lost", rr.components.MarkerShape.Cross, rr.TextLogLevel.WARN),
-    "found": EventKind("target found", rr.components.MarkerShape.Circle, rr.TextLogLevel.INFO),
-    "limit": EventKind("limit reached", rr.components.MarkerShape.Up, rr.TextLogLevel.WARN),
-    "relaxed": EventKind("relaxed", rr.components.MarkerShape.Diamond, rr.TextLogLevel.WARN),
-    "failed": EventKind("solver failed", rr.components.MarkerShape.Asterisk, rr.TextLogLevel.ERROR),
+_MARKERS = {
+    "lost": (rr.components.MarkerShape.Cross, rr.TextLogLevel.WARN),
+    "found": (rr.components.MarkerShape.Circle, rr.TextLogLevel.INFO),
+    "limit": (rr.components.MarkerShape.Up, rr.TextLogLevel.WARN),
+    "relaxed": (rr.components.MarkerShape.Diamond, rr.TextLogLevel.WARN),
+    "failed": (rr.components.MarkerShape.Asterisk, rr.TextLogLevel.ERROR),
 }
-#: A bound counts as reached within this fraction of it.
-REACHED = 1e-3
-
-
-@dataclass(frozen=True)
-class Event:
-    """One event: its kind (a key of :data:`EVENTS`) and what it is about."""
-
-    kind: str
-    detail: str = ""
-
-    def text(self, controller: str, time_s: float) -> str:
-        """The event's line in the log: ``"qp: limit reached (velocity j2) at 1.24 s"``."""
-        detail = f" ({self.detail})" if self.detail else ""
-        return f"{controller}: {EVENTS[self.kind].words}{detail} at {time_s:.2f} s"
-
-
-class EventDetector:
-    """Finds a run's events step by step (call it with every :class:`StepRecord`).
-
-    Args:
-        info: The run's constants (joint names, limits and bounds).
-        position_tolerance: A joint within this of its range's end is at it (rad or m).
-    """
-
-    def __init__(self, info: RunInfo, position_tolerance: float = 1e-3) -> None:
-        self.joint_names = tuple(info.joint_names)
-        self.q_min = np.asarray(info.q_min, dtype=float)
-        self.q_max = np.asarray(info.q_max, dtype=float)
-        self.qdot_max = np.asarray(info.qdot_max, dtype=float)
-        self.tolerance = float(position_tolerance)
-        self._usable: bool | None = None
-        self._reached: set[str] = set()
-        self._status: str | None = None
-
-    def reached(self, record: StepRecord) -> dict[str, list[str]]:
-        """The limits reached at this step: kind -> the joints concerned (none for
-        the QP's visibility and acceleration rows)."""
-        out: dict[str, list[str]] = {}
-        q = np.asarray(record.q, dtype=float)
-        cmd = np.abs(np.asarray(record.qdot_cmd, dtype=float))
-        with np.errstate(invalid="ignore"):
-            at_end = (q <= self.q_min + self.tolerance) | (q >= self.q_max - self.tolerance)
-            fast = np.isfinite(self.qdot_max) & (cmd >= (1.0 - REACHED) * self.qdot_max)
-        for kind, mask in (("position", at_end), ("velocity", fast)):
-            if mask.any():
-                out[kind] = [self.joint_names[j] for j in np.flatnonzero(mask)]
-        diagnostics = record.diagnostics
-        if diagnostics is not None:
-            for kind in LIMIT_NAMES:
-                if diagnostics.active.get(kind, 0) > 0:
-                    out.setdefault(kind, [])
-        return out
-
-    def __call__(self, record: StepRecord) -> list[Event]:
-        """The events that start at this step."""
-        events = []
-        usable = record.error is not None
-        if self._usable is not None and usable != self._usable:
-            events.append(Event("found" if usable else "lost"))
-        elif self._usable is None and not usable:
-            events.append(Event("lost", "at the start"))
-        self._usable = usable
-        reached = self.reached(record)
-        new = [kind for kind in LIMIT_NAMES if kind in reached and kind not in self._reached]
-        if new:
-            words = [
-                f"{kind} {', '.join(reached[kind])}" if reached[kind] else kind for kind in new
-            ]
-            events.append(Event("limit", "; ".join(words)))
-        self._reached = set(reached)
-        status = str(record.solver_status)
-        if status != self._status:
-            if status == LawStatus.RELAXED:
-                dropped = () if record.diagnostics is None else record.diagnostics.relaxed
-                events.append(Event("relaxed", "without " + ", ".join(dropped) if dropped else ""))
-            elif status == LawStatus.FALLBACK:
-                events.append(Event("failed"))
-        self._status = status
-        return events
+#: The event kinds, in the order of :data:`~qp_servo.loop.events.EVENT_WORDS`.
+EVENTS: dict[str, EventKind] = {
+    kind: EventKind(words, *_MARKERS[kind]) for kind, words in EVENT_WORDS.items()
+}
 
 
 def last_finite(values: list[float]) -> float:

@@ -264,7 +264,7 @@ class Recorder:
         self._q_bounds = np.stack([info.q_min, info.q_max], axis=1).astype(float)
         self._qdot_max = np.asarray(info.qdot_max, dtype=float)
         self._bounded = np.isfinite(self._qdot_max) & (self._qdot_max > 0)
-        self._events = EventDetector(info)
+        self._events = EventDetector.of(info)
         self._last_log: dict[str, float] = {}  # Each error's last finite log10 value.
         self._q_previous: np.ndarray | None = None  # Unwrapped positions, last step.
         self._trails = {  # Paths from the start (.trails), built on the loop's thread.
