@@ -210,6 +210,16 @@ def test_the_comparison_layout(comparison) -> None:
     assert "580000000" in time_ranges[0]  # The last step, 0.58 s, in ns.
 
 
+def test_the_key_names_every_controller_once(comparison) -> None:
+    """The merged key replaces each part's (which named only its own run)."""
+    path, reader, _, static, _ = comparison
+    keys = [c for c in reader.stream() if c.entity_path == "/key"]
+    assert len(keys) == 1
+    text = static["/key"]["TextDocument:text"][0]
+    for name in CONTROLLERS:
+        assert text.count(f"**{name}**") == 1, name
+
+
 def test_rerun_cli_lists_the_entities(comparison) -> None:
     """`rerun rrd print` (the CLI's view of the file) finds each of those entities."""
     path, *_ = comparison

@@ -86,7 +86,11 @@ def merge_recordings(
         layouts = {p: layout for reader in readers for p, layout in _layouts(reader, prefixes)}
         blueprint = default_layout(prefixes, frame=frame, joint_names=joint_names, runs=layouts)
     stream.send_blueprint(blueprint)
-    streams = [reader.stream().drop(content="/__properties/**") for reader in readers]
+    # Each part's own key names only its run (in the colour of its position 0): the
+    # merged key below replaces it.
+    streams = [
+        reader.stream().drop(content="/__properties/**").drop(content=P.KEY) for reader in readers
+    ]
     if streams:
         stream.send_chunks(LazyChunkStream.merge(*streams) if len(streams) > 1 else streams[0])
     palette = dict(controller_colors(prefixes)) | dict(colors or {})

@@ -99,6 +99,9 @@ _DETECTED_RADIUS = rr.components.Radius.ui_points(4.0)
 _DESIRED_RADIUS = rr.components.Radius.ui_points(7.0)
 _TARGET_COLOR = (217, 13, 13)
 _EVENT_SIZE = 7.0
+#: The u of the overlays' keys, px: the viewer centres a label on its point, so the
+#: labels of points near the left border were cut off.
+_KEY_X = 90.0
 _LANE_SIZE = 3.0
 
 
@@ -393,7 +396,7 @@ class Recorder:
         log(
             P.at(r, P.IMAGE_KEY),
             rr.Points2D(
-                [[14.0, h - 38.0], [14.0, h - 16.0]],
+                [[_KEY_X, h - 38.0], [_KEY_X, h - 16.0]],
                 colors=[DETECTED, DESIRED],
                 radii=[_DETECTED_RADIUS, _DESIRED_RADIUS],
                 labels=["detected (measured)", "desired"],
@@ -411,7 +414,7 @@ class Recorder:
         log(
             P.at(r, P.PLANE_KEY),
             rr.Points2D(
-                [[14.0, 16.0], [14.0, 38.0], [14.0, 60.0]],
+                [[_KEY_X, 16.0], [_KEY_X, 38.0], [_KEY_X, 60.0]],
                 colors=[DETECTED, self.color, DESIRED],
                 radii=[_DETECTED_RADIUS, _DETECTED_RADIUS, _DESIRED_RADIUS],
                 labels=["first detection", f"{name}: path", "desired"],
