@@ -10,6 +10,7 @@ from qp_servo.camera import CameraIntrinsics, optical_pose, world_to_camera
 from qp_servo.laws.base import Observation
 from qp_servo.laws.presets import make_factory
 from qp_servo.laws.qp.backends import available_solvers
+from qp_servo.runs.episode import run_episode
 from qp_servo.scene.contract import load_scene
 from qp_servo.targets.sphere.descriptors import make_descriptor
 from qp_servo.targets.sphere.geometry import sphere_image
@@ -40,6 +41,14 @@ class FailingBackend:
 
     def solve(self, problem):
         return None
+
+
+class OutOfBoundsBackend:
+    """A QP backend that reports success with a solution far outside the bounds (what
+    DAQP returned on an image with 1e6 px of noise): the law must not use it."""
+
+    def solve(self, problem):
+        return np.full(problem.P.shape[0], 1e5)
 
 
 def sphere_in_camera(model, data, q, target_world):
@@ -172,6 +181,27 @@ def test_failed_solves_fall_back_to_a_bounded_deceleration(model, kin):
     assert cmd.status == "fallback"
     assert np.all(np.abs(cmd.qdot) <= np.abs(before))
     assert np.all(np.abs(cmd.qdot - before) <= law.acceleration_limit.a_max * T + 1e-12)
+
+
+def test_a_solution_outside_the_bounds_is_a_failed_solve(model, kin):
+    """A backend's "success" that violates G dq <= h is not used: the law falls back
+    (counted as a solver failure) and the command stays within the velocity bounds."""
+    law = make_factory("qp", backend=OutOfBoundsBackend())(kin, K, SphereTarget(R), T)
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
+    detection = detection_of(sphere_in_camera(model, data, QN, target))
+    cmd = law.compute(Observation(0.0, QN.copy(), np.zeros(6), detection))
+    assert cmd.status == "fallback"
+    assert np.all(np.isfinite(cmd.qdot))
+    assert np.all(np.abs(cmd.qdot) <= kin.limits.qdot_max)
+
+
+def test_huge_pixel_noise_never_exceeds_a_velocity_bound():
+    """The fault probe: 1e6 px of noise made DAQP return 5e6 rad/s with status ok."""
+    result = run_episode("qp", duration_s=1.0, pixel_noise_px=1e6, seed=0)
+    assert result.metrics["velocity_limit_violations"] == 0
+    assert result.metrics["nonfinite_commands"] == 0
+    assert result.metrics["solver_failures"] > 0  # The bad solutions were counted.
 
 
 def test_lost_target_decelerates_to_rest_within_bounds(model, kin):
@@ -316,3 +346,76 @@ def test_an_infeasible_visibility_limit_is_dropped_before_the_acceleration_limit
     assert cmd.status == LawStatus.RELAXED
     a_t = law.acceleration_limit.a_max * T
     assert np.all(np.abs(cmd.qdot - previous) <= a_t * (1 + 1e-6) + 1e-9)
+
+
+def test_the_configuration_and_acceleration_limits_are_their_formulas_bit_for_bit(kin):
+    """h of HingeConfigurationLimit (with its braking bound) and AccelerationLimit,
+    computed with fewer array operations, against their docstrings' formulas written
+    plainly: the same numbers, for configurations inside and past the margins and for
+    a change of period (the per-period constants are recomputed)."""
+    import mink
+
+    from qp_servo.laws.qp.limits.acceleration_limit import AccelerationLimit
+    from qp_servo.laws.qp.limits.hinge_configuration_limit import HingeConfigurationLimit
+
+    limits, margin, gain = kin.limits, 0.05, 0.95
+    a = np.linspace(3.0, 20.0, 6)
+    hinge = HingeConfigurationLimit(kin, gain, min_distance_from_limits=margin, acceleration=a)
+    accel = AccelerationLimit(a)
+    config = mink.Configuration(kin.model)
+    rng = np.random.default_rng(11)
+    for dt in (T, T, 0.01, T):
+        for _ in range(20):
+            q = rng.uniform(limits.q_min - 0.1, limits.q_max + 0.1)
+            config.update(q)
+            d = np.concatenate([limits.q_max - margin - q, q - (limits.q_min + margin)])
+            aa = np.concatenate([a, a])
+            v_b = -aa * dt + np.sqrt((aa * dt) ** 2 + 2.0 * aa * np.maximum(d, 0.0))
+            np.testing.assert_array_equal(
+                hinge.compute_qp_inequalities(config, dt).h, np.minimum(gain * d, dt * v_b)
+            )
+            accel.previous = rng.uniform(-2.0, 2.0, 6)
+            upper = dt * (accel.previous + a * dt)
+            lower = dt * (accel.previous - a * dt)
+            constraint = accel.compute_qp_inequalities(config, dt)
+            np.testing.assert_array_equal(constraint.h, np.concatenate([upper, -lower]))
+            np.testing.assert_array_equal(constraint.G, np.vstack([np.eye(6), -np.eye(6)]))
+
+
+def test_the_visibility_limit_keeps_exactly_the_rows_of_the_chosen_borders(model, kin):
+    """With a border mask, G and h are the masked rows of the unmasked limit's, bit for
+    bit (the sphere keeps each extreme point from its own border only)."""
+    import mink
+
+    from qp_servo.laws.qp.limits.visibility_limit import VisibilityLimit
+
+    config = mink.Configuration(model)
+    jac = kin.camera_jacobian(QN + 0.1)
+    rng = np.random.default_rng(2)
+    limit = VisibilityLimit(K, margin_px=20.0, gain=0.5)
+    for _ in range(10):
+        points = rng.uniform([-20.0, -20.0], [660.0, 500.0], size=(4, 2))
+        depths = rng.uniform(0.4, 1.5, 4)
+        mask = rng.uniform(size=(4, 4)) < 0.5
+        mask[0, 0] = True
+        limit.set_points(points, depths, jac)
+        g_all, h_all = limit.compute_qp_inequalities(config, T)
+        limit.set_points(points, depths, jac, mask)
+        g, h = limit.compute_qp_inequalities(config, T)
+        np.testing.assert_array_equal(h, h_all[mask.ravel()])
+        np.testing.assert_array_equal(g, (np.array(_rows(points, depths, mask)) @ jac))
+        np.testing.assert_array_equal(g, g_all[mask.ravel()])
+
+
+def _rows(points, depths, mask):
+    """The visibility rows written out (the point interaction matrix's u or v row,
+    negated towards the left and top borders)."""
+    f, rows = K.f, []
+    for i, ((pu, pv), z) in enumerate(zip(points, depths, strict=True)):
+        u, v = pu - K.cx, pv - K.cy
+        u_row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
+        v_row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
+        for b, row in enumerate([[-x for x in u_row], u_row, [-x for x in v_row], v_row]):
+            if mask[i, b]:
+                rows.append(row)
+    return rows

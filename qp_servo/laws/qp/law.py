@@ -13,12 +13,19 @@ Each control step solves, over :math:`\Delta q = T\dot q` (mink's variable),
     & \text{silhouette inside the image margin} \quad (\text{VisibilityLimit, optional})
 
 with the tasks :class:`FeatureTask`, ``mink.DampingTask`` (:math:`\mu`) and
-:class:`SmoothnessTask` (:math:`\rho`), assembled by ``mink.build_ik`` on the law's
-own model of the robot and solved by a backend (the ``solver`` setting names one,
+:class:`SmoothnessTask` (:math:`\rho`), assembled as ``mink.build_ik`` does
+(:func:`.problem.build_ik`, bit for bit the same problem) on the law's own model of
+the robot and solved by a backend (the ``solver`` setting names one,
 :mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
 dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
-Failure handling. A solve that fails is retried without the visibility limit, then
+Failure handling. A backend's solution is used only if it is finite and satisfies
+:math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
+:math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
+solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
+with 1e6 px of noise); anything else is a failed solve. Round-off below that tolerance
+is left to the metrics, which count every step over a velocity bound. A solve that
+fails is retried without the visibility limit, then
 without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
 the acceleration bound a property of the arm, so it goes last); if that fails too, the
 law decelerates:
@@ -47,9 +54,10 @@ from .estimators.image_filter import TargetMotionFilter
 from .estimators.world_filter import WorldTargetFilter
 from .limits.acceleration_limit import AccelerationLimit
 from .limits.constant_limit import ConstantLimit
-from .limits.held_dofs_limit import _HeldDofs
+from .limits.held_dofs_limit import HeldDofsLimit
 from .limits.hinge_configuration_limit import HingeConfigurationLimit
 from .limits.visibility_limit import VisibilityLimit
+from .problem import build_ik
 from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
@@ -57,6 +65,10 @@ from .tasks.smoothness_task import SmoothnessTask
 
 #: A limit row counts as active within this fraction of its bound (``LawDiagnostics``).
 ACTIVE_TOLERANCE = 1e-3
+#: Relative slack of a backend's solution over its constraints (of
+#: :math:`\max(1, \|h\|_\infty)`, in the QP's :math:`\Delta q` units, rad or m)
+#: before the solve counts as failed: well above solver round-off, far below a fault.
+SOLUTION_TOLERANCE = 1e-6
 
 
 class QPLaw(Law):
@@ -120,6 +132,9 @@ class QPLaw(Law):
                     f"{half_image:g}"
                 )
         self.limit_margin = float(s.limit_margin)
+        # The joint range the QP works in (the limits less the margin), once.
+        self._q_low = self.limits.q_min + self.limit_margin
+        self._q_high = self.limits.q_max - self.limit_margin
         self.use_feedforward = bool(s.feedforward)
         self._damping_weight = float(s.damping)
         self._smoothness_weight = float(s.smoothness)
@@ -155,7 +170,7 @@ class QPLaw(Law):
         )
         held = np.setdiff1d(np.arange(nv), self._dofs)
         self._all_dofs = held.size == 0 and np.array_equal(self._dofs, np.arange(nv))
-        self.held_limit = None if held.size == 0 else _HeldDofs(nv, held)
+        self.held_limit = None if held.size == 0 else HeldDofsLimit(nv, held)
         self._build()
 
     def metadata(self) -> dict[str, object]:
@@ -220,15 +235,20 @@ class QPLaw(Law):
     def build_problem(self, index: int = 0):
         """The QP of this step with limit set ``index`` (0: all limits; then without the
         visibility limit; then without the acceleration limit too)."""
-        return mink.build_ik(
-            self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index]
-        )
+        return build_ik(self.configuration, self.tasks, self.period, 1e-12, self.limit_sets[index])
 
     def _solve(self, index: int) -> np.ndarray | None:
-        x = self._backends[index].solve(self.build_problem(index))
-        if x is None or not np.isfinite(x).all():
+        """The joint velocities (n,) rad/s of limit set ``index``'s QP, or None if the
+        backend failed or its solution is not finite or not within the constraints."""
+        problem = self.build_problem(index)
+        x = self._backends[index].solve(problem)
+        if x is None or not all(np.isfinite(x).tolist()):
             return None
-        return x[self._dofs] / self.period
+        if problem.G is not None and problem.h.size:
+            slack = SOLUTION_TOLERANCE * max(1.0, float(np.max(np.abs(problem.h))))
+            if float(np.max(problem.G.dot(x) - problem.h)) > slack:
+                return None
+        return (x if self._all_dofs else x[self._dofs]) / self.period
 
     def _world_estimate(self, state, image_q, observation, pose_now):
         """The features of the world-filtered target seen from the camera now (pose
@@ -237,12 +257,13 @@ class QPLaw(Law):
         d = self.descriptor
         rot_now, pos_now = pose_now
         rot, pos = pose_now if image_q is None else self.kinematics.camera_pose(image_q)
-        measured = rot @ d.target_point(state.s) + pos
+        # Products as ndarray.dot: the BLAS calls of @, without the ufunc set-up.
+        measured = rot.dot(d.target_point(state.s)) + pos
         cov_c = d.point_covariance(state.depth, self.intrinsics, self._assumed_noise_px)
-        self.world_filter.update(measured, rot @ cov_c @ rot.T, observation.time_s)
+        self.world_filter.update(measured, rot.dot(cov_c).dot(rot.T), observation.time_s)
         now = observation.time_s if observation.now_s is None else observation.now_s
         point, velocity = self.world_filter.predict(now)
-        p0 = rot_now.T @ (point - pos_now)
+        p0 = rot_now.T.dot(point - pos_now)
         s = d.features_of_point(p0)
         depth = float(p0[2])
         lmat = (
@@ -251,12 +272,12 @@ class QPLaw(Law):
             else d.interaction_matrix(s, depth, self.intrinsics)
         )
         estimate = FeatureState(s, self.s_star, s - self.s_star, lmat, depth, measured=False)
-        return estimate, d.features_of_point(rot_now.T @ velocity)
+        return estimate, d.features_of_point(rot_now.T.dot(velocity))
 
     def _hold(self, q: np.ndarray) -> np.ndarray:
         """The previous command, cut to what the joint limits (with margin) allow."""
-        lo = (self.limits.q_min + self.limit_margin - q) / self.period
-        hi = (self.limits.q_max - self.limit_margin - q) / self.period
+        lo = (self._q_low - q) / self.period
+        hi = (self._q_high - q) / self.period
         return np.clip(self.previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
 
     def compute(self, observation: Observation) -> Command:
@@ -271,11 +292,12 @@ class QPLaw(Law):
             qdot = self._decelerate(q)
             self.previous = qdot
             return Command(qdot, LawStatus.LOST)
-        lo = self.limits.q_min + self.limit_margin
-        hi = self.limits.q_max - self.limit_margin
         # The configuration limit reads only q; no task uses the configuration's
         # kinematics (J_c comes from the robot's), so they are not recomputed here.
-        self.configuration.data.qpos[self.kinematics.qpos_indices] = np.clip(q, lo, hi)
+        # q clipped into the margin: np.clip's min(max(q, lo), hi), without its wrapper.
+        self.configuration.data.qpos[self.kinematics.qpos_indices] = np.minimum(
+            np.maximum(q, self._q_low), self._q_high
+        )
         # The image was taken at q itself unless the loop says otherwise (latency).
         same_q = observation.image_q is None or observation.image_q is observation.q
         image_q = q if same_q else np.asarray(observation.image_q, dtype=float)
@@ -285,7 +307,7 @@ class QPLaw(Law):
             state, feedforward = self._world_estimate(
                 state, None if same_q else image_q, observation, (rot_now, pos_now)
             )
-            task_jacobian = state.interaction @ camera_jacobian
+            task_jacobian = state.interaction.dot(camera_jacobian)
         else:
             camera_jacobian = self.camera_jacobian(q)  # J_c (6 x n), once per step.
             task_jacobian = state.interaction @ camera_jacobian  # L J_c (k x n).
