@@ -102,6 +102,9 @@ _EVENT_SIZE = 7.0
 #: The u of the overlays' keys, px: the viewer centres a label on its point, so the
 #: labels of points near the left border were cut off.
 _KEY_X = 90.0
+#: ... and the v between two of their rows, px (labels are drawn at a fixed size on
+#: screen: closer rows overlapped in a small view).
+_KEY_STEP = 45.0
 _LANE_SIZE = 3.0
 
 
@@ -396,7 +399,7 @@ class Recorder:
         log(
             P.at(r, P.IMAGE_KEY),
             rr.Points2D(
-                [[_KEY_X, h - 38.0], [_KEY_X, h - 16.0]],
+                [[_KEY_X, h - 20.0 - _KEY_STEP], [_KEY_X, h - 20.0]],
                 colors=[DETECTED, DESIRED],
                 radii=[_DETECTED_RADIUS, _DESIRED_RADIUS],
                 labels=["detected (measured)", "desired"],
@@ -414,7 +417,7 @@ class Recorder:
         log(
             P.at(r, P.PLANE_KEY),
             rr.Points2D(
-                [[_KEY_X, 16.0], [_KEY_X, 38.0], [_KEY_X, 60.0]],
+                [[_KEY_X, 20.0 + k * _KEY_STEP] for k in range(3)],
                 colors=[DETECTED, self.color, DESIRED],
                 radii=[_DETECTED_RADIUS, _DETECTED_RADIUS, _DESIRED_RADIUS],
                 labels=["first detection", f"{name}: path", "desired"],
