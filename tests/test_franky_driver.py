@@ -23,6 +23,9 @@ from qp_servo.robots import ArmLimits
 from qp_servo.robots.driver import DriverError, RobotDriver, RobotState
 from qp_servo.scene import load_scene
 
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+
 PERIOD_S = 0.02  # the control period of the loops below (50 Hz)
 HOLD_S = 0.06  # three periods: the dead-man hold
 REST = 0.01  # rad/s: at rest (franky-sim's friction leaves ~0.003 rad/s)
