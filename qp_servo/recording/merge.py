@@ -26,7 +26,7 @@ from .paths import entity_root
 from .sinks import RecordingError, close_stream, open_stream
 from .styles import DESIRED, DETECTED, series_colors
 
-_IMAGE_SUFFIX = "/world/camera/image"
+_IMAGE_SUFFIX = "/" + P.IMAGE
 #: The archetypes with a ``centers`` component (a target's shape: Target.rerun_centres).
 _SHAPES_WITH_CENTRES = ("Ellipsoids3D", "Boxes3D", "Capsules3D", "Cylinders3D")
 
@@ -202,8 +202,8 @@ def _framing(readers: Sequence[RrdReader], prefixes: Sequence[str]) -> Framing |
         )
         for component in components:
             for chunk in reader.stream().filter(is_static=False, components=component):
-                if not chunk.entity_path.endswith(("/world/camera", "/world/target")) and (
-                    "/world/arm/" not in chunk.entity_path
+                if not chunk.entity_path.endswith(("/" + P.CAMERA, "/" + P.TARGET)) and (
+                    f"/{P.ARM}/" not in chunk.entity_path
                 ):
                     continue
                 batch = chunk.to_record_batch()

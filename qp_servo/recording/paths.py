@@ -68,6 +68,9 @@ KEY = "/key"
 INFO = "info"
 WORLD = "world"
 TARGET = "world/target"
+TARGET_ESTIMATE = "world/target_estimate"
+ARM = "world/arm"
+SCENE = "world/scene"
 TARGET_PATH = "world/target_path"
 CAMERA = "world/camera"
 CAMERA_PATH = "world/camera_path"
@@ -107,6 +110,16 @@ def entity_root(prefix: str = "") -> str:
 def at(root: str, subpath: str) -> str:
     """The entity ``subpath`` (a constant of this module) of the run rooted at ``root``."""
     return f"{root}/{subpath}"
+
+
+def arm_link(body: str) -> str:
+    """The transform of the arm's body ``body`` (its geoms are below it)."""
+    return f"{ARM}/{rr.escape_entity_path_part(body)}"
+
+
+def scene_geom(name: str) -> str:
+    """A world-fixed geom."""
+    return f"{SCENE}/{name}"
 
 
 def error(key: str) -> str:

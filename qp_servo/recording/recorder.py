@@ -255,8 +255,7 @@ class Recorder:
         self.image = P.at(r, P.IMAGE)
         self.target = P.at(r, P.TARGET)
         self.body_paths = [
-            f"{self.world}/arm/{rr.escape_entity_path_part(model.body(int(b)).name or f'body{b}')}"
-            for b in bodies
+            P.at(r, P.arm_link(model.body(int(b)).name or f"body{b}")) for b in bodies
         ]
         self.joint_paths = [P.at(r, P.joint(j, "position")) for j in info.joint_names]
         self.axes = JointAxes.of(info.robot, tuple(info.joint_names), model)
@@ -368,7 +367,7 @@ class Recorder:
         for gid in np.flatnonzero(model.geom_bodyid == 0):
             arch = geom_archetype(model, int(gid))
             if arch is not None:
-                log(f"{self.world}/scene/{geom_name(model, int(gid), index)}", arch, static=True)
+                log(P.at(r, P.scene_geom(geom_name(model, int(gid), index))), arch, static=True)
             index += 1
         for body, path in zip(bodies, self.body_paths, strict=True):
             for i, gid in enumerate(np.flatnonzero(model.geom_bodyid == body)):
@@ -454,7 +453,7 @@ class Recorder:
         log(self.target, info.target.rerun_shape(info.target_rotation), static=True)
         estimate = info.target.rerun_estimate()
         if estimate is not None:
-            log(f"{self.target}_estimate", estimate, static=True)
+            log(P.at(r, P.TARGET_ESTIMATE), estimate, static=True)
         for sub, names, widths in self._series():
             log(
                 P.at(r, sub),
@@ -841,7 +840,7 @@ class Recorder:
         if rows.estimate:
             at = [i for i, _, _ in rows.estimate]
             send(
-                f"{self.target}_estimate",
+                P.at(r, P.TARGET_ESTIMATE),
                 rows.indexes(at),
                 self.info.target.rerun_estimates(
                     np.stack([c for _, c, _ in rows.estimate]),
