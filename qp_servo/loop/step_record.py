@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import CameraIntrinsics
+from ..laws.base import LawDiagnostics
 from ..targets.base import Target
 
 
@@ -23,7 +24,7 @@ class RunInfo:
         controller: Preset name (e.g. ``paper-a``, ``qp``).
         descriptor: Feature descriptor name.
         law: Control law name (``pinv``, ``resolved_rates``, ``qp``).
-        intrinsics: The eye camera.
+        intrinsics: The eye camera (the simulation's truth: what renders the images).
         rate_hz: Control rate in Hz.
         q_min, q_max: Joint limits, shape (n,) (+-inf where unlimited).
         qdot_max: Joint velocity bounds, shape (n,).
@@ -34,6 +35,11 @@ class RunInfo:
         target_rotation: The target's orientation, world-from-target (3, 3), constant
             over the run.
         scene: The scene name or path.
+        robot: ``arm`` or ``free-camera`` (whose "joints" are twist components: the
+            recordings label them in m and m/s, rad and rad/s).
+        law_intrinsics: The camera the law believes in (a calibration's pinhole, given
+            with ``--intrinsics``); None: the same as ``intrinsics``. The law's image
+            points and its estimate of the target's pose are in this camera.
     """
 
     controller: str
@@ -50,6 +56,13 @@ class RunInfo:
     target: Target
     target_rotation: np.ndarray
     scene: str = ""
+    robot: str = "arm"
+    law_intrinsics: CameraIntrinsics | None = None
+
+    @property
+    def law_camera(self) -> CameraIntrinsics:
+        """The camera the law believes in (:attr:`law_intrinsics`, else the truth's)."""
+        return self.intrinsics if self.law_intrinsics is None else self.law_intrinsics
 
 
 @dataclass(frozen=True)
@@ -79,6 +92,9 @@ class StepRecord:
         body_positions: World positions of the arm's bodies (nbody, 3) m.
         body_quaternions: World orientations (w, x, y, z) of the bodies (nbody, 4).
         observation: What the law was given this step (its detection, joints, times).
+        diagnostics: What held the law's command (its active limits, visibility margin
+            left, relaxations: :class:`~qp_servo.laws.base.LawDiagnostics`), for a law
+            that reports them; None otherwise.
     """
 
     step: int
@@ -102,3 +118,4 @@ class StepRecord:
     body_positions: np.ndarray
     body_quaternions: np.ndarray
     observation: object | None = None
+    diagnostics: LawDiagnostics | None = None
