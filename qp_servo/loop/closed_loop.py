@@ -223,19 +223,13 @@ class ClosedLoop:
 
     def info(self, controller_name: str) -> RunInfo:
         """The run's constants, for recordings."""
-        d = self.law.descriptor
-        return RunInfo(
-            controller=controller_name,
-            descriptor=d.name,
-            law=self.law.name,
+        return RunInfo.of_law(
+            self.law,
+            controller_name,
             intrinsics=self.intrinsics,
             rate_hz=self.scenario.rate_hz,
-            q_min=self.limits.q_min,
-            q_max=self.limits.q_max,
-            qdot_max=self.limits.qdot_max,
+            limits=self.limits,
             joint_names=tuple(self.robot.joint_names),
-            feature_names=d.feature_names,
-            feature_units=d.feature_units,
             target=self.target,
             target_rotation=self.target_rotation,
             scene=self.scene.name,

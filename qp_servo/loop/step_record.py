@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..camera import CameraIntrinsics
-from ..laws.base import LawDiagnostics
+from ..laws.base import Law, LawDiagnostics
+from ..robots.limits import ArmLimits
 from ..targets.base import Target
 
 
@@ -58,6 +59,44 @@ class RunInfo:
     scene: str = ""
     robot: str = "arm"
     law_intrinsics: CameraIntrinsics | None = None
+
+    @classmethod
+    def of_law(
+        cls,
+        law: Law,
+        controller: str,
+        *,
+        intrinsics: CameraIntrinsics,
+        rate_hz: float,
+        limits: ArmLimits,
+        joint_names: tuple[str, ...],
+        target: Target,
+        target_rotation: np.ndarray,
+        scene: str = "",
+        robot: str = "arm",
+        law_intrinsics: CameraIntrinsics | None = None,
+    ) -> RunInfo:
+        """The run's constants, the law's (descriptor, names and units) read from it:
+        what the simulated and the wall-clock loops both record."""
+        d = law.descriptor
+        return cls(
+            controller=controller,
+            descriptor=d.name,
+            law=law.name,
+            intrinsics=intrinsics,
+            rate_hz=rate_hz,
+            q_min=limits.q_min,
+            q_max=limits.q_max,
+            qdot_max=limits.qdot_max,
+            joint_names=tuple(joint_names),
+            feature_names=d.feature_names,
+            feature_units=d.feature_units,
+            target=target,
+            target_rotation=target_rotation,
+            scene=scene,
+            robot=robot,
+            law_intrinsics=law_intrinsics,
+        )
 
     @property
     def law_camera(self) -> CameraIntrinsics:
