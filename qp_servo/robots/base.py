@@ -48,6 +48,12 @@ class Kinematics(abc.ABC):
         the optical frame (x right, y down, z forward).
         """
 
+    def displacement(self, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+        r"""The motion from ``q_from`` to ``q_to`` in the coordinates :meth:`camera_jacobian`
+        maps to a twist, so that :math:`J_c \, \delta` is the camera's displacement
+        (m, rad; to first order). For joints, :math:`q_{to} - q_{from}`."""
+        return np.asarray(q_to, dtype=float) - np.asarray(q_from, dtype=float)
+
     def camera_pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`camera_pose` and :meth:`camera_jacobian` at the same q (a robot may
         compute both from one forward-kinematics pass)."""

@@ -14,7 +14,11 @@ no position limits. A command held over the period :math:`T` moves the optical f
 
 The measured "joint positions" are the pose coordinates
 :math:`q = ({}^wp_c, \theta u)` (position in m, rotation vector in rad, world frame),
-so that a run's ``joint_travel_rad`` sums the camera's path; they feed no law.
+so that a run's ``joint_travel_rad`` sums the camera's path. They are not the
+coordinates the twist acts on: the motion between two of them, in the optical frame,
+is :meth:`FreeCameraKinematics.displacement` (the SE(3) logarithm), not their
+difference (which is in the world frame and jumps where the rotation vector wraps at
+:math:`\pi`).
 
 In the scene the camera sits on a mocap body; :meth:`FreeCamera.apply` moves that body
 so that the camera's optical frame is :math:`{}^wT_c`.
@@ -90,6 +94,15 @@ class FreeCameraKinematics(Kinematics):
         del q  # The twist is the command itself.
         return np.eye(6)
 
+    def displacement(self, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+        r"""The twist step :math:`T\xi` (optical frame of ``q_from``) that moves the
+        camera from pose coordinates ``q_from`` to ``q_to``:
+        :math:`\log({}^wT_{from}^{-1}\, {}^wT_{to})`, exact for the motion
+        :meth:`FreeCamera.apply` makes (rotations under :math:`\pi`)."""
+        r_from, p_from = self.camera_pose(q_from)
+        r_to, p_to = self.camera_pose(q_to)
+        return se3_log(r_from.T @ r_to, r_from.T @ (p_to - p_from))
+
 
 class FreeCamera(SimulatedRobot):
     """A camera on a mocap body, moved by integrating its twist exactly on SE(3).
@@ -158,6 +171,24 @@ class FreeCamera(SimulatedRobot):
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, world_T_body[:3, :3].ravel())
         data.mocap_quat[self._mocap] = quat
+
+
+def se3_log(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
+    r"""The twist coordinates :math:`(\rho, \phi)` (6,) of the rigid motion
+    :math:`(R, t) = \exp([(\rho, \phi)]^\wedge)`: :math:`\phi` the rotation vector of R
+    and :math:`\rho = V^{-1} t`, with
+    :math:`V^{-1} = I - \tfrac12[\phi]_\times + \frac{1 - (\theta/2)\cot(\theta/2)}
+    {\theta^2}[\phi]_\times^2` (a series near :math:`\theta = 0`)."""
+    phi = Rotation.from_matrix(rotation).as_rotvec()
+    theta = float(np.linalg.norm(phi))
+    if theta < 1e-4:
+        c = 1.0 / 12.0 + theta * theta / 720.0
+    else:
+        half = 0.5 * theta
+        c = (1.0 - half / np.tan(half)) / theta**2
+    wx = twist_matrix(np.concatenate([np.zeros(3), phi]))[:3, :3]
+    v_inv = np.eye(3) - 0.5 * wx + c * wx @ wx
+    return np.concatenate([v_inv @ np.asarray(translation, dtype=float), phi])
 
 
 def _coordinates(pose: np.ndarray) -> np.ndarray:

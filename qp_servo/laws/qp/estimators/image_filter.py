@@ -8,7 +8,10 @@ the target moved. The target's share is estimated as
     z_k = \frac{e_k - e_{k-1}}{T} - L_k J_c(q_k) \frac{q_k - q_{k-1}}{T}
 
 (the design's :math:`L J \dot q_{k-1}`, with the measured joint displacement in place
-of the command so that servo lag is not mistaken for target motion), and filtered per
+of the command so that servo lag is not mistaken for target motion; "q_k - q_{k-1}"
+is the robot's :meth:`~qp_servo.robots.base.Kinematics.displacement`, which for a
+free camera is the SE(3) logarithm of its pose change, not the difference of its pose
+coordinates), and filtered per
 feature coordinate by a constant-velocity Kalman filter with state
 :math:`x = (\dot e_{target}, \ddot e_{target})`:
 
@@ -39,6 +42,9 @@ class TargetMotionFilter:
         scale: Pixels per feature unit, per coordinate.
         pixel_noise_px: Assumed position noise sigma of a feature, in px.
         jerk_px: sqrt of q_c, the target's image jerk density, in px/s^(5/2).
+        displacement: ``(q_from, q_to) ->`` the motion in the coordinates ``camera_motion``
+            maps (:meth:`~qp_servo.robots.base.Kinematics.displacement`); None:
+            ``q_to - q_from``.
     """
 
     def __init__(
@@ -48,8 +54,11 @@ class TargetMotionFilter:
         scale: np.ndarray,
         pixel_noise_px: float = 0.5,
         jerk_px: float = 200.0,
+        displacement=None,
     ) -> None:
         self.size = size
+        #: (q_from, q_to) -> the motion J_c maps (default q_to - q_from).
+        self.displacement = displacement or (lambda q_from, q_to: q_to - q_from)
         self.period = float(period)
         scale = np.asarray(scale, dtype=float)
         t = self.period
@@ -129,7 +138,7 @@ class TargetMotionFilter:
             return self.estimate
         e_prev, q_prev, t_prev = previous
         gap = max(float(time_s) - t_prev, 1e-9)
-        z = (error - e_prev) / gap - camera_motion @ (q - q_prev) / gap
+        z = (error - e_prev) / gap - camera_motion @ self.displacement(q_prev, q) / gap
         if not self.initialised:
             self.x[:, 0], self.x[:, 1] = z, 0.0
             self.initialised = True
