@@ -146,6 +146,21 @@ PRESETS: dict[str, Preset] = {
             "marker: the QP on the four corners, with limits",
             {"gain": 8.0, "smoothness": 200.0, "depth_weight": 4.0},
         ),
+        Preset(
+            "qp-marker",
+            "qp",
+            "2.5d",
+            "marker: the QP on 2.5-D features, corners kept in view, robot-independent weights",
+            {
+                "gain": 4.0,
+                "feature_weights": "twist",
+                "regularisation": "twist",
+                "task_scaling": True,
+                "damping": 0.05,
+                "smoothness": 1.0,
+                "depth_weight": 1.0,
+            },
+        ),
         Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),
         Preset(
             "resolved_rates",

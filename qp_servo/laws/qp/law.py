@@ -54,7 +54,9 @@ from .problem import build_ik
 from .settings import QPSettings
 from .tasks.constant_residual_task import ConstantResidualTask
 from .tasks.feature_task import FeatureTask
+from .tasks.scaled_feature_task import ScaledFeatureTask
 from .tasks.smoothness_task import SmoothnessTask
+from .tasks.twist_task import TwistTask, twist_feature_weights, twist_pixel_weights
 
 
 class QPLaw(Law):
@@ -144,9 +146,15 @@ class QPLaw(Law):
             "order": int(s.target_model),
             "jump_gate": s.target_jump_gate,
         }
-        depth_weight = s.depth_weight
-        self.weights = self.scale.copy()
-        self.weights[list(self.descriptor.depth_coordinates)] *= depth_weight
+        self._task_scaling = bool(s.task_scaling)
+        self._regularisation = s.regularisation
+        self._null_damping = float(s.null_damping)
+        self._twist_weights = twist_pixel_weights(intrinsics, self.descriptor.desired_depth)
+        if s.feature_weights == "twist":
+            self.weights = twist_feature_weights(self._l_star, self._twist_weights)
+        else:
+            self.weights = self.scale.copy()
+        self.weights[list(self.descriptor.depth_coordinates)] *= s.depth_weight
         joint_velocities = dict(zip(kin.joint_names, self.limits.qdot_max, strict=True))
         self.velocity_limit = ConstantLimit(mink.VelocityLimit(self.model, joint_velocities))
         self.configuration_limit = HingeConfigurationLimit(
@@ -166,12 +174,35 @@ class QPLaw(Law):
     def _build(self) -> None:
         """Build the tasks and limits for the control period T."""
         nv = self.model.nv
-        self.feature_task = FeatureTask(self.weights, self.gain, self.period)
+        twist = self._regularisation == "twist"
+        joint_damping = self._null_damping if twist else self._damping_weight
         self.damping_task = ConstantResidualTask(
-            mink.DampingTask(self.model, cost=np.full(nv, self._damping_weight)), self.configuration
+            mink.DampingTask(self.model, cost=np.full(nv, joint_damping)), self.configuration
         )
-        self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
-        self.tasks = [self.feature_task, self.damping_task, self.smoothness_task]
+        if twist:  # Damping and smoothness on the camera twist (tasks/twist_task.py).
+            weights = ((self._damping_weight, False), (self._smoothness_weight, True))
+            self.twist_tasks = tuple(
+                TwistTask(nv, weight, self._twist_weights, self.period, smooth)
+                for weight, smooth in weights
+            )
+            self.smoothness_task = self.twist_tasks[1]
+            others = [self.damping_task, *self.twist_tasks]
+        else:
+            self.twist_tasks = ()
+            self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
+            others = [self.damping_task, self.smoothness_task]
+        if self._task_scaling:  # The feedback scaled to the bounds (its own module).
+            self.feature_task = ScaledFeatureTask(
+                self.weights,
+                self.gain,
+                self.period,
+                self._full(self.limits.qdot_max),
+                self._accel,
+                others,
+            )
+        else:
+            self.feature_task = FeatureTask(self.weights, self.gain, self.period)
+        self.tasks = [self.feature_task, *others]
         self.acceleration_limit = None if self._accel is None else AccelerationLimit(self._accel)
         self.visibility_limit = (
             None
@@ -179,7 +210,11 @@ class QPLaw(Law):
             else VisibilityLimit(self.intrinsics, self._visibility_margin)
         )
         self.filter = TargetMotionFilter(
-            self.descriptor.size, self.period, self.scale, *self._filter_tuning
+            self.descriptor.size,
+            self.period,
+            self.scale,
+            *self._filter_tuning,
+            displacement=self.kinematics.displacement,
         )
         self.world_filter = WorldTargetFilter(**self._world_tuning)
         base = [self.velocity_limit]
@@ -309,6 +344,10 @@ class QPLaw(Law):
         )
         previous = self._full(self.previous)
         self.smoothness_task.previous = previous
+        for task in self.twist_tasks:  # regularisation=twist: this step's J_c.
+            task.camera_jacobian = full_jacobian
+        if self._task_scaling:
+            self.feature_task.previous = previous
         if self.acceleration_limit is not None:
             self.acceleration_limit.previous = previous
         if self.visibility_limit is not None:

@@ -1,8 +1,16 @@
 """The QP law's settings (:class:`QPSettings`): gain, weights, limits, estimator.
 
-Weights are in px per rad of step displacement (the feature task's residual is in
-pixels, :attr:`~qp_servo.targets.base.FeatureDescriptor.pixel_scale`); how the
-defaults were chosen: :mod:`qp_servo.laws.presets`.
+The feature task's residual is in pixels: each coordinate weighted by its
+``feature_weights``, ``pixel`` (its
+:attr:`~qp_servo.targets.base.FeatureDescriptor.pixel_scale`, times ``depth_weight``
+on depth coordinates) or ``twist`` (the image motion, px, of the camera twist that
+moves it by one unit, from the desired interaction matrix:
+:func:`~qp_servo.laws.qp.tasks.twist_task.twist_feature_weights`). With ``regularisation=joint``
+the damping and smoothness are in px per rad of joint step (they depend on the
+robot); with ``twist`` they weigh the camera twist in px of image motion
+(:mod:`~qp_servo.laws.qp.tasks.twist_task`: dimensionless, the same on every robot),
+and ``null_damping`` (px per rad of joint step) takes the motion the camera does not
+see. How the defaults were chosen: :mod:`qp_servo.laws.presets`.
 """
 
 from dataclasses import dataclass
@@ -30,6 +38,18 @@ class QPSettings(LawSettings):
     )
     visibility_margin_px: float | None = setting(
         20.0, "image margin kept around the target's points, px (none: off)", minimum=0.0
+    )
+    regularisation: Literal["joint", "twist"] = setting(
+        "joint", "damping and smoothness on the joint step (px/rad) or the camera twist (px/px)"
+    )
+    null_damping: float = setting(
+        1.0, "regularisation=twist: joint damping of unseen motion, px per rad", minimum=0.0
+    )
+    feature_weights: Literal["pixel", "twist"] = setting(
+        "pixel", "feature weights: pixel scale, or the image motion of a unit twist"
+    )
+    task_scaling: bool = setting(
+        False, "scale the feedback so the ideal step fits the bounds, keeping its direction"
     )
     feedforward: bool = setting(True, "feed the target's estimated motion forward")
     limit_margin: float = setting(
