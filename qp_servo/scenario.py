@@ -28,6 +28,7 @@ import numpy as np
 from .camera import FOVY_RANGE_DEG
 from .exceptions import InvalidScenario, InvalidTrajectory, hint
 from .scene.files import scenes_dir
+from .start_poses import parse_start_pose
 from .targets.registry import target_kinds
 from .toml_files import read_toml
 from .trajectories import Trajectory, parse_trajectory
@@ -87,6 +88,11 @@ class Scenario:
             (:func:`qp_servo.calibration.load_mount`: the optical frame in a site or
             body of the arm), or None: the MJCF's camera. The simulation keeps the
             MJCF's camera; the law's own model gets this one.
+        start_pose: A distribution of start poses (:mod:`qp_servo.start_poses`:
+            ``random:roll=0:180,tilt=0:60,offset=0.5,depth=0.5:2``), or None. The seed
+            draws the target's start pose relative to the camera, in place of
+            ``target_rotation`` and ``trajectory`` (which must then be left at their
+            defaults); the loop keeps only a draw in view with a reachable goal.
     """
 
     name: str
@@ -109,6 +115,7 @@ class Scenario:
     distortion: tuple[float, ...] | None = None
     intrinsics: str | None = None
     camera_mount: str | None = None
+    start_pose: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip():
@@ -146,6 +153,13 @@ class Scenario:
                 set_(self, key, str(value))
             elif value is not None and (not isinstance(value, str) or not value.strip()):
                 raise InvalidScenario(f"{key} must be a file path (got {value!r})")
+        if self.start_pose is not None:
+            parse_start_pose(self.start_pose)
+            if self.trajectory != "static" or any(self.target_rotation):
+                raise InvalidScenario(
+                    "start_pose draws the target's rotation and position: leave "
+                    "target_rotation and trajectory out"
+                )
         for key in _FLOAT_FIELDS:
             set_(self, key, _as_float(key, getattr(self, key)))
         for key in _INT_FIELDS:

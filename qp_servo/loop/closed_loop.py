@@ -50,7 +50,7 @@ from ..scene.files import scene_path
 from ..targets.base import Detector
 from ..targets.undistortion import UndistortingDetector
 from .faults import CameraFaults
-from .placement import check_in_view, place_target
+from .placement import check_in_view, place_target, resolve_start_pose
 from .step_measures import descriptor_view, truth_errors
 from .step_record import RunInfo, StepRecord
 
@@ -153,6 +153,7 @@ class ClosedLoop:
             law_lens.check_size(scenario.width, scenario.height, "the scenario's images")
         mount = None if scenario.camera_mount is None else load_mount(scenario.camera_mount)
         kinematics = self.scene.kinematics(scenario.kinematic, velocity_limit)
+        self._truth_kinematics = kinematics  # The robot itself (a start pose's reach).
         self.robot = self.scene.simulated_robot(kinematics, scenario.kinematic, steps)
         self.limits = kinematics.limits
         self.q0 = self._start(scenario)
@@ -212,9 +213,20 @@ class ClosedLoop:
         rot, pos = self.robot.camera_pose(self.data)
         home = np.empty(9)
         mujoco.mju_quat2Mat(home, self.data.mocap_quat[self.target_mocap])
-        placement = place_target(
-            self.scenario, rot, pos, home.reshape(3, 3), self.law.descriptor.desired_depth
+        depth = self.law.descriptor.desired_depth
+        #: The drawn start pose (a scenario with ``start_pose``), else None.
+        self.scenario, self.start_pose, self.start_draws = resolve_start_pose(
+            self.scenario,
+            self.target,
+            self._truth_kinematics,
+            self.q0,
+            rot,
+            pos,
+            home.reshape(3, 3),
+            self.intrinsics,
+            depth,
         )
+        placement = place_target(self.scenario, rot, pos, home.reshape(3, 3), depth)
         self.target_rotation = placement.rotation
         self.target_quaternion = placement.quaternion
         where = f"scene {self.scene.name}, scenario {self.scenario.name}"

@@ -16,6 +16,7 @@ with :func:`place_target`, so a live run sees the target where a simulated one d
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import mujoco
@@ -24,8 +25,11 @@ from scipy.spatial.transform import Rotation
 
 from ..camera import CameraIntrinsics, optical_pose, world_to_camera
 from ..exceptions import SceneError
+from ..robots.base import Kinematics
+from ..robots.inverse_kinematics import reach
 from ..scenario import Scenario
 from ..scene.contract import Scene, reset_to_home
+from ..start_poses import StartPose, draw_start_pose, parse_start_pose
 from ..targets.base import Target
 from ..trajectories import Trajectory
 
@@ -69,6 +73,67 @@ def place_target(
     quaternion = np.empty(4)
     mujoco.mju_mat2Quat(quaternion, rotation.ravel())
     return TargetPlacement(trajectory, rotation, quaternion)
+
+
+def resolve_start_pose(
+    scenario: Scenario,
+    target: Target,
+    kinematics: Kinematics,
+    q0: np.ndarray,
+    camera_rotation: np.ndarray,
+    camera_position: np.ndarray,
+    home_rotation: np.ndarray,
+    intrinsics: CameraIntrinsics,
+    desired_depth: float,
+    limit_margin: float = 0.05,
+) -> tuple[Scenario, StartPose | None, int]:
+    """A scenario with a ``start_pose`` distribution as one with its seed's draw
+    (:mod:`qp_servo.start_poses`): its ``target_rotation`` and ``static`` shift set, its
+    ``start_pose`` cleared; the draw and how many draws it took. A draw is kept if the
+    target is in view at the start, every point the distribution's margin inside the
+    image, and the goal camera pose is reachable within the joint limits less
+    ``limit_margin`` (:func:`~qp_servo.robots.inverse_kinematics.reach`, from ``q0``).
+    A scenario without ``start_pose`` is returned as it is (None, 0).
+
+    Raises:
+        InvalidScenario: No draw kept (:func:`~qp_servo.start_poses.draw_start_pose`).
+    """
+    if scenario.start_pose is None:
+        return scenario, None, 0
+    distribution = parse_start_pose(scenario.start_pose)
+    m = distribution.margin_px
+    inner = dataclasses.replace(
+        intrinsics,
+        width=intrinsics.width - 2 * m,
+        height=intrinsics.height - 2 * m,
+        cx=intrinsics.cx - m,
+        cy=intrinsics.cy - m,
+    )
+
+    def drawn(pose: StartPose) -> Scenario:
+        shift = ";".join(repr(float(v)) for v in pose.shift(desired_depth))
+        return dataclasses.replace(
+            scenario,
+            start_pose=None,
+            target_rotation=pose.target_rotation(),
+            trajectory=f"static:shift={shift}",
+        )
+
+    def accept(pose: StartPose) -> bool:
+        placement = place_target(
+            drawn(pose), camera_rotation, camera_position, home_rotation, desired_depth
+        )
+        p_cam = world_to_camera(
+            placement.trajectory.position(0.0), camera_rotation, camera_position
+        )
+        if not target.in_view(camera_rotation.T @ placement.rotation, p_cam, inner):
+            return False
+        goal = pose.goal_pose(camera_rotation, camera_position, desired_depth)
+        return reach(kinematics, *goal, q0, margin=limit_margin) is not None
+
+    half_height = intrinsics.cy / intrinsics.f
+    pose, count = draw_start_pose(distribution, scenario.seed, half_height, accept)
+    return drawn(pose), pose, count
 
 
 def check_in_view(

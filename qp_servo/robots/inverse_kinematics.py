@@ -1,0 +1,142 @@
+r"""Whether a camera pose is reachable: inverse kinematics within the joint limits (mink).
+
+:func:`reach` looks for joint positions :math:`q` within the limits less a margin at
+which the optical frame :math:`o` has a given world pose :math:`{}^wT_o^*`. mink
+servoes a frame of its model, not a MuJoCo camera, so the task is put on the camera's
+body :math:`b`, whose goal follows from the fixed mount :math:`{}^bT_o` (read from the
+robot's own forward kinematics at the start): :math:`{}^wT_b^* = {}^wT_o^*\,
+({}^bT_o)^{-1}`. Each iteration solves mink's IK QP
+
+.. math::
+
+    \min_{\Delta q}\ \| J_b \Delta q + e_b \|^2 + \epsilon \|\Delta q\|^2
+    \quad \text{s.t.}\ q_{min} + m \le q + \Delta q \le q_{max} - m
+
+(``mink.FrameTask`` with ``mink.ConfigurationLimit``, ``mink.solve_ik``) and
+integrates :math:`q \leftarrow q + \Delta q`, from the start configuration and then
+from seeded random ones (a goal beyond reach, or one the limits forbid, stalls). The
+pose found is then checked on the robot's own forward kinematics
+(:meth:`~qp_servo.robots.base.Kinematics.camera_pose`) to :data:`POSITION_TOLERANCE_M`
+and :data:`ROTATION_TOLERANCE_RAD`. A free camera
+(:class:`~qp_servo.robots.free_camera.FreeCameraKinematics`) reaches every pose: its
+"joints" are the pose coordinates themselves.
+
+Used to check, when a start pose is drawn, that its goal can be reached
+(:mod:`qp_servo.start_poses`), not to control.
+"""
+
+from __future__ import annotations
+
+import mink
+import mujoco
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .base import Kinematics
+from .free_camera import FreeCameraKinematics
+
+#: Pose tolerances of a reached goal: m and rad.
+POSITION_TOLERANCE_M = 1e-4
+ROTATION_TOLERANCE_RAD = 1e-3
+#: Damping of mink's IK steps (its ``damping``, on the step's squared norm).
+IK_DAMPING = 1e-3
+#: The QP solver of the IK steps (through qpsolvers).
+IK_SOLVER = "daqp"
+
+
+def pose_error(kinematics: Kinematics, q: np.ndarray, rotation, position) -> np.ndarray:
+    """The error (6,) from the optical frame at q to the pose (``rotation``
+    world-from-optical, ``position`` m), in the current optical frame: translation (m),
+    rotation vector (rad)."""
+    rot, pos = kinematics.camera_pose(q)
+    return np.concatenate(
+        [rot.T @ (np.asarray(position) - pos), Rotation.from_matrix(rot.T @ rotation).as_rotvec()]
+    )
+
+
+def reach(
+    kinematics: Kinematics,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    q_start: np.ndarray,
+    margin: float = 0.05,
+    restarts: int = 8,
+    iterations: int = 100,
+    seed: int = 0,
+) -> np.ndarray | None:
+    """Joint positions (n,) within ``[q_min + margin, q_max - margin]`` at which the
+    optical frame has the pose (``rotation`` world-from-optical, ``position`` m, world),
+    or None if none was found from ``q_start`` and ``restarts`` seeded random starts.
+
+    Args:
+        kinematics: The robot as a law sees it (its private model: mink's).
+        rotation, position: The wanted pose of the optical frame, world frame.
+        q_start: The first start (n,), e.g. the run's start configuration.
+        margin: Kept from each joint limit (rad or m), as the QP's limit margin.
+        restarts: Random starts after ``q_start`` (uniform within the limits).
+        iterations: IK steps per start.
+        seed: Seeds the random starts.
+    """
+    rotation = np.asarray(rotation, dtype=float)
+    position = np.asarray(position, dtype=float)
+    if isinstance(kinematics, FreeCameraKinematics):
+        return np.concatenate([position, Rotation.from_matrix(rotation).as_rotvec()])
+    model = kinematics.model
+    configuration = mink.Configuration(model)
+    q_start = np.asarray(q_start, dtype=float)
+    body, mount = _camera_mount(kinematics, configuration, q_start)
+    goal = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position)
+    task = mink.FrameTask(body, "body", position_cost=1.0, orientation_cost=1.0)
+    task.set_target(goal @ mount.inverse())
+    limits = [mink.ConfigurationLimit(model, min_distance_from_limits=margin)]
+    lim = kinematics.limits
+    lo = np.where(np.isfinite(lim.q_min), lim.q_min + margin, q_start - np.pi)
+    hi = np.where(np.isfinite(lim.q_max), lim.q_max - margin, q_start + np.pi)
+    rng = np.random.default_rng(seed)
+    starts = [np.clip(q_start, lo, hi)] + [rng.uniform(lo, hi) for _ in range(restarts)]
+    for start in starts:
+        q = _solve(kinematics, configuration, task, limits, start, iterations)
+        if q is None:
+            continue
+        error = pose_error(kinematics, q, rotation, position)
+        inside = np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
+        if (
+            inside
+            and np.linalg.norm(error[:3]) < POSITION_TOLERANCE_M
+            and np.linalg.norm(error[3:]) < ROTATION_TOLERANCE_RAD
+        ):
+            return q
+    return None
+
+
+def _camera_mount(kinematics: Kinematics, configuration: mink.Configuration, q: np.ndarray):
+    """The camera's body name in mink's model and the optical frame in it, ``{}^bT_o``,
+    from the robot's forward kinematics at q (a fixed mount: the same at every q)."""
+    qpos = configuration.q.copy()
+    qpos[kinematics.qpos_indices] = q
+    configuration.update(qpos)
+    camera = getattr(kinematics, "camera", None)
+    model = kinematics.model
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+    body = model.body(int(model.cam_bodyid[cam])).name
+    rot, pos = kinematics.camera_pose(q)
+    optical = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos)
+    world_body = configuration.get_transform_frame_to_world(body, "body")
+    return body, world_body.inverse() @ optical
+
+
+def _solve(kinematics, configuration, task, limits, start, iterations) -> np.ndarray | None:
+    qpos = configuration.q.copy()
+    qpos[kinematics.qpos_indices] = start
+    configuration.update(qpos)
+    for _ in range(iterations):
+        try:
+            velocity = mink.solve_ik(
+                configuration, [task], 1.0, IK_SOLVER, damping=IK_DAMPING, limits=limits
+            )
+        except mink.NoSolutionFound:
+            return None
+        configuration.integrate_inplace(velocity, 1.0)
+        if np.linalg.norm(task.compute_error(configuration)) < 0.1 * POSITION_TOLERANCE_M:
+            break
+    return configuration.q[kinematics.qpos_indices].copy()
