@@ -20,6 +20,7 @@ from ..metrics import METRIC_KEYS, MetricsAccumulator
 from ..recording import Recorder, close_stream, open_stream
 from ..scenario import Scenario, load_scenario
 from ..scene.contract import load_scene, scene_name
+from .outcome import OutcomeWitness
 
 
 @dataclass(frozen=True)
@@ -96,6 +97,8 @@ def run_controller(
     )
     with loop:
         observers = list(observers_factory(loop)) if observers_factory else []
+        witness = OutcomeWitness(loop.target, loop.intrinsics, loop.limits, loop.target_rotation)
+        observers.append(witness)
         try:
             metrics = metrics_factory(loop) if metrics_factory else None
             result = loop.run(
@@ -123,7 +126,10 @@ def run_controller(
         "latency_steps": scenario.latency_steps,
         "drop_frames": scenario.drop_frames,
     } | loop.law.metadata()
+    if loop.start_pose is not None:  # A drawn start pose (qp_servo.start_poses).
+        meta |= loop.start_pose.metadata() | {"start_draws": loop.start_draws}
     metrics = meta | result.metrics
+    metrics |= witness.summary(metrics)
     ordered = {k: metrics[k] for k in METRIC_KEYS} | {
         k: v for k, v in metrics.items() if k not in METRIC_KEYS
     }

@@ -68,6 +68,7 @@ def summarise_rows(
                 "errors": len(all_rows) - len(ok),
                 "seeds": sorted(r["seed"] for r in ok),
                 "success": stats.success_rate(ok),
+                "outcomes": stats.outcome_counts(ok),
                 "metrics": {m: stats.describe(r.get(m) for r in ok) for m in metrics},
             }
         for name in controllers[1:]:
@@ -166,6 +167,7 @@ def markdown(summary: Mapping[str, Any], title: str = "Sweep") -> str:
             cells.append(text)
         lines.append(f"| {_cond_label(c['condition'])} | " + " | ".join(cells) + " |")
     lines.append("")
+    lines += _outcome_table(conds, ctrls)
     for key, label in MAIN_METRICS.items():
         if key not in summary["metrics"]:
             continue
@@ -191,6 +193,22 @@ def markdown(summary: Mapping[str, Any], title: str = "Sweep") -> str:
                 )
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _outcome_table(conds: Sequence[Mapping[str, Any]], ctrls: Sequence[str]) -> list[str]:
+    """'## Outcomes': per condition and controller, the runs by outcome
+    (:mod:`qp_servo.runs.outcome`; rows without one, from before it existed: none)."""
+    if not any(c["controllers"][n].get("outcomes") for c in conds for n in ctrls):
+        return []
+    header = "| condition | " + " | ".join(ctrls) + " |"
+    lines = ["## Outcomes (runs by how they ended)", "", header, "|---|" + "---|" * len(ctrls)]
+    for c in conds:
+        cells = []
+        for name in ctrls:
+            counts = c["controllers"][name].get("outcomes") or {}
+            cells.append(", ".join(f"{k} {v}" for k, v in counts.items()) or "—")
+        lines.append(f"| {_cond_label(c['condition'])} | " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def _json_safe(value):

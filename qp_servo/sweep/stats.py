@@ -27,6 +27,7 @@ import numpy as np
 from scipy.stats import bootstrap, norm
 
 from ..metrics import RUN_KEYS
+from ..runs.outcome import OUTCOMES
 
 CONFIDENCE = 0.95
 N_RESAMPLES = 2000
@@ -110,6 +111,19 @@ def is_success(row: Mapping[str, Any]) -> bool:
     if settling is None or (isinstance(settling, float) and math.isnan(settling)):
         return False
     return all((row.get(k) or 0) == 0 for k in VIOLATION_KEYS)
+
+
+def outcome_counts(rows: Sequence[Mapping[str, Any]]) -> dict[str, int]:
+    """Runs per ``outcome`` (:mod:`qp_servo.runs.outcome`), in
+    :data:`~qp_servo.runs.outcome.OUTCOMES` order, then any other value; rows without
+    an outcome are not counted."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        value = row.get("outcome")
+        if isinstance(value, str) and value:
+            counts[value] = counts.get(value, 0) + 1
+    order = {name: i for i, name in enumerate(OUTCOMES)}
+    return dict(sorted(counts.items(), key=lambda kv: (order.get(kv[0], len(order)), kv[0])))
 
 
 def success_rate(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
