@@ -40,7 +40,7 @@ from typing import Any
 
 from ..json_files import write_json
 from ..outputs.progress import Progress
-from ..runs.episode import run_recorded
+from ..runs.episode import SceneSpec, run_recorded
 from ..runs.pool import MAX_ATTEMPTS, EpisodePool
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
@@ -99,7 +99,8 @@ def run_cell(task: Mapping[str, Any]) -> dict[str, Any]:
     error = ""
     try:
         spec, scenario = task["controller_spec"], task["scenario"]
-        metrics = run_recorded(spec, scenario, task.get("record"), prefix="").metrics
+        scene = SceneSpec(robot=task.get("robot", "arm"))
+        metrics = run_recorded(spec, scenario, task.get("record"), scene=scene, prefix="").metrics
     except Exception as exc:  # A failing run is a row, not the end of the sweep.
         error = _one_line(exc)
         if os.environ.get("QP_SERVO_SWEEP_TRACEBACK"):
@@ -302,6 +303,7 @@ def _task(cell: Cell, out_dir: Path, record: bool) -> dict[str, Any]:
         "labels": cell.labels(),
         "controller_spec": cell.controller_spec,
         "scenario": cell.scenario_obj,
+        "robot": cell.robot,
         "record": str(out_dir / "recordings" / f"{cell.cell_id}.rrd") if record else None,
     }
 

@@ -6,6 +6,7 @@
     controllers = ["paper-c", "qp"]      # presets (qp_servo.laws.presets.PRESETS)
     scenarios = ["circle"]               # shipped names, or TOML paths (relative to the spec)
     seeds = 5                            # 0..4, or a list such as [3, 7, 11]
+    robot = "arm"                        # or "free-camera" (the robot kind; default arm)
     [set]                                # fixed overrides, one value each
     duration_s = 6.0
     [grid]                               # lists; the sweep is their cartesian product
@@ -37,13 +38,13 @@ from ..exceptions import QpServoError
 from ..laws.presets import PRESETS, check_preset_name
 from ..runs.episode import ControllerSpec
 from ..scenario import Scenario, load_scenario
-from ..scene.contract import load_scene
+from ..scene.contract import ROBOT_KINDS, load_scene
 from ..targets.registry import check_descriptor_name, target_kind
 from ..toml_files import read_toml
 
 LAW_PREFIX = "law."
 #: Keys of a spec's top level.
-TOP_KEYS = ("description", "controllers", "scenarios", "seeds", "set", "grid")
+TOP_KEYS = ("description", "controllers", "scenarios", "seeds", "robot", "set", "grid")
 #: Most cells a spec may have unless the caller allows more (``qp-servo sweep --yes``):
 #: 100 000 runs of a 20 s scenario take about four days on 2 cores.
 MAX_CELLS = 100_000
@@ -67,6 +68,8 @@ class Cell:
         controller_spec: What :func:`qp_servo.runs.episode.run_controller` runs.
         scenario_obj: The scenario with every override and the seed applied.
         index: Position in the sweep's order.
+        robot: The robot kind (``arm``, ``free-camera``): its default scene for the
+            scenario's target unless the scenario names one.
     """
 
     controller: str
@@ -76,6 +79,7 @@ class Cell:
     controller_spec: ControllerSpec
     scenario_obj: Scenario
     index: int = 0
+    robot: str = "arm"
 
     @property
     def cell_id(self) -> str:
@@ -86,6 +90,8 @@ class Cell:
             "controller": [spec.name, spec.descriptor, spec.gain, sorted(map(list, spec.options))],
             "scenario": self.scenario_obj.to_dict(),
         }
+        if self.robot != "arm":  # An arm cell's id is what it was before the key existed.
+            payload["robot"] = self.robot
         text = json.dumps(payload, sort_keys=True, default=str)
         return hashlib.sha1(text.encode()).hexdigest()[:16]
 
@@ -107,6 +113,7 @@ class SweepSpec:
     grid: tuple[tuple[str, tuple[Any, ...]], ...] = ()
     description: str = ""
     source: str | None = None
+    robot: str = "arm"
     _cells: tuple[Cell, ...] = field(default=(), repr=False, compare=False)
 
     @property
@@ -123,6 +130,7 @@ class SweepSpec:
             "controllers": list(self.controllers),
             "scenarios": [s.name for s in self.scenarios],
             "seeds": list(self.seeds),
+            "robot": self.robot,
             "set": dict(self.fixed),
             "grid": {k: list(v) for k, v in self.grid},
             "source": self.source,
@@ -180,6 +188,9 @@ def parse_spec(
     if len(set(names)) != len(names):
         raise InvalidSweep("two scenarios have the same name")
     seeds = _seeds(data.get("seeds", 1))
+    robot = data.get("robot", "arm")
+    if robot not in ROBOT_KINDS:
+        raise InvalidSweep(f"robot must be one of {', '.join(ROBOT_KINDS)} (got {robot!r})")
     fixed = _table(data, "set")
     grid = _table(data, "grid")
     for key in fixed:
@@ -208,7 +219,7 @@ def parse_spec(
         )
     _check_controllers(controllers, fixed, grid)
     _check_scenario_axes(scenarios, fixed, grid)
-    cells = _expand(controllers, scenarios, seeds, fixed, grid_items)
+    cells = _expand(controllers, scenarios, seeds, fixed, grid_items, robot)
     _check_target_kinds(cells)
     return SweepSpec(
         controllers=controllers,
@@ -218,6 +229,7 @@ def parse_spec(
         grid=grid_items,
         description=description,
         source=source,
+        robot=robot,
         _cells=cells,
     )
 
@@ -391,7 +403,9 @@ def _check_scenario_axes(scenarios, fixed: Mapping, grid: Mapping) -> None:
                     raise InvalidSweep(f"[grid] {key} = {value!r}: {exc}") from None
 
 
-def _expand(controllers, scenarios, seeds, fixed: Mapping, grid_items) -> tuple[Cell, ...]:
+def _expand(
+    controllers, scenarios, seeds, fixed: Mapping, grid_items, robot: str = "arm"
+) -> tuple[Cell, ...]:
     keys = [k for k, _ in grid_items]
     cells = []
     for controller in controllers:
@@ -419,6 +433,7 @@ def _expand(controllers, scenarios, seeds, fixed: Mapping, grid_items) -> tuple[
                             cspec,
                             scenario.with_overrides(seed=seed),
                             len(cells),
+                            robot,
                         )
                     )
     return tuple(cells)
