@@ -26,6 +26,7 @@ so that the camera's optical frame is :math:`{}^wT_c`.
 
 from __future__ import annotations
 
+import mink
 import mujoco
 import numpy as np
 from scipy.linalg import expm
@@ -101,7 +102,10 @@ class FreeCameraKinematics(Kinematics):
         :meth:`FreeCamera.apply` makes (rotations under :math:`\pi`)."""
         r_from, p_from = self.camera_pose(q_from)
         r_to, p_to = self.camera_pose(q_to)
-        return se3_log(r_from.T @ r_to, r_from.T @ (p_to - p_from))
+        relative = mink.SE3.from_rotation_and_translation(
+            mink.SO3.from_matrix(r_from.T @ r_to), r_from.T @ (p_to - p_from)
+        )
+        return relative.log()  # mink's tangent order: (rho, phi), as the twist (v, w).
 
 
 class FreeCamera(SimulatedRobot):
@@ -171,24 +175,6 @@ class FreeCamera(SimulatedRobot):
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, world_T_body[:3, :3].ravel())
         data.mocap_quat[self._mocap] = quat
-
-
-def se3_log(rotation: np.ndarray, translation: np.ndarray) -> np.ndarray:
-    r"""The twist coordinates :math:`(\rho, \phi)` (6,) of the rigid motion
-    :math:`(R, t) = \exp([(\rho, \phi)]^\wedge)`: :math:`\phi` the rotation vector of R
-    and :math:`\rho = V^{-1} t`, with
-    :math:`V^{-1} = I - \tfrac12[\phi]_\times + \frac{1 - (\theta/2)\cot(\theta/2)}
-    {\theta^2}[\phi]_\times^2` (a series near :math:`\theta = 0`)."""
-    phi = Rotation.from_matrix(rotation).as_rotvec()
-    theta = float(np.linalg.norm(phi))
-    if theta < 1e-4:
-        c = 1.0 / 12.0 + theta * theta / 720.0
-    else:
-        half = 0.5 * theta
-        c = (1.0 - half / np.tan(half)) / theta**2
-    wx = twist_matrix(np.concatenate([np.zeros(3), phi]))[:3, :3]
-    v_inv = np.eye(3) - 0.5 * wx + c * wx @ wx
-    return np.concatenate([v_inv @ np.asarray(translation, dtype=float), phi])
 
 
 def _coordinates(pose: np.ndarray) -> np.ndarray:
