@@ -3,16 +3,18 @@ classic failures of IBVS and PBVS (Chaumette 1998), on the free camera and the P
 
 Each case (``marker_textbook``, ``marker_rotation_180``, ``marker_tilt``,
 ``marker_circle``) runs point IBVS (``ibvs-points``), PBVS (``pbvs``), 2.5-D
-(``2.5d``) and the QP on the corners (``qp-points``) with and without its visibility
-limit, on ``--robot free-camera`` (scene ``free_camera_marker``) and the Puma
-(``marker_tracking``), dynamic and rendered. Per run: converged (the corner error stays
-<= 2 px to the end), time to converge, lost steps, joint-limit and velocity-bound
-steps, the camera's path length and its largest retreat along the optical axis. One
-Markdown table per case goes to stdout (the tables of docs/markers.md).
+(``2.5d``), the QP on the corners (``qp-points``) with and without its visibility
+limit and the QP for markers (``qp-marker``, issue 22), on ``--robot free-camera``
+(scene ``free_camera_marker``) and the Puma (``marker_tracking``), dynamic and
+rendered. Per run: converged (the corner error stays <= 2 px to the end), time to
+converge, lost steps, joint-limit and velocity-bound steps, the camera's path length
+and its largest retreat along the optical axis. One Markdown table per case goes to
+stdout (the tables of docs/markers.md).
 
 Usage::
 
     python benchmarks/marker_cases.py [--json out.json] [--cases marker_textbook,...] [--jobs N]
+        [--controllers qp-marker,...]
 
 The runs go to ``--jobs`` spawned worker processes (default: the CPU count).
 """
@@ -36,6 +38,7 @@ CONTROLLERS = (
     ("2.5d", "2.5d", ()),
     ("qp-points", "qp-points", ()),
     ("qp-points, no visibility limit", "qp-points", (("visibility_margin_px", None),)),
+    ("qp-marker", "qp-marker", ()),
 )
 ROBOTS = ("free-camera", "arm")
 
@@ -79,13 +82,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", help="also write every run's metrics here")
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated cases")
     parser.add_argument("--jobs", type=int, help="worker processes (default: the CPU count)")
+    parser.add_argument(
+        "--controllers", help="comma-separated labels to run (default: all of CONTROLLERS)"
+    )
     args = parser.parse_args(argv)
     cases = [c for c in args.cases.split(",") if c]
+    wanted = None if args.controllers is None else set(args.controllers.split(","))
     jobs = [
         (case, robot, label, preset, options)
         for case in cases
         for robot in ROBOTS
         for label, preset, options in CONTROLLERS
+        if wanted is None or label in wanted
     ]
     cores = os.cpu_count() or 1
     workers = worker_count(len(jobs), cores, args.jobs or cores)

@@ -1,0 +1,164 @@
+"""The start-pose sweeps of issue 22 summarised: per robot and law, the success rate
+with its Wilson interval, time to converge, camera path, retreat and the runs counted
+by outcome; the paired comparison of qp-marker with each plain law on the same draws;
+and a plot of success against the drawn roll and tilt, per law (docs/markers.md).
+
+Usage::
+
+    qp-servo sweep benchmarks/specs/marker_start_poses_free_camera.toml --out out/sp_free --jobs 2
+    qp-servo sweep benchmarks/specs/marker_start_poses_puma.toml --out out/sp_puma --jobs 2
+    python benchmarks/start_pose_sweeps.py --free-camera out/sp_free --puma out/sp_puma \\
+        [--png docs/markers-start-poses.png]
+
+Each of ``--free-camera`` and ``--puma`` takes one or more sweep folders (their rows
+are pooled, e.g. a sweep completed in parts). Success is the sweep's
+(:func:`qp_servo.sweep.stats.is_success`: converged, no target loss, no joint-limit
+or velocity-bound crossing); "converged" counts convergence whatever the limits. Only
+seeds every law of a robot has a row for are counted (paired draws).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from qp_servo.outputs.palette import controller_colors, hex_color  # noqa: E402
+from qp_servo.runs.outcome import OUTCOMES, SUCCESS  # noqa: E402
+from qp_servo.sweep.stats import is_success, wilson_interval  # noqa: E402
+from qp_servo.sweep.store import read_rows  # noqa: E402
+
+LAWS = ("qp-marker", "ibvs-points", "pbvs", "2.5d")
+
+
+def paired_rows(folders: Sequence[str]) -> dict[str, dict[int, dict]]:
+    """law -> seed -> row, over the seeds every law has an error-free row for."""
+    by_law: dict[str, dict[int, dict]] = {law: {} for law in LAWS}
+    for folder in folders:
+        for row in read_rows(folder):
+            if row["controller"] in by_law and not row.get("error"):
+                by_law[row["controller"]][int(row["seed"])] = row
+    common = set.intersection(*(set(seeds) for seeds in by_law.values()))
+    return {law: {s: rows[s] for s in sorted(common)} for law, rows in by_law.items()}
+
+
+def _median(values) -> str:
+    values = [v for v in values if v is not None]
+    return f"{statistics.median(values):.2f}" if values else "-"
+
+
+def _mean(values) -> str:
+    values = [v for v in values if v is not None]
+    return f"{statistics.fmean(values):.3f}" if values else "-"
+
+
+def table(rows: dict[str, dict[int, dict]]) -> str:
+    """The per-law table of one robot (Markdown)."""
+    lines = [
+        "| law | success | Wilson 95 % | converged (any limits) | time to converge s "
+        "(median, successes) | camera path m (mean) | retreat m (mean) | outcomes |",
+        "|---|---:|---|---:|---:|---:|---:|---|",
+    ]
+    for law in LAWS:
+        runs = list(rows[law].values())
+        n = len(runs)
+        k = sum(is_success(r) for r in runs)
+        low, high = wilson_interval(k, n)
+        converged = sum(r.get("settling_time_s") is not None for r in runs)
+        counts = {o: sum(r.get("outcome") == o for r in runs) for o in OUTCOMES}
+        text = ", ".join(f"{o} {c}" for o, c in counts.items() if c)
+        lines.append(
+            f"| {law} | {k}/{n} | [{low:.2f}, {high:.2f}] | {converged}/{n} | "
+            f"{_median(r['settling_time_s'] for r in runs if is_success(r))} | "
+            f"{_mean(r['camera_path_m'] for r in runs)} | {_mean(r['retreat_m'] for r in runs)} | "
+            f"{text} |"
+        )
+    return "\n".join(lines)
+
+
+def paired(rows: dict[str, dict[int, dict]]) -> str:
+    """qp-marker against each plain law on the same seeds: draws only one succeeds on."""
+    qp = rows["qp-marker"]
+    lines = ["| against | both succeed | only qp-marker | only the other | neither |"]
+    lines.append("|---|---:|---:|---:|---:|")
+    for law in LAWS[1:]:
+        other = rows[law]
+        cells = [0, 0, 0, 0]
+        for seed in qp:
+            a, b = is_success(qp[seed]), is_success(other[seed])
+            cells[0 if a and b else 1 if a else 2 if b else 3] += 1
+        lines.append(f"| {law} | " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def plot(robots: dict[str, dict[str, dict[int, dict]]], path: str) -> None:
+    """Success against the drawn roll and tilt: one panel per robot and law, each draw
+    a dot (filled: success; open: failure)."""
+    colors = {k: hex_color(v) for k, v in controller_colors(LAWS).items()}
+    fig, axes = plt.subplots(
+        len(robots), len(LAWS), figsize=(3.2 * len(LAWS), 3.0 * len(robots)), squeeze=False
+    )
+    for i, (robot, rows) in enumerate(robots.items()):
+        for j, law in enumerate(LAWS):
+            ax = axes[i][j]
+            runs = list(rows[law].values())
+            ok = [r for r in runs if r.get("outcome") == SUCCESS]
+            bad = [r for r in runs if r.get("outcome") != SUCCESS]
+            ax.scatter(
+                [r["start_roll_deg"] for r in ok],
+                [r["start_tilt_deg"] for r in ok],
+                color=colors[law],
+                s=22,
+                label="success",
+            )
+            ax.scatter(
+                [r["start_roll_deg"] for r in bad],
+                [r["start_tilt_deg"] for r in bad],
+                facecolors="none",
+                edgecolors="0.3",
+                s=22,
+                label="failure",
+            )
+            ax.set_xlim(0, 180)
+            ax.set_ylim(0, 60)
+            ax.set_title(f"{robot}: {law} ({len(ok)}/{len(runs)})", fontsize=9)
+            if i == len(robots) - 1:
+                ax.set_xlabel("roll about the optical axis, deg")
+            if j == 0:
+                ax.set_ylabel("tilt, deg")
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--free-camera", nargs="+", default=[], help="sweep folders")
+    parser.add_argument("--puma", nargs="+", default=[], help="sweep folders")
+    parser.add_argument("--png", help="write the roll/tilt plot here")
+    args = parser.parse_args(argv)
+    robots = {}
+    for robot, folders in (("free camera", args.free_camera), ("Puma", args.puma)):
+        if folders:
+            robots[robot] = paired_rows(folders)
+    for robot, rows in robots.items():
+        n = len(rows["qp-marker"])
+        draws = [r.get("start_draws") for r in rows["qp-marker"].values()]
+        print(f"### {robot}: {n} paired draws (draws per kept start pose: {sum(draws)} for {n})\n")
+        print(table(rows) + "\n")
+        print(paired(rows) + "\n")
+    if args.png and robots:
+        plot(robots, args.png)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
