@@ -11,16 +11,19 @@ from qp_servo.scenario import load_scenario
 STATIC = load_scenario("static").with_overrides(kinematic=True, duration_s=6.0)
 
 
+SLOW = pytest.mark.slow
+
+
 @pytest.mark.parametrize(
     ("controller", "descriptor"),
     [
-        ("paper-a", None),
-        ("paper-b", None),
-        ("resolved_rates", "centroid"),
-        ("resolved_rates", "sphere"),
-        ("pinv", "sphere"),
-        ("qp", None),
-        ("qp-triangle", None),
+        pytest.param("paper-a", None, marks=SLOW),
+        pytest.param("paper-b", None, marks=SLOW),
+        pytest.param("resolved_rates", "centroid", marks=SLOW),
+        pytest.param("resolved_rates", "sphere", marks=SLOW),
+        pytest.param("pinv", "sphere", marks=SLOW),
+        ("qp", None),  # One closed loop in the fast suite.
+        pytest.param("qp-triangle", None, marks=SLOW),
     ],
 )
 def test_each_law_converges_on_a_static_target(controller, descriptor):
@@ -34,6 +37,7 @@ def test_each_law_converges_on_a_static_target(controller, descriptor):
     assert result.metrics["target_lost_steps"] == 0
 
 
+@pytest.mark.slow
 def test_paper_c_converges_but_its_tail_is_slow():
     """Resolved rates + triangle (paper-c) does converge on a static target, but its
     normalised direction is dominated by the triangle matrix's weak singular vector
@@ -47,6 +51,7 @@ def test_paper_c_converges_but_its_tail_is_slow():
     assert np.all(np.diff(mae[::25]) < 0.5)  # No divergence along the way.
 
 
+@pytest.mark.slow
 def test_paper_laws_are_not_clipped_and_violations_are_counted():
     """A high gain on a far target makes eq. 5 command more than the arm's bounds:
     the command is passed as is and the steps are counted."""
@@ -57,6 +62,7 @@ def test_paper_laws_are_not_clipped_and_violations_are_counted():
     assert qp.metrics["velocity_limit_violations"] == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kinematic", [True, False])
 def test_runs_are_deterministic_for_a_seed(kinematic):
     scenario = load_scenario("circle").with_overrides(
@@ -81,6 +87,7 @@ def figure4(tmp_path_factory):
     return out, {r.metrics["controller"]: r for r in runs}
 
 
+@pytest.mark.slow
 def test_figure4_a_centroid_only_lets_the_depth_drift(figure4):
     """Claim (a): with the centroid only, the distance to the sphere drifts."""
     _, runs = figure4
@@ -91,6 +98,7 @@ def test_figure4_a_centroid_only_lets_the_depth_drift(figure4):
     assert a.metrics["depth_error_m_steady"] > 5 * b.metrics["depth_error_m_steady"]
 
 
+@pytest.mark.slow
 def test_figure4_b_line_holds_depth_but_lags(figure4):
     """Claim (b): more consistent (depth held), still a large image error."""
     _, runs = figure4
@@ -99,6 +107,7 @@ def test_figure4_b_line_holds_depth_but_lags(figure4):
     assert b.metrics["center_error_px_steady"] > 10.0
 
 
+@pytest.mark.slow
 def test_figure4_c_resolved_rates_is_the_most_jittery(figure4):
     """Claim (c), jitter part: paper-c's commanded acceleration is the largest. (Its
     'fastest convergence' does not hold here: see the README.)"""
@@ -108,6 +117,7 @@ def test_figure4_c_resolved_rates_is_the_most_jittery(figure4):
     assert c > 5 * runs["paper-b"].metrics["jitter_rad_s2"]
 
 
+@pytest.mark.slow
 def test_compare_writes_metrics_and_plot(figure4):
     import json
 
@@ -143,6 +153,7 @@ def limit_scenarios(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_joint_limit_scenario_pinv_crosses_and_qp_does_not(limit_scenarios):
     runs = limit_scenarios["joint_limit"]
     assert runs["pinv"]["joint_limit_violations"] > 0
@@ -151,6 +162,7 @@ def test_joint_limit_scenario_pinv_crosses_and_qp_does_not(limit_scenarios):
     assert runs["qp"]["center_error_px_steady"] < 2.0
 
 
+@pytest.mark.slow
 def test_visibility_scenario_paper_c_loses_the_sphere_and_qp_keeps_it(limit_scenarios):
     runs = limit_scenarios["visibility"]
     assert runs["paper-c"]["target_lost_steps"] > 0
@@ -158,6 +170,7 @@ def test_visibility_scenario_paper_c_loses_the_sphere_and_qp_keeps_it(limit_scen
     assert _no_violations(runs["qp"])
 
 
+@pytest.mark.slow
 def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
     for controller in ("qp", "qp-triangle"):
         for scenario in ("static", "circle"):
@@ -169,6 +182,7 @@ def test_qp_presets_never_violate_limits_in_the_suite_scenarios(figure4):
             assert metrics["solver_failures"] == 0
 
 
+@pytest.mark.slow
 def test_qp_tracks_a_late_camera():
     """Two steps (40 ms) of camera latency: the feed-forward, extrapolated to now,
     keeps the QP within a pixel of the moving target, within its limits."""
@@ -224,6 +238,7 @@ def test_a_loop_leaves_the_callers_scene_as_it_was():
         fresh.close()
 
 
+@pytest.mark.slow
 def test_compare_takes_names_and_refuses_a_controller_twice(tmp_path):
     """The Python API as the command line: names for the scenario and the controllers, a
     str path; one controller twice would share one recording's entities."""

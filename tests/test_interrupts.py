@@ -18,6 +18,9 @@ import pytest
 
 from qp_servo.sweep import read_rows
 
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+
 REPO = Path(__file__).resolve().parents[1]
 SMALL = ["--duration", "2", "--kinematic", "--width", "160", "--height", "120"]
 #: Seconds the command may take to exit once signalled (two shared cores).

@@ -17,6 +17,9 @@ import pytest
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
+# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+
 pytest.importorskip("distributed")
 
 REPO = Path(__file__).resolve().parents[1]
