@@ -157,6 +157,8 @@ def test_shipped_specs_load():
     folder = Path(__file__).resolve().parents[1] / "benchmarks" / "specs"
     sizes = {p.stem: len(load_spec(p).cells()) for p in sorted(folder.glob("*.toml"))}
     assert sizes == {
+        "marker_start_poses_free_camera": 800,
+        "marker_start_poses_puma": 800,
         "qp_pareto": 160,
         "qp_pareto_psd": 40,
         "qp_pareto_reference": 30,
@@ -165,3 +167,15 @@ def test_shipped_specs_load():
         "robustness": 720,
         "robustness_drop": 120,
     }
+
+
+def test_robot_key_picks_the_robot_and_keeps_arm_cell_ids():
+    base = {"controllers": ["pbvs"], "scenarios": ["marker_textbook"], "seeds": 2}
+    arm = parse_spec(base)
+    same = parse_spec(base | {"robot": "arm"})
+    free = parse_spec(base | {"robot": "free-camera"})
+    assert [c.cell_id for c in arm.cells()] == [c.cell_id for c in same.cells()]
+    assert {c.robot for c in free.cells()} == {"free-camera"}
+    assert not {c.cell_id for c in free.cells()} & {c.cell_id for c in arm.cells()}
+    with pytest.raises(InvalidSweep, match="robot must be one of"):
+        parse_spec(base | {"robot": "drone"})
