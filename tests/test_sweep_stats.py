@@ -137,3 +137,13 @@ def test_seeds_that_cannot_differ_are_said_so_and_plots_use_the_palette(tmp_path
     assert ax.get_yscale() == "log"  # 0.3 to 600 px: three decades.
     (success,) = figures["success__vs__pixel_noise_px.png"].axes
     assert success.get_yscale() == "linear"
+
+
+def test_outcome_counts_in_the_outcomes_order():
+    from qp_servo.sweep.stats import outcome_counts
+
+    rows = [{"outcome": "stalled"}, {"outcome": "success"}, {"outcome": "stalled"}, {}]
+    rows.append({"outcome": "lost: out of view"})
+    counts = outcome_counts(rows)
+    assert counts == {"success": 1, "lost: out of view": 1, "stalled": 2}
+    assert list(counts) == ["success", "lost: out of view", "stalled"]
