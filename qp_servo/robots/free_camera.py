@@ -14,7 +14,11 @@ no position limits. A command held over the period :math:`T` moves the optical f
 
 The measured "joint positions" are the pose coordinates
 :math:`q = ({}^wp_c, \theta u)` (position in m, rotation vector in rad, world frame),
-so that a run's ``joint_travel_rad`` sums the camera's path; they feed no law.
+so that a run's ``joint_travel_rad`` sums the camera's path. They are not the
+coordinates the twist acts on: the motion between two of them, in the optical frame,
+is :meth:`FreeCameraKinematics.displacement` (the SE(3) logarithm), not their
+difference (which is in the world frame and jumps where the rotation vector wraps at
+:math:`\pi`).
 
 In the scene the camera sits on a mocap body; :meth:`FreeCamera.apply` moves that body
 so that the camera's optical frame is :math:`{}^wT_c`.
@@ -22,6 +26,7 @@ so that the camera's optical frame is :math:`{}^wT_c`.
 
 from __future__ import annotations
 
+import mink
 import mujoco
 import numpy as np
 from scipy.linalg import expm
@@ -89,6 +94,18 @@ class FreeCameraKinematics(Kinematics):
     def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
         del q  # The twist is the command itself.
         return np.eye(6)
+
+    def displacement(self, q_from: np.ndarray, q_to: np.ndarray) -> np.ndarray:
+        r"""The twist step :math:`T\xi` (optical frame of ``q_from``) that moves the
+        camera from pose coordinates ``q_from`` to ``q_to``:
+        :math:`\log({}^wT_{from}^{-1}\, {}^wT_{to})`, exact for the motion
+        :meth:`FreeCamera.apply` makes (rotations under :math:`\pi`)."""
+        r_from, p_from = self.camera_pose(q_from)
+        r_to, p_to = self.camera_pose(q_to)
+        relative = mink.SE3.from_rotation_and_translation(
+            mink.SO3.from_matrix(r_from.T @ r_to), r_from.T @ (p_to - p_from)
+        )
+        return relative.log()  # mink's tangent order: (rho, phi), as the twist (v, w).
 
 
 class FreeCamera(SimulatedRobot):
