@@ -54,6 +54,7 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, capsys):
     assert len(lines) == 1 and lines[0].startswith("qp-servo: error:") and message in lines[0], err
 
 
+@pytest.mark.slow
 def test_a_run_writes_the_metrics_and_a_recording_that_opens(tmp_path, capsys):
     metrics_path, rrd = tmp_path / "m.json", tmp_path / "live.rrd"
     argv = [*SIM, "--scenario", "circle", "--duration", "1", "--rate", "30"]
@@ -74,6 +75,7 @@ def test_a_run_writes_the_metrics_and_a_recording_that_opens(tmp_path, capsys):
         assert proc.returncode == 0, proc.stderr[-2000:]
 
 
+@pytest.mark.slow
 def test_without_franky_the_command_says_which_extra_to_install():
     """In a process where ``import franky`` fails (the extra is not installed)."""
     code = (
@@ -114,6 +116,7 @@ def test_sigterm_stops_the_run_and_exits_143(tmp_path):
     assert metrics["duration_s"] is None
 
 
+@pytest.mark.slow
 def test_an_opencv_camera_runs_through_the_command(tmp_path, capsys):
     """A video file as the camera, with its calibration: the loop servos from its frames
     (the simulated arm does not move the filmed sphere), the ground-truth metrics are

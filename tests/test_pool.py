@@ -52,6 +52,8 @@ def _gone(pid: int) -> bool:
     return False
 
 
+@pytest.mark.slow
+@pytest.mark.realtime  # Signals: not beside other tests.
 def test_results_come_with_their_index_and_workers_leave_signals_to_the_parent():
     with EpisodePool(2) as pool:
         results = dict(pool.imap_unordered(_square, [(x,) for x in range(5)]))
@@ -82,12 +84,15 @@ def test_a_task_whose_worker_always_dies_gives_up_after_its_attempts():
             list(pool.imap_unordered(_die, [()]))
 
 
+@pytest.mark.slow
 def test_an_exception_in_a_task_is_raised_here():
     with pytest.raises(ValueError, match="bad 1"):
         with EpisodePool(1) as pool:
             list(pool.imap_unordered(_fail, [(1,)]))
 
 
+@pytest.mark.slow
+@pytest.mark.realtime  # Signals: not beside other tests.
 def test_an_interrupt_ends_the_workers_at_once():
     """Leaving the block on an exception terminates and joins the workers, also one
     busy with a long task: none is left."""

@@ -430,6 +430,7 @@ def test_transforms_are_the_records(tmp_path, records) -> None:
     assert abs(stamps[-1] - time.time_ns()) < 600e9
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("batch_steps", [1, 7, 100])
 def test_batches_keep_every_step(tmp_path, records, batch_steps) -> None:
     """Rows sent in batches of any size (and the partial last one): no step lost or doubled."""
@@ -738,6 +739,7 @@ def test_blueprint_layouts() -> None:
     assert all(any(f"/{run}/" in e for e in o) for o in shared for run in runs)
 
 
+@pytest.mark.slow
 def test_two_recorders_share_one_stream(tmp_path) -> None:
     path = tmp_path / "shared.rrd"
     stream = open_stream(APP, rrd=str(path))

@@ -33,6 +33,8 @@ from qp_servo.runs.compare import compare
 from qp_servo.runs.episode import ControllerSpec
 from qp_servo.scenario import load_scenario
 
+pytestmark = pytest.mark.slow  # Long: CI's second step (pytest -m slow).
+
 CONTROLLERS = ("ibvs-points", "qp-points")
 
 
