@@ -8,6 +8,7 @@ import, including those inside functions, without importing anything.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent / "qp_servo"
@@ -50,6 +51,7 @@ def _wraps_an_extra(tree: ast.Module) -> bool:
     return False
 
 
+@functools.cache  # Read once: both tests use it.
 def _graph() -> tuple[dict[str, set[str]], list[str]]:
     """Module -> the qp_servo modules it imports (at any depth), and the imports of
     qp_servo modules made inside functions (other than of modules that wrap an
