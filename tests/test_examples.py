@@ -9,8 +9,7 @@ from pathlib import Path
 
 import pytest
 
-# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
-pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -18,8 +18,7 @@ from ctrl_c import default_ctrl_c
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
-# Long, and on the wall clock (signals, franky-sim, real-time loops): CI runs these alone.
-pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+pytestmark = pytest.mark.slow  # Long: CI runs it after the default suite.
 
 pytest.importorskip("distributed")
 
@@ -139,6 +138,7 @@ seeds = 12
 """
 
 
+@pytest.mark.realtime  # Signals and kills on the wall clock: alone.
 def test_sigkill_keeps_readable_rows_and_resume_completes(tmp_path):
     spec = _spec(tmp_path, BODY_12)
     out = tmp_path / "out"
@@ -161,6 +161,7 @@ def test_sigkill_keeps_readable_rows_and_resume_completes(tmp_path):
             assert row == before[row["cell_id"]]
 
 
+@pytest.mark.realtime  # Signals and kills on the wall clock: alone.
 def test_ctrl_c_writes_runs_parquet_and_asks_for_resume(tmp_path, capsys):
     spec = _spec(tmp_path, BODY_12)
     out = tmp_path / "out"
@@ -210,6 +211,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.realtime  # Signals and kills on the wall clock: alone.
 def test_killing_a_worker_of_a_real_cluster_loses_no_row(tmp_path):
     """A scheduler and two workers as separate processes; one worker is SIGKILLed (with
     its nanny) once rows come in: its tasks are rescheduled on the other worker."""
