@@ -85,7 +85,10 @@ def fr3():
 def driver(franky_sim, fr3):
     from qp_servo.robots.franky_driver import FrankyDriver  # franky is optional.
 
-    robot = FrankyDriver(franky_sim.host, fr3.kinematics().limits, period_s=T)
+    # The loops below run on the robot's clock, which franky-sim stalls for tens of ms
+    # at a time on a busy machine: the link counts as lost after 1 s of standing still
+    # (the kill test uses the command and its default of three periods).
+    robot = FrankyDriver(franky_sim.host, fr3.kinematics().limits, period_s=T, dead_link_s=1.0)
     try:
         skip_if_slow(robot.robot)
         yield robot

@@ -117,6 +117,9 @@ class FrankyDriver:
         realtime: libfranka's ``RealtimeConfig.Enforce`` (its control thread at
             real-time priority: a real arm, on a PREEMPT_RT kernel with the user allowed
             real-time scheduling); False: ``Ignore`` (any kernel; franky-sim).
+        dead_link_s: Wall time the robot's clock may stand still before the link counts
+            as lost, s; None: :data:`DEAD_LINK_PERIODS` periods (a real arm's clock
+            never stands; franky-sim below real time stalls for tens of ms).
 
     Raises:
         DriverError: Invalid arguments, no robot at ``host``, or limits franky cannot
@@ -136,6 +139,7 @@ class FrankyDriver:
         cutoff_frequency_hz: float = 100.0,
         joint_names: Sequence[str] = JOINT_NAMES,
         realtime: bool = False,
+        dead_link_s: float | None = None,
     ) -> None:
         if limits.size != 7 or len(joint_names) != 7:
             raise DriverError(f"a Franka arm has 7 joints, got limits for {limits.size}")
@@ -151,7 +155,11 @@ class FrankyDriver:
         self.period_s = float(period_s)
         self.max_hold_s = float(max_hold_s)
         self.cutoff_frequency_hz = float(cutoff_frequency_hz)
-        self.dead_link_s = DEAD_LINK_PERIODS * self.period_s
+        if dead_link_s is not None and not (math.isfinite(dead_link_s) and dead_link_s > 0):
+            raise DriverError(f"dead_link_s must be positive, got {dead_link_s}")
+        self.dead_link_s = (
+            DEAD_LINK_PERIODS * self.period_s if dead_link_s is None else float(dead_link_s)
+        )
         self._fault: str | None = None
         self._dead = False
         self._closed = False
