@@ -808,6 +808,17 @@ class Recorder:
                 rr.Scalars.columns(scalars=np.array([v for _, v in pairs], dtype=float)),
             )
 
+    def _send_log(self, sub: str, rows: Rows, entries: list[tuple[int, str, str]]) -> None:
+        """A text log on some rows: (row, text, level) entries."""
+        if entries:
+            self.stream.send_columns(
+                P.at(self.root, sub),
+                rows.indexes([i for i, _, _ in entries]),
+                rr.TextLog.columns(
+                    text=[text for _, text, _ in entries], level=[lv for _, _, lv in entries]
+                ),
+            )
+
     def _send_row_chunks(self, rows: Rows) -> None:
         n = rows.n
         if n == 0:
@@ -865,15 +876,7 @@ class Recorder:
             self._send_sparse(P.log_error(key), rows, logs)
 
         # Events: the log, and a marker on each error's log10 plot.
-        if rows.events:
-            send(
-                P.at(r, P.EVENTS_LOG),
-                rows.indexes([i for i, _, _ in rows.events]),
-                rr.TextLog.columns(
-                    text=[text for _, text, _ in rows.events],
-                    level=[level for _, _, level in rows.events],
-                ),
-            )
+        self._send_log(P.EVENTS_LOG, rows, rows.events)
         for key in ERROR_KEYS:
             for kind in EVENTS:
                 pairs = [(i, y) for i, k, e, y in rows.markers if k == kind and e == key]
@@ -917,15 +920,7 @@ class Recorder:
                     rr.Scalars.columns(scalars=rolling[full, k]),
                 )
         send(P.at(r, P.STATUS_CODE), every, rr.Scalars.columns(scalars=rows.status_code[:n]))
-        if rows.status:
-            send(
-                P.at(r, P.STATUS),
-                rows.indexes([i for i, _, _ in rows.status]),
-                rr.TextLog.columns(
-                    text=[text for _, text, _ in rows.status],
-                    level=[level for _, _, level in rows.status],
-                ),
-            )
+        self._send_log(P.STATUS, rows, rows.status)
         # The QP's internals: its active limits and dropped ones on their lanes, the
         # visibility margin left.
         for limit in LIMIT_NAMES:
