@@ -28,6 +28,10 @@ where the quantity is undefined are left out), and
 - ``retreat_m``: the largest retreat along the optical axis, :math:`\max_k (Z_k - Z_0)`
   with :math:`Z_k` the target's depth in the camera frame (0 if it never grows; point
   IBVS on a 180 degree rotation retreats);
+- ``image_margin_px_min``: the smallest distance (px) of the descriptor's measured
+  image points (a marker's corners, a sphere's centre) to the image border over the
+  steps with a detection, negative outside (null without an image size or a
+  detection); a lost target's steps are ``target_lost_steps``;
 - ``settling_time_s``: the first time from which the centre error stays at or below
   ``SETTLING_THRESHOLD_PX``, with the target detected, for the rest of the run (null if
   never: a run whose camera never saw its target never settled);
@@ -74,9 +78,17 @@ def _mean(values: np.ndarray) -> float | None:
 class MetricsAccumulator:
     """Collects per-step quantities during a run and summarises them."""
 
-    def __init__(self, limits: ArmLimits, rate_hz: float) -> None:
+    def __init__(
+        self, limits: ArmLimits, rate_hz: float, image_size: tuple[int, int] | None = None
+    ) -> None:
+        """Args: the arm's limits, the control rate (Hz), and the image's (width,
+        height) in px (None: no ``image_margin_px_min``)."""
         self.limits = limits
         self.period = 1.0 / rate_hz
+        self.image_size = image_size
+        # Per detected step: the smallest distance (px) of the descriptor's image
+        # points to the image border (negative outside).
+        self.image_margin: list[float] = []
         self.time: list[float] = []
         self.mae: list[float] = []
         self.center: list[float] = []
@@ -117,6 +129,12 @@ class MetricsAccumulator:
         self.status.append(record.solver_status)
         self.detected.append(bool(record.detected))
         self.nonfinite.append(not bool(np.all(np.isfinite(record.qdot_cmd))))
+        if self.image_size is not None and record.image_points is not None:
+            points = np.asarray(record.image_points, dtype=float).reshape(-1, 2)
+            if points.size and np.all(np.isfinite(points)):
+                width, height = self.image_size
+                right, bottom = width - points[:, 0].max(), height - points[:, 1].max()
+                self.image_margin.append(float(min(points.min(), right, bottom)))
         for event in self._detector(record):
             self.events[event.kind].append(float(record.time_s))
 
@@ -173,6 +191,7 @@ class MetricsAccumulator:
                 np.linalg.norm(np.diff(np.array(self.camera), axis=0), axis=1).sum()
             ),
             "retreat_m": float(max(max(self.target_depth) - self.target_depth[0], 0.0)),
+            "image_margin_px_min": min(self.image_margin) if self.image_margin else None,
             "joint_limit_violations": int(np.sum(self.joint_violation)),
             "velocity_limit_violations": int(np.sum(self.velocity_violation)),
             "nonfinite_commands": int(np.sum(self.nonfinite)),
@@ -234,6 +253,7 @@ SUMMARY_KEYS = (
     "joint_travel_rad",
     "camera_path_m",
     "retreat_m",
+    "image_margin_px_min",
     "joint_limit_violations",
     "velocity_limit_violations",
     "nonfinite_commands",

@@ -11,14 +11,16 @@ LIMITS = ArmLimits(np.full(6, -1.0), np.full(6, 1.0), np.full(6, 0.5))
 RATE = 50.0
 
 
-def record(k, qdot_cmd, center=1.0, mae=1.0, depth=0.01, q=None, status="ok", detected=True):
+def record(
+    k, qdot_cmd, center=1.0, mae=1.0, depth=0.01, q=None, status="ok", detected=True, points=None
+):
     zeros = np.zeros(6)
     return StepRecord(
         step=k,
         time_s=k / RATE,
         image=None,
         detected=detected,
-        image_points=None,
+        image_points=points,
         desired_image_points=np.zeros((1, 2)),
         error=None,
         mae_px=mae,
@@ -42,6 +44,26 @@ def summary(records):
     for r in records:
         acc(r)
     return acc.summary()
+
+
+def test_image_margin_is_the_least_distance_of_a_point_to_the_border():
+    """640 x 480: a point 7 px from the bottom in one step, 12 px from the left in
+    another, none in a lost step; without an image size there is no margin."""
+    points = [
+        np.array([[100.0, 200.0], [300.0, 473.0]]),
+        np.array([[12.0, 240.0], [320.0, 240.0]]),
+        None,
+    ]
+    records = [record(k, np.zeros(6), points=p) for k, p in enumerate(points)]
+    acc = MetricsAccumulator(LIMITS, RATE, image_size=(640, 480))
+    for r in records:
+        acc(r)
+    assert acc.summary()["image_margin_px_min"] == pytest.approx(7.0)
+    outside = record(0, np.zeros(6), points=np.array([[650.0, 10.0]]))
+    acc = MetricsAccumulator(LIMITS, RATE, image_size=(640, 480))
+    acc(outside)
+    assert acc.summary()["image_margin_px_min"] == pytest.approx(-10.0)
+    assert summary(records)["image_margin_px_min"] is None
 
 
 def test_jitter_is_the_rms_commanded_acceleration():

@@ -350,7 +350,8 @@ class LiveLoop:
     def _run(self, observers, keep_images, metrics, stop, progress) -> LiveResult:
         clock, driver, law, s = self.clock, self.driver, self.law, self.settings
         period, n_steps = self.period, s.n_steps
-        metrics = metrics or LiveMetrics(self.limits, s.rate_hz)
+        size = (self.intrinsics.width, self.intrinsics.height)
+        metrics = metrics or LiveMetrics(self.limits, s.rate_hz, image_size=size)
         descriptor = law.descriptor
         desired_points = descriptor.image_points(law.s_star, self.intrinsics)
         self.detector.reset()

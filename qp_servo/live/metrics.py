@@ -104,12 +104,17 @@ class LiveMetrics(MetricsAccumulator):
         limits: The law's bounds.
         rate_hz: The control rate.
         tolerance: :data:`MEASURED_VELOCITY_TOLERANCE`.
+        image_size: The camera's (width, height), px (``image_margin_px_min``).
     """
 
     def __init__(
-        self, limits: ArmLimits, rate_hz: float, tolerance: float = MEASURED_VELOCITY_TOLERANCE
+        self,
+        limits: ArmLimits,
+        rate_hz: float,
+        tolerance: float = MEASURED_VELOCITY_TOLERANCE,
+        image_size: tuple[int, int] | None = None,
     ) -> None:
-        super().__init__(limits, rate_hz)
+        super().__init__(limits, rate_hz, image_size)
         self.tolerance = float(tolerance)
         self.periods: list[PeriodTiming] = []
         self.peak_ratio = 0.0

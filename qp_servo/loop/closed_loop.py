@@ -282,7 +282,9 @@ class ClosedLoop:
         self.faults.reset(np.random.default_rng(sc.seed))
         self.detector.reset()  # A tracking detector starts from the full frame.
         self.law.reset()
-        metrics = metrics or MetricsAccumulator(self.limits, sc.rate_hz)
+        metrics = metrics or MetricsAccumulator(
+            self.limits, sc.rate_hz, (self.intrinsics.width, self.intrinsics.height)
+        )
         descriptor = self.law.descriptor
         desired_points = descriptor.image_points(self.law.s_star, self.law_intrinsics)
         steps = max(1, sc.n_steps)
