@@ -14,6 +14,7 @@ from qp_servo.targets.marker.descriptors import (
     DEPTH_FROM_CHOICES,
     MARKER_DESCRIPTOR_NAMES,
     Marker25DDescriptor,
+    MarkerCameraPoseDescriptor,
     MarkerPointsDescriptor,
     MarkerPoseDescriptor,
     make_marker_descriptor,
@@ -93,6 +94,7 @@ def descriptors():
     return [
         MarkerPointsDescriptor(SIZE, Z_STAR, depth_from="pose"),
         MarkerPoseDescriptor(SIZE, Z_STAR),
+        MarkerCameraPoseDescriptor(SIZE, Z_STAR),
         Marker25DDescriptor(SIZE, Z_STAR),
     ]
 
@@ -171,9 +173,9 @@ def test_pose_estimate_keeps_the_corner_order(roll_deg):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("index", range(3), ids=["points", "pose", "2.5d"])
+@pytest.mark.parametrize("index", range(4), ids=["points", "pose", "pose-camera", "2.5d"])
 def test_interaction_matrix_is_the_derivative_of_the_features(seed, index):
-    """Exact for all three (points with per-corner depths from the pose)."""
+    """Exact for all four (points with per-corner depths from the pose)."""
     desc = descriptors()[index]
     rotation, translation = random_pose(100 + seed)
     s, depth = desc.measure(detection(rotation, translation), K)
@@ -324,7 +326,11 @@ def test_pixel_scale_per_coordinate():
 @pytest.mark.parametrize(
     ("args", "options", "match"),
     [
-        (("ponts", SIZE), {}, "choose from: points, pose, 2.5d); did you mean 'points'"),
+        (
+            ("ponts", SIZE),
+            {},
+            "choose from: points, pose, pose-camera, 2.5d); did you mean 'points'",
+        ),
         (("pose", 0.0), {}, "marker size must be positive"),
         (("pose", -0.1), {}, "marker size must be positive"),
         (("pose", float("nan")), {}, "marker size must be positive"),
@@ -342,7 +348,12 @@ def test_bad_settings_raise_one_line(args, options, match):
 def test_factory_builds_each_class_with_its_name():
     for name, cls in zip(
         MARKER_DESCRIPTOR_NAMES,
-        (MarkerPointsDescriptor, MarkerPoseDescriptor, Marker25DDescriptor),
+        (
+            MarkerPointsDescriptor,
+            MarkerPoseDescriptor,
+            MarkerCameraPoseDescriptor,
+            Marker25DDescriptor,
+        ),
         strict=True,
     ):
         desc = make_marker_descriptor(name, SIZE, 0.6)

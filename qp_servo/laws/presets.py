@@ -138,6 +138,12 @@ PRESETS: dict[str, Preset] = {
         ),
         Preset("ibvs-points", "pinv", "points", "marker: IBVS on the four corners (eq. 5)"),
         Preset("pbvs", "pinv", "pose", "marker: PBVS on (t, theta u) from solvePnP"),
+        Preset(
+            "pbvs-camera",
+            "pinv",
+            "pose-camera",
+            "marker: the textbook PBVS on (c*t_c, theta u): a straight camera path",
+        ),
         Preset("2.5d", "pinv", "2.5d", "marker: 2.5-D (Malis 1999): centre, log Z, theta u"),
         Preset(
             "qp-points",
@@ -157,7 +163,7 @@ PRESETS: dict[str, Preset] = {
                 "regularisation": "twist",
                 "task_scaling": True,
                 "damping": 0.05,
-                "smoothness": 1.0,
+                "smoothness": 0.1,
                 "depth_weight": 1.0,
             },
         ),

@@ -61,10 +61,12 @@ Descriptors:
   :math:`(u_1, v_1, \ldots, u_4, v_4)`, each with the point matrix
   :func:`~qp_servo.targets.points.point_interaction_matrix`.
 - ``pose`` (:class:`MarkerPoseDescriptor`, 6, PBVS): :math:`s = ({}^c t_o, \theta u)`.
+- ``pose-camera`` (:class:`MarkerCameraPoseDescriptor`, 6, the textbook PBVS):
+  :math:`s = ({}^{c^*} t_c, \theta u)`.
 - ``2.5d`` (:class:`Marker25DDescriptor`, 6): :math:`s = (u, v, \log Z, \theta u)` of
   the marker centre.
 
-For all three, the pixel error of the MAE metric (:meth:`pixel_error`) is that of the
+For all of them, the pixel error of the MAE metric (:meth:`pixel_error`) is that of the
 four corners against their desired image, and the visibility points are the four
 corners.
 """
@@ -90,7 +92,7 @@ from .pose import (
 )
 
 #: Names accepted by :func:`make_marker_descriptor`.
-MARKER_DESCRIPTOR_NAMES = ("points", "pose", "2.5d")
+MARKER_DESCRIPTOR_NAMES = ("points", "pose", "pose-camera", "2.5d")
 #: Depth choices of the ``points`` descriptor (ViSP's current / desired / mean).
 DEPTH_FROM_CHOICES = ("pose", "desired", "mean")
 
@@ -326,6 +328,71 @@ class MarkerPoseDescriptor(MarkerDescriptor):
 
 
 @dataclass(frozen=True)
+class MarkerCameraPoseDescriptor(MarkerDescriptor):
+    r"""PBVS, Chaumette & Hutchinson's first choice (the textbook one):
+    :math:`s = ({}^{c^*} t_c, \theta u)`, the camera's position in the desired camera
+    frame (m) and the angle-axis (rad) of :math:`{}^{c^*} R_c`; :math:`s^* = 0`. With
+    :math:`{}^{c^*} R_o = I` and :math:`{}^{c^*} t_o = (0, 0, Z^*)`, from the marker's
+    estimated pose :math:`({}^c R_o, {}^c t_o)`:
+    :math:`{}^{c^*} R_c = {}^c R_o^\top`,
+    :math:`{}^{c^*} t_c = (0, 0, Z^*) - {}^{c^*} R_c\, {}^c t_o`. The camera moves at
+    :math:`(v, \omega)` in its own frame, so
+    :math:`\tfrac{d}{dt}{}^{c^*} t_c = {}^{c^*} R_c v` and
+
+    .. math::
+
+        L = \begin{bmatrix} {}^{c^*} R_c & 0 \\ 0 & L_{\theta u}\end{bmatrix}.
+
+    With :math:`\dot e = -\lambda e` the camera goes on a straight line to its goal
+    (a decoupled, Cartesian-optimal path) while the image is ignored: under a large
+    rotation about an axis parallel to the image, with the marker off centre, its
+    corners leave the image (Chaumette 1998, the failure PBVS is known for;
+    ``scenes/scenarios/marker_visibility.toml``). ``depth`` is :math:`{}^c t_{o,z}`.
+    """
+
+    name: str = "pose-camera"
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return ("tc.x", "tc.y", "tc.z", "tu.x", "tu.y", "tu.z")
+
+    @property
+    def feature_units(self) -> tuple[str, ...]:
+        return ("m", "m", "m", "rad", "rad", "rad")
+
+    @property
+    def depth_coordinates(self) -> tuple[int, ...]:
+        return (2,)
+
+    def _goal_target(self) -> np.ndarray:
+        return np.array([0.0, 0.0, self.desired_depth])
+
+    def _measure(self, detection, intrinsics: CameraIntrinsics) -> tuple[np.ndarray, float]:
+        rotation, translation = self.pose(detection, intrinsics)
+        camera = rotation.T  # c*R_c.
+        s = np.concatenate([self._goal_target() - camera @ translation, rotation_log(camera)])
+        return s, float(translation[2])
+
+    def desired(self, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return np.zeros(6)
+
+    def interaction_matrix(
+        self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics
+    ) -> np.ndarray:
+        del depth, intrinsics  # L depends on s alone.
+        s = np.asarray(s, dtype=float)
+        lmat = np.zeros((6, 6))
+        lmat[:3, :3] = rotation_exp(s[3:])
+        lmat[3:, 3:] = theta_u_interaction(s[3:])
+        return lmat
+
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        s = np.asarray(s, dtype=float)
+        camera = rotation_exp(s[3:])  # c*R_c.
+        return self._corners_of_pose(camera.T, camera.T @ (self._goal_target() - s[:3]), intrinsics)
+
+
+@dataclass(frozen=True)
 class Marker25DDescriptor(MarkerDescriptor):
     r"""2.5-D visual servoing (Malis, Chaumette & Boudet 1999) on the marker centre:
     :math:`s = (u, v, \log Z, \theta u)`, with :math:`(u, v)` the centre's image in
@@ -398,6 +465,7 @@ class Marker25DDescriptor(MarkerDescriptor):
 _CLASSES = {
     "points": MarkerPointsDescriptor,
     "pose": MarkerPoseDescriptor,
+    "pose-camera": MarkerCameraPoseDescriptor,
     "2.5d": Marker25DDescriptor,
 }
 
@@ -405,7 +473,7 @@ _CLASSES = {
 def make_marker_descriptor(
     name: str, marker_size: float, desired_depth: float = DESIRED_DEPTH_M, **options
 ) -> MarkerDescriptor:
-    """A marker descriptor by name: ``points``, ``pose`` or ``2.5d``, for a marker of
+    """A marker descriptor by name (:data:`MARKER_DESCRIPTOR_NAMES`), for a marker of
     side ``marker_size`` (m) held with its centre at depth ``desired_depth`` (m).
 
     Args:
