@@ -1,4 +1,4 @@
-"""qp-marker (issue 22): converges on the half turn that point IBVS retreats from, within
+"""qp-marker: converges on the half turn that point IBVS retreats from, within
 its bounds; its weights are the same on every robot."""
 
 import pytest

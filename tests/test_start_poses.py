@@ -101,8 +101,8 @@ def test_reach_finds_a_reachable_pose_within_the_limits():
 
 
 def test_reach_refuses_a_pose_beyond_the_arm():
-    """marker_tilt's goal on the Puma: 1.23 m from the base axis, beyond its reach (the
-    camera's horizontal reach is under 0.95 m over uniformly drawn joints)."""
+    """A goal 1.5 m ahead of the Puma's camera at home: beyond its reach (the camera's
+    horizontal reach is under 0.95 m over uniformly drawn joints)."""
     kin, q0 = _puma()
     rc, pc = kin.camera_pose(q0)
     far = pc + rc @ np.array([0.0, 0.0, 1.5])
