@@ -1,15 +1,19 @@
-"""The marker cases side by side (issue 11): the textbook four-point case and the
-classic failures of IBVS and PBVS (Chaumette 1998), on the free camera and the Puma.
+"""The marker cases side by side: the textbook four-point case and the classic
+failures of IBVS and PBVS (Chaumette 1998), on the free camera and the Puma.
 
 Each case (``marker_textbook``, ``marker_rotation_180``, ``marker_tilt``,
-``marker_circle``) runs point IBVS (``ibvs-points``), PBVS (``pbvs``), 2.5-D
-(``2.5d``), the QP on the corners (``qp-points``) with and without its visibility
-limit and the QP for markers (``qp-marker``, issue 22), on ``--robot free-camera``
-(scene ``free_camera_marker``) and the Puma (``marker_tracking``), dynamic and
-rendered. Per run: converged (the corner error stays <= 2 px to the end), time to
-converge, lost steps, joint-limit and velocity-bound steps, the camera's path length
-and its largest retreat along the optical axis. One Markdown table per case goes to
-stdout (the tables of docs/markers.md).
+``marker_circle``, ``marker_visibility``) runs point IBVS (``ibvs-points``), PBVS on
+the marker's position (``pbvs``) and the textbook PBVS on the camera's
+(``pbvs-camera``), 2.5-D (``2.5d``), the QP on the corners (``qp-points``) with and
+without its visibility limit, the QP for markers (``qp-marker``), and ``qp-marker`` on
+the textbook PBVS features (``--descriptor pose-camera``, a 40 px margin) with and
+without its visibility limit, on ``--robot free-camera`` (scene
+``free_camera_marker``) and the Puma (``marker_tracking``), dynamic and rendered. Per
+run: converged (the corner error stays <= 2 px to the end), time to converge, lost
+steps, joint-limit and velocity-bound steps, the smallest margin of the detected
+corners to the image border, the camera's path length and its largest retreat along
+the optical axis. One Markdown table per case goes to stdout (the tables of
+docs/markers.md).
 
 Usage::
 
@@ -30,22 +34,45 @@ from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
 from qp_servo.runs.pool import EpisodePool, worker_count
 from qp_servo.scenario import load_scenario
 
-CASES = ("marker_textbook", "marker_rotation_180", "marker_tilt", "marker_circle")
-#: (label, preset, law options)
+CASES = (
+    "marker_textbook",
+    "marker_rotation_180",
+    "marker_tilt",
+    "marker_circle",
+    "marker_visibility",
+)
+#: The image margin of qp-marker on the textbook PBVS features, px: the detector lost
+#: the marker seen at 56 deg with its corners 22 px from the border (marker_visibility),
+#: so the default 20 px is too little there.
+PBVS_MARGIN_PX = 40.0
+#: (label, preset, descriptor, law options)
 CONTROLLERS = (
-    ("ibvs-points", "ibvs-points", ()),
-    ("pbvs", "pbvs", ()),
-    ("2.5d", "2.5d", ()),
-    ("qp-points", "qp-points", ()),
-    ("qp-points, no visibility limit", "qp-points", (("visibility_margin_px", None),)),
-    ("qp-marker", "qp-marker", ()),
+    ("ibvs-points", "ibvs-points", None, ()),
+    ("pbvs", "pbvs", None, ()),
+    ("pbvs-camera", "pbvs-camera", None, ()),
+    ("2.5d", "2.5d", None, ()),
+    ("qp-points", "qp-points", None, ()),
+    ("qp-points, no visibility limit", "qp-points", None, (("visibility_margin_px", None),)),
+    ("qp-marker", "qp-marker", None, ()),
+    (
+        "qp-marker on pose-camera",
+        "qp-marker",
+        "pose-camera",
+        (("visibility_margin_px", PBVS_MARGIN_PX),),
+    ),
+    (
+        "qp-marker on pose-camera, no visibility limit",
+        "qp-marker",
+        "pose-camera",
+        (("visibility_margin_px", None),),
+    ),
 )
 ROBOTS = ("free-camera", "arm")
 
 
 def run(job: tuple[str, str, str, str, tuple]) -> dict:
-    case, robot, label, preset, options = job
-    spec = ControllerSpec(preset, options=options)
+    case, robot, label, preset, descriptor, options = job
+    spec = ControllerSpec(preset, descriptor, options=options)
     try:
         m = run_controller(spec, load_scenario(case), scene=SceneSpec(None, robot)).metrics
     except Exception as exc:  # A case a law cannot even start is a finding too.
@@ -56,22 +83,25 @@ def run(job: tuple[str, str, str, str, tuple]) -> dict:
 def table(rows: list[dict], case: str) -> str:
     head = (
         "| robot | controller | converged | time to converge s | corner error px (steady) | "
-        "lost steps | joint-limit steps | velocity-bound steps | camera path m | retreat m |"
+        "lost steps | joint-limit steps | velocity-bound steps | corners' least margin px | "
+        "camera path m | retreat m |"
     )
-    lines = [head, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [head, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         if r["case"] != case:
             continue
         if r["error"]:
-            lines.append(f"| {r['robot']} | {r['controller']} | error: {r['error']} |||||||")
+            lines.append(f"| {r['robot']} | {r['controller']} | error: {r['error']} ||||||||")
             continue
         settle = r["settling_time_s"]
         steady = r["center_error_px_steady"]
+        margin = r["image_margin_px_min"]
         lines.append(
             f"| {r['robot']} | {r['controller']} | {'yes' if settle is not None else 'no'} | "
             f"{'-' if settle is None else f'{settle:.2f}'} | "
             f"{'-' if steady is None else f'{steady:.2f}'} | {r['target_lost_steps']} | "
             f"{r['joint_limit_violations']} | {r['velocity_limit_violations']} | "
+            f"{'-' if margin is None else f'{margin:.1f}'} | "
             f"{r['camera_path_m']:.3f} | {r['retreat_m']:.3f} |"
         )
     return "\n".join(lines)
@@ -89,10 +119,10 @@ def main(argv: list[str] | None = None) -> int:
     cases = [c for c in args.cases.split(",") if c]
     wanted = None if args.controllers is None else set(args.controllers.split(","))
     jobs = [
-        (case, robot, label, preset, options)
+        (case, robot, label, preset, descriptor, options)
         for case in cases
         for robot in ROBOTS
-        for label, preset, options in CONTROLLERS
+        for label, preset, descriptor, options in CONTROLLERS
         if wanted is None or label in wanted
     ]
     cores = os.cpu_count() or 1

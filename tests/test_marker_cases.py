@@ -104,7 +104,7 @@ def test_the_qp_on_the_corners_ends_the_puma_half_turn_tilted():
 
 def test_the_tilt_case_converges_for_every_law_here():
     """Chaumette 1998 (ii), as found: with our PBVS (s = (c t_o, theta u), whose
-    marker centre moves straight to the image centre) a 60 degree tilt does not make
+    marker centre moves straight to the image centre) a 50 degree tilt does not make
     PBVS lose the marker; every law converges, the QP on the corners slowest."""
     for preset in ("ibvs-points", "pbvs", "2.5d"):
         _, _, m = _free_run(preset, "marker_tilt", 4.0)
@@ -206,3 +206,36 @@ def test_corner_noise_has_the_stated_spread():
     )
     assert abs(draws.std() - 0.5) < 0.02 and abs(draws.mean()) < 0.02
     assert with_corner_noise(clean, 0.0, rng) is clean
+
+
+def test_the_textbook_pbvs_loses_the_marker_that_qp_marker_keeps_in_view():
+    """marker_visibility (free camera): the textbook PBVS (s = (c*t_c, theta u)) drives
+    the camera on a straight line and the corners leave the image (measured: 397 of 400
+    steps lost); qp-marker keeps every detected corner at least its 20 px margin inside
+    (measured 108 px: its 2.5-D centre goes straight to the image centre) on every step
+    and converges within its bounds."""
+    scenario = load_scenario("marker_visibility").with_overrides(duration_s=6.0)
+    pbvs = run_controller(ControllerSpec("pbvs-camera"), scenario, scene=FREE).metrics
+    assert pbvs["target_lost_steps"] > 100 and pbvs["settling_time_s"] is None
+    qp = run_controller(ControllerSpec("qp-marker"), scenario, scene=FREE).metrics
+    assert qp["target_lost_steps"] == 0 and qp["image_margin_px_min"] >= 20.0
+    assert qp["settling_time_s"] is not None and qp["center_error_px_steady"] <= 0.5
+    assert qp["velocity_limit_violations"] == 0 and qp["joint_limit_violations"] == 0
+
+
+def test_on_the_textbook_pbvs_features_the_visibility_limit_binds():
+    """The same case, qp-marker on the textbook PBVS features (--descriptor pose-camera):
+    with a 40 px margin the limit holds the corners at the margin (measured 39.98 px at
+    the least: the limit is linearised over a step) and the run converges; without it
+    the marker is lost, as with PBVS."""
+    scenario = load_scenario("marker_visibility").with_overrides(duration_s=6.0)
+
+    def run(margin):
+        spec = ControllerSpec("qp-marker", "pose-camera", options={"visibility_margin_px": margin})
+        return run_controller(spec, scenario, scene=FREE).metrics
+
+    held = run(40.0)
+    assert held["target_lost_steps"] == 0 and held["image_margin_px_min"] >= 39.5
+    assert held["settling_time_s"] is not None
+    free = run(None)
+    assert free["target_lost_steps"] > 100
