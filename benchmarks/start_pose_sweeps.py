@@ -1,4 +1,4 @@
-"""The start-pose sweeps of issue 22 summarised: per robot and law, the success rate
+"""The start-pose sweeps summarised: per robot and law, the success rate
 with its Wilson interval, time to converge, camera path, retreat and the runs counted
 by outcome; the paired comparison of qp-marker with each plain law on the same draws;
 and a plot of success against the drawn roll and tilt, per law (docs/markers.md).
@@ -13,8 +13,9 @@ Usage::
 Each of ``--free-camera`` and ``--puma`` takes one or more sweep folders (their rows
 are pooled, e.g. a sweep completed in parts). Success is the sweep's
 (:func:`qp_servo.sweep.stats.is_success`: converged, no target loss, no joint-limit
-or velocity-bound crossing); "converged" counts convergence whatever the limits. Only
-seeds every law of a robot has a row for are counted (paired draws).
+or velocity-bound crossing); "converged" counts convergence whatever the limits. The
+per-law table counts every draw a law ran; the paired table only the seeds every law
+of a robot has a row for (the same start poses).
 """
 
 from __future__ import annotations
@@ -37,15 +38,20 @@ from qp_servo.sweep.store import read_rows  # noqa: E402
 LAWS = ("qp-marker", "ibvs-points", "pbvs", "2.5d")
 
 
-def paired_rows(folders: Sequence[str]) -> dict[str, dict[int, dict]]:
-    """law -> seed -> row, over the seeds every law has an error-free row for."""
+def law_rows(folders: Sequence[str]) -> dict[str, dict[int, dict]]:
+    """law -> seed -> row, every error-free row of the folders (pooled)."""
     by_law: dict[str, dict[int, dict]] = {law: {} for law in LAWS}
     for folder in folders:
         for row in read_rows(folder):
             if row["controller"] in by_law and not row.get("error"):
                 by_law[row["controller"]][int(row["seed"])] = row
-    common = set.intersection(*(set(seeds) for seeds in by_law.values()))
-    return {law: {s: rows[s] for s in sorted(common)} for law, rows in by_law.items()}
+    return {law: dict(sorted(rows.items())) for law, rows in by_law.items()}
+
+
+def paired_rows(rows: dict[str, dict[int, dict]]) -> dict[str, dict[int, dict]]:
+    """The same, over the seeds every law has a row for (the same draws)."""
+    common = set.intersection(*(set(seeds) for seeds in rows.values()))
+    return {law: {s: by_seed[s] for s in sorted(common)} for law, by_seed in rows.items()}
 
 
 def _median(values) -> str:
@@ -59,11 +65,11 @@ def _mean(values) -> str:
 
 
 def table(rows: dict[str, dict[int, dict]]) -> str:
-    """The per-law table of one robot (Markdown)."""
+    """The per-law table of one robot (Markdown), each law over all its draws."""
     lines = [
-        "| law | success | Wilson 95 % | converged (any limits) | time to converge s "
+        "| law | draws | success | Wilson 95 % | converged (any limits) | time to converge s "
         "(median, successes) | camera path m (mean) | retreat m (mean) | outcomes |",
-        "|---|---:|---|---:|---:|---:|---:|---|",
+        "|---|---:|---:|---|---:|---:|---:|---:|---|",
     ]
     for law in LAWS:
         runs = list(rows[law].values())
@@ -74,7 +80,7 @@ def table(rows: dict[str, dict[int, dict]]) -> str:
         counts = {o: sum(r.get("outcome") == o for r in runs) for o in OUTCOMES}
         text = ", ".join(f"{o} {c}" for o, c in counts.items() if c)
         lines.append(
-            f"| {law} | {k}/{n} | [{low:.2f}, {high:.2f}] | {converged}/{n} | "
+            f"| {law} | {n} | {k}/{n} | [{low:.2f}, {high:.2f}] | {converged}/{n} | "
             f"{_median(r['settling_time_s'] for r in runs if is_success(r))} | "
             f"{_mean(r['camera_path_m'] for r in runs)} | {_mean(r['retreat_m'] for r in runs)} | "
             f"{text} |"
@@ -148,13 +154,16 @@ def main(argv: list[str] | None = None) -> int:
     robots = {}
     for robot, folders in (("free camera", args.free_camera), ("Puma", args.puma)):
         if folders:
-            robots[robot] = paired_rows(folders)
+            robots[robot] = law_rows(folders)
     for robot, rows in robots.items():
-        n = len(rows["qp-marker"])
+        same = paired_rows(rows)
+        n, m = len(rows["qp-marker"]), len(same["qp-marker"])
         draws = [r.get("start_draws") for r in rows["qp-marker"].values()]
-        print(f"### {robot}: {n} paired draws (draws per kept start pose: {sum(draws)} for {n})\n")
+        print(f"### {robot}: {n} draws of qp-marker, {m} of them run by every law\n")
+        print(f"Start poses drawn per kept one: {sum(draws)} for {n}.\n")
         print(table(rows) + "\n")
-        print(paired(rows) + "\n")
+        print(f"Paired, on the {m} draws every law ran:\n")
+        print(paired(same) + "\n")
     if args.png and robots:
         plot(robots, args.png)
     return 0
