@@ -13,6 +13,12 @@ run their episodes through :class:`EpisodePool`:
   and joined after an exception (Ctrl-C's :class:`KeyboardInterrupt` included), so
   that none outlives the pool.
 
+Each worker runs its BLAS (OpenBLAS under numpy and scipy) on one thread
+(``threadpoolctl``): an episode's matrices are small, and with the default of one
+thread per core, two workers on 2 cores ran a ``qp-marker`` marker episode in 29.5 s
+each instead of 16 s (the threads spin and take each other's cores; same metrics to the
+last bit).
+
 Workers leave signals to the parent: SIGTERM ends them (its default action, whatever
 they inherited) and SIGINT is ignored (Ctrl-C signals the whole process group; the
 parent then terminates them). The pool installs no signal handler in the parent:
@@ -32,6 +38,8 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from typing import Any
+
+from threadpoolctl import threadpool_limits
 
 #: Attempts per task when its worker process dies.
 MAX_ATTEMPTS = 3
@@ -79,9 +87,11 @@ def sigterm_as_interrupt() -> Iterator[None]:
 
 
 def _start_worker() -> None:
-    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business."""
+    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business, and
+    its BLAS runs on one thread (module doc)."""
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threadpool_limits(limits=1, user_api="blas")
 
 
 class EpisodePool:
