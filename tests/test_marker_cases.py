@@ -105,7 +105,7 @@ def test_the_qp_on_the_corners_ends_the_puma_half_turn_tilted():
 def test_the_tilt_case_converges_for_every_law_here():
     """Chaumette 1998 (ii), as found: with our PBVS (s = (c t_o, theta u), whose
     marker centre moves straight to the image centre) a 50 degree tilt does not make
-    PBVS lose the marker; every law converges, the QP on the corners slowest."""
+    PBVS lose the marker; point IBVS, PBVS and 2.5-D converge."""
     for preset in ("ibvs-points", "pbvs", "2.5d"):
         _, _, m = _free_run(preset, "marker_tilt", 4.0)
         assert m["settling_time_s"] is not None and m["target_lost_steps"] == 0, preset
