@@ -317,10 +317,13 @@ class MarkerPoseDescriptor(MarkerDescriptor):
         del depth, intrinsics  # L depends on s alone.
         s = np.asarray(s, dtype=float)
         lmat = np.zeros((6, 6))
-        lmat[:3, :3] = -np.eye(3)
-        lmat[:3, 3:] = skew(s[:3])
+        lmat[:3] = self._translation_rows(s)
         lmat[3:, 3:] = theta_u_interaction(s[3:])
         return lmat
+
+    def _translation_rows(self, s: np.ndarray) -> np.ndarray:
+        """The rows (3, 6) of L for the translation features: :math:`[-I, [{}^c t_o]_\times]`."""
+        return np.hstack([-np.eye(3), skew(s[:3])])
 
     def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
         s = np.asarray(s, dtype=float)
@@ -328,7 +331,7 @@ class MarkerPoseDescriptor(MarkerDescriptor):
 
 
 @dataclass(frozen=True)
-class MarkerCameraPoseDescriptor(MarkerDescriptor):
+class MarkerCameraPoseDescriptor(MarkerPoseDescriptor):
     r"""PBVS, Chaumette & Hutchinson's first choice (the textbook one):
     :math:`s = ({}^{c^*} t_c, \theta u)`, the camera's position in the desired camera
     frame (m) and the angle-axis (rad) of :math:`{}^{c^*} R_c`; :math:`s^* = 0`. With
@@ -348,6 +351,7 @@ class MarkerCameraPoseDescriptor(MarkerDescriptor):
     rotation about an axis parallel to the image, with the marker off centre, its
     corners leave the image (Chaumette 1998, the failure PBVS is known for;
     ``scenes/scenarios/marker_visibility.toml``). ``depth`` is :math:`{}^c t_{o,z}`.
+    Units and the depth coordinate are :class:`MarkerPoseDescriptor`'s.
     """
 
     name: str = "pose-camera"
@@ -355,14 +359,6 @@ class MarkerCameraPoseDescriptor(MarkerDescriptor):
     @property
     def feature_names(self) -> tuple[str, ...]:
         return ("tc.x", "tc.y", "tc.z", "tu.x", "tu.y", "tu.z")
-
-    @property
-    def feature_units(self) -> tuple[str, ...]:
-        return ("m", "m", "m", "rad", "rad", "rad")
-
-    @property
-    def depth_coordinates(self) -> tuple[int, ...]:
-        return (2,)
 
     def _goal_target(self) -> np.ndarray:
         return np.array([0.0, 0.0, self.desired_depth])
@@ -376,15 +372,9 @@ class MarkerCameraPoseDescriptor(MarkerDescriptor):
     def desired(self, intrinsics: CameraIntrinsics) -> np.ndarray:
         return np.zeros(6)
 
-    def interaction_matrix(
-        self, s: np.ndarray, depth: float, intrinsics: CameraIntrinsics
-    ) -> np.ndarray:
-        del depth, intrinsics  # L depends on s alone.
-        s = np.asarray(s, dtype=float)
-        lmat = np.zeros((6, 6))
-        lmat[:3, :3] = rotation_exp(s[3:])
-        lmat[3:, 3:] = theta_u_interaction(s[3:])
-        return lmat
+    def _translation_rows(self, s: np.ndarray) -> np.ndarray:
+        """The rows (3, 6) of L for :math:`{}^{c^*} t_c`: :math:`[{}^{c^*} R_c, 0]`."""
+        return np.hstack([rotation_exp(s[3:]), np.zeros((3, 3))])
 
     def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
         s = np.asarray(s, dtype=float)
