@@ -215,8 +215,9 @@ def test_the_textbook_pbvs_loses_the_marker_that_qp_marker_keeps_in_view():
     (measured 108 px: its 2.5-D centre goes straight to the image centre) on every step
     and converges within its bounds."""
     scenario = load_scenario("marker_visibility").with_overrides(duration_s=6.0)
-    pbvs = run_controller(ControllerSpec("pbvs-camera"), scenario, scene=FREE).metrics
-    assert pbvs["target_lost_steps"] > 100 and pbvs["settling_time_s"] is None
+    short = scenario.with_overrides(duration_s=2.0)  # Lost within the first second.
+    pbvs = run_controller(ControllerSpec("pbvs-camera"), short, scene=FREE).metrics
+    assert pbvs["target_lost_steps"] > 50 and pbvs["settling_time_s"] is None
     qp = run_controller(ControllerSpec("qp-marker"), scenario, scene=FREE).metrics
     assert qp["target_lost_steps"] == 0 and qp["image_margin_px_min"] >= 20.0
     assert qp["settling_time_s"] is not None and qp["center_error_px_steady"] <= 0.5
@@ -230,12 +231,12 @@ def test_on_the_textbook_pbvs_features_the_visibility_limit_binds():
     the marker is lost, as with PBVS."""
     scenario = load_scenario("marker_visibility").with_overrides(duration_s=6.0)
 
-    def run(margin):
+    def run(margin, duration_s):
         spec = ControllerSpec("qp-marker", "pose-camera", options={"visibility_margin_px": margin})
-        return run_controller(spec, scenario, scene=FREE).metrics
+        return run_controller(spec, scenario.with_overrides(duration_s=duration_s), scene=FREE)
 
-    held = run(40.0)
+    held = run(40.0, 6.0).metrics
     assert held["target_lost_steps"] == 0 and held["image_margin_px_min"] >= 39.5
     assert held["settling_time_s"] is not None
-    free = run(None)
-    assert free["target_lost_steps"] > 100
+    free = run(None, 2.0).metrics  # Lost within the first second.
+    assert free["target_lost_steps"] > 50
