@@ -29,7 +29,8 @@ where the quantity is undefined are left out), and
   with :math:`Z_k` the target's depth in the camera frame (0 if it never grows; point
   IBVS on a 180 degree rotation retreats);
 - ``image_margin_px_min``: the smallest distance (px) of the descriptor's measured
-  image points (a marker's corners, a sphere's centre) to the image border over the
+  image points (its ``image_points``: a marker's corners; a sphere descriptor's
+  centre, or centre and ellipse points) to the image border over the
   steps with a detection, negative outside (null without an image size or a
   detection); a lost target's steps are ``target_lost_steps``;
 - ``settling_time_s``: the first time from which the centre error stays at or below

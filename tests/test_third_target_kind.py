@@ -150,6 +150,9 @@ class DotTarget(qs.Target):
     def in_view(self, rotation, position, intrinsics) -> bool:
         return bool(position[2] > 0.0 and intrinsics.contains(intrinsics.project(position)))
 
+    def extent(self) -> float:
+        return 2.0 * self.radius
+
     def describe(self) -> str:
         return f"green dot r = {self.radius} m"
 

@@ -33,6 +33,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .base import Kinematics
+from .camera_ik import pose_error as camera_pose_error
 from .free_camera import FreeCameraKinematics
 
 #: Pose tolerances of a reached goal: m and rad.
@@ -47,11 +48,9 @@ IK_SOLVER = "daqp"
 def pose_error(kinematics: Kinematics, q: np.ndarray, rotation, position) -> np.ndarray:
     """The error (6,) from the optical frame at q to the pose (``rotation``
     world-from-optical, ``position`` m), in the current optical frame: translation (m),
-    rotation vector (rad)."""
+    rotation vector (rad) (:func:`~.camera_ik.pose_error` at q's camera pose)."""
     rot, pos = kinematics.camera_pose(q)
-    return np.concatenate(
-        [rot.T @ (np.asarray(position) - pos), Rotation.from_matrix(rot.T @ rotation).as_rotvec()]
-    )
+    return camera_pose_error(rot, pos, np.asarray(rotation), np.asarray(position))
 
 
 def reach(

@@ -9,7 +9,7 @@ event of the run, in time, among
 - ``lost: out of view``: the law had no usable features and the target (ground truth)
   was not entirely in front of the camera and inside the image;
 - ``lost: too small``: lost while in view, the target's apparent size
-  :math:`f\,a/Z` (its side or diameter :math:`a`, depth :math:`Z`) under
+  :math:`f\,a/Z` (:math:`a` its :meth:`~qp_servo.targets.base.Target.extent`, depth :math:`Z`) under
   :data:`MIN_APPARENT_PX`;
 - ``lost: not detected``: lost while in view and large enough (e.g. seen too obliquely);
 - ``joint limit``: a measured joint position outside its limits;
@@ -60,14 +60,6 @@ OUTCOMES = (
 )
 
 
-def target_extent(target: Target) -> float:
-    """The target's size :math:`a` (m): a marker's side, a sphere's diameter."""
-    size = getattr(target, "size", None)
-    if size is None:
-        size = 2.0 * float(target.radius)
-    return float(size)
-
-
 def lost_reason(
     target: Target,
     intrinsics: CameraIntrinsics,
@@ -82,7 +74,7 @@ def lost_reason(
     """
     if not target.in_view(rotation, p_cam, intrinsics):
         return LOST_OUT_OF_VIEW
-    if intrinsics.f * target_extent(target) / float(p_cam[2]) < MIN_APPARENT_PX:
+    if intrinsics.f * target.extent() / float(p_cam[2]) < MIN_APPARENT_PX:
         return LOST_TOO_SMALL
     return LOST_NOT_DETECTED
 

@@ -153,6 +153,11 @@ class Target(abc.ABC):
         """Ground truth: whether the target at that pose is in view."""
 
     @abc.abstractmethod
+    def extent(self) -> float:
+        """The target's size :math:`a` (m), whose image is :math:`f a / Z` px at depth
+        :math:`Z`: a marker's side, a sphere's diameter."""
+
+    @abc.abstractmethod
     def describe(self) -> str:
         """A few words with its size (``qp-servo list``)."""
 

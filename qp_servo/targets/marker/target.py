@@ -97,6 +97,9 @@ class MarkerTarget(Target):
             return False
         return bool(np.all(intrinsics.contains(intrinsics.project(corners))))
 
+    def extent(self) -> float:
+        return float(self.size)
+
     def describe(self) -> str:
         return f"marker {self.size} m"
 

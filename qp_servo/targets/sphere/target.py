@@ -87,6 +87,9 @@ class SphereTarget(Target):
             return False
         return bool(intrinsics.contains(centre))
 
+    def extent(self) -> float:
+        return 2.0 * float(self.radius)
+
     def describe(self) -> str:
         return f"sphere r = {self.radius} m"
 
