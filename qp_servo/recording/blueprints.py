@@ -204,7 +204,11 @@ def _scene_view(roots: Sequence[str], name: str, framing: Framing, whole: bool =
     their camera paths beside the first run's target and its path."""
     eye = eye_for(framing.camera, framing.target, framing.lo, framing.hi)
     if whole and len(roots) == 1:
-        return rrb.Spatial3DView(origin=P.at(roots[0], P.WORLD), name=name, eye_controls=eye)
+        # The camera image's key is drawn in the image, not in the world.
+        contents = ["+ $origin/**", f"- {P.at(roots[0], P.IMAGE_KEY)}"]
+        return rrb.Spatial3DView(
+            origin=P.at(roots[0], P.WORLD), contents=contents, name=name, eye_controls=eye
+        )
     contents = [P.at(r, P.CAMERA_PATH) for r in roots]
     contents += [P.at(roots[0], s) for s in (P.TARGET, P.TARGET_PATH)]
     return rrb.Spatial3DView(

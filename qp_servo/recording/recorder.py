@@ -99,12 +99,14 @@ _DETECTED_RADIUS = rr.components.Radius.ui_points(4.0)
 _DESIRED_RADIUS = rr.components.Radius.ui_points(7.0)
 _TARGET_COLOR = (217, 13, 13)
 _EVENT_SIZE = 7.0
-#: The u of the overlays' keys, px: the viewer centres a label on its point, so the
-#: labels of points near the left border were cut off.
-_KEY_X = 90.0
-#: ... and the v between two of their rows, px (labels are drawn at a fixed size on
-#: screen: closer rows overlapped in a small view).
-_KEY_STEP = 45.0
+#: The u of the overlays' keys, as a fraction of the image's width: the viewer centres
+#: a label on its point, so the labels of points near the left border were cut off.
+_KEY_X = 0.2
+#: ... and the v between two of their rows, as a fraction of its height. Labels are
+#: drawn at a fixed size on screen while the image scales with its view: at 45 px of
+#: 480 the rows overlapped in the comparison tab's image-plane view (0.4 screen px per
+#: image px, labels about 18 screen px tall).
+_KEY_STEP = 0.15
 _LANE_SIZE = 3.0
 
 
@@ -394,11 +396,12 @@ class Recorder:
             rr.Points2D.from_fields(colors=[DESIRED], radii=[_DESIRED_RADIUS], draw_order=[10.0]),
             static=True,
         )
-        h = float(k.height)
+        w, h = float(k.width), float(k.height)
+        x, step = _KEY_X * w, _KEY_STEP * h
         log(
             P.at(r, P.IMAGE_KEY),
             rr.Points2D(
-                [[_KEY_X, h - 20.0 - _KEY_STEP], [_KEY_X, h - 20.0]],
+                [[x, h - 0.5 * step - step], [x, h - 0.5 * step]],
                 colors=[DETECTED, DESIRED],
                 radii=[_DETECTED_RADIUS, _DESIRED_RADIUS],
                 labels=["detected (measured)", "desired"],
@@ -416,10 +419,10 @@ class Recorder:
         log(
             P.at(r, P.PLANE_KEY),
             rr.Points2D(
-                [[_KEY_X, 20.0 + k * _KEY_STEP] for k in range(3)],
+                [[x, 0.5 * step + i * step] for i in range(3)],
                 colors=[DETECTED, self.color, DESIRED],
                 radii=[_DETECTED_RADIUS, _DETECTED_RADIUS, _DESIRED_RADIUS],
-                labels=["first detection", f"{name}: path", "desired"],
+                labels=["first detection", "path", "desired"],
                 show_labels=True,
             ),
             static=True,
