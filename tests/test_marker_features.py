@@ -392,3 +392,19 @@ def test_sinc_is_unnormalised_and_gives_the_cotangent_form(theta):
     assert sinc(0.0) == 1.0
     ratio = sinc(theta) / sinc(theta / 2) ** 2
     assert ratio == pytest.approx((theta / 2) / np.tan(theta / 2), rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_goal_in_camera_puts_the_marker_at_its_desired_pose(seed):
+    """The desired camera c* that the 2.5-D features give sees the marker at
+    (I, (0, 0, Z*)): cT_m = cT_c* c*T_m with the marker's true pose cT_m."""
+    desc = Marker25DDescriptor(SIZE, Z_STAR)
+    rotation, translation = random_pose(500 + seed)
+    s, _ = desc.measure(detection(rotation, translation), K)
+    goal_rotation, goal_position = desc.goal_in_camera(s, K)
+    np.testing.assert_allclose(goal_rotation, rotation, atol=1e-9)
+    np.testing.assert_allclose(
+        goal_position + goal_rotation @ np.array([0.0, 0.0, Z_STAR]), translation, atol=1e-9
+    )
+    assert desc.goal_in_camera(s) is None  # The centre is in pixels: K is needed.
+    assert MarkerPointsDescriptor(SIZE, Z_STAR).goal_in_camera(s, K) is None

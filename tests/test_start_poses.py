@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from qp_servo.exceptions import InvalidScenario
-from qp_servo.robots.inverse_kinematics import pose_error, reach
+from qp_servo.robots.inverse_kinematics import CameraPoseIK, pose_error, reach
 from qp_servo.runs.episode import SceneSpec
 from qp_servo.scenario import Scenario, load_scenario
 from qp_servo.start_poses import StartPose, draw_start_pose, parse_start_pose, sample
@@ -125,3 +125,22 @@ def test_every_accepted_draw_on_the_puma_has_a_reachable_goal():
             assert q is not None and loop.start_draws >= 1
             assert loop.scenario.start_pose is None
             assert loop.scenario.trajectory.startswith("static")
+
+
+def test_camera_pose_ik_tracks_a_moving_goal_in_a_few_steps():
+    """Warm-started at its last solution, the IK follows a goal moved by 1 mm and
+    0.2 deg per call within 3 steps (the QP law's joint guidance does this per frame)."""
+    kin, q0 = _puma()
+    ik = CameraPoseIK(kin, q0, margin=0.05)
+    q_goal = q0 + np.array([0.3, -0.2, 0.4, 0.5, -0.3, 0.6])
+    rot, pos = kin.camera_pose(q_goal)
+    q = ik.solve(rot, pos, q0, 100)
+    assert q is not None
+    turn = Rotation.from_rotvec(np.deg2rad([0.2, 0.0, 0.0])).as_matrix()
+    for _ in range(10):
+        rot, pos = rot @ turn, pos + np.array([1e-3, 0.0, 0.0])
+        q = ik.solve(rot, pos, q, 3)
+        assert q is not None
+        error = pose_error(kin, q, rot, pos)
+        assert np.linalg.norm(error[:3]) < 1e-4 and np.linalg.norm(error[3:]) < 1e-3
+    assert ik.solve(rot, pos + np.array([1.5, 0.0, 0.0]), q, 3) is None  # Out of reach.

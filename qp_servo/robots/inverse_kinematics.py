@@ -53,6 +53,58 @@ def pose_error(kinematics: Kinematics, q: np.ndarray, rotation, position) -> np.
     return camera_pose_error(rot, pos, np.asarray(rotation), np.asarray(position))
 
 
+class CameraPoseIK:
+    """mink's IK for a pose of the optical frame, built once and solved many times
+    (one ``mink.Configuration``, one ``FrameTask``, one limit): :func:`reach` for one
+    goal, or a goal that moves a little between calls, warm-started at the last
+    solution (the QP law's joint guidance).
+
+    Args:
+        kinematics: The robot as a law sees it (its private model: mink's). Not a
+            free camera: its "joints" are the pose (:func:`reach` says so).
+        q_ref: Joints at which the camera's fixed mount on its body is read (n,).
+        margin: Kept from each joint limit (rad or m), as the QP's limit margin.
+    """
+
+    def __init__(self, kinematics: Kinematics, q_ref: np.ndarray, margin: float = 0.05) -> None:
+        self.kinematics = kinematics
+        model = kinematics.model
+        self.configuration = mink.Configuration(model)
+        q_ref = np.asarray(q_ref, dtype=float)
+        body, mount = _camera_mount(kinematics, self.configuration, q_ref)
+        self._mount_inverse = mount.inverse()
+        self.task = mink.FrameTask(body, "body", position_cost=1.0, orientation_cost=1.0)
+        self.limits = [mink.ConfigurationLimit(model, min_distance_from_limits=margin)]
+        lim = kinematics.limits
+        #: The joint box the solutions keep to (unlimited joints: within pi of q_ref).
+        self.lo = np.where(np.isfinite(lim.q_min), lim.q_min + margin, q_ref - np.pi)
+        self.hi = np.where(np.isfinite(lim.q_max), lim.q_max - margin, q_ref + np.pi)
+
+    def solve(
+        self, rotation: np.ndarray, position: np.ndarray, q_start: np.ndarray, iterations: int
+    ) -> np.ndarray | None:
+        """Joints (n,) within the box at which the optical frame has the pose
+        (``rotation`` world-from-optical, ``position`` m, world), from at most
+        ``iterations`` IK steps started at ``q_start``; None if none was found."""
+        rotation = np.asarray(rotation, dtype=float)
+        position = np.asarray(position, dtype=float)
+        goal = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position)
+        self.task.set_target(goal @ self._mount_inverse)
+        start = np.clip(np.asarray(q_start, dtype=float), self.lo, self.hi)
+        q = _solve(self.kinematics, self.configuration, self.task, self.limits, start, iterations)
+        if q is None:
+            return None
+        error = pose_error(self.kinematics, q, rotation, position)
+        inside = np.all(q >= self.lo - 1e-9) and np.all(q <= self.hi + 1e-9)
+        if (
+            inside
+            and np.linalg.norm(error[:3]) < POSITION_TOLERANCE_M
+            and np.linalg.norm(error[3:]) < ROTATION_TOLERANCE_RAD
+        ):
+            return q
+        return None
+
+
 def reach(
     kinematics: Kinematics,
     rotation: np.ndarray,
@@ -80,30 +132,13 @@ def reach(
     position = np.asarray(position, dtype=float)
     if isinstance(kinematics, FreeCameraKinematics):
         return np.concatenate([position, Rotation.from_matrix(rotation).as_rotvec()])
-    model = kinematics.model
-    configuration = mink.Configuration(model)
     q_start = np.asarray(q_start, dtype=float)
-    body, mount = _camera_mount(kinematics, configuration, q_start)
-    goal = mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rotation), position)
-    task = mink.FrameTask(body, "body", position_cost=1.0, orientation_cost=1.0)
-    task.set_target(goal @ mount.inverse())
-    limits = [mink.ConfigurationLimit(model, min_distance_from_limits=margin)]
-    lim = kinematics.limits
-    lo = np.where(np.isfinite(lim.q_min), lim.q_min + margin, q_start - np.pi)
-    hi = np.where(np.isfinite(lim.q_max), lim.q_max - margin, q_start + np.pi)
+    ik = CameraPoseIK(kinematics, q_start, margin)
     rng = np.random.default_rng(seed)
-    starts = [np.clip(q_start, lo, hi)] + [rng.uniform(lo, hi) for _ in range(restarts)]
+    starts = [q_start] + [rng.uniform(ik.lo, ik.hi) for _ in range(restarts)]
     for start in starts:
-        q = _solve(kinematics, configuration, task, limits, start, iterations)
-        if q is None:
-            continue
-        error = pose_error(kinematics, q, rotation, position)
-        inside = np.all(q >= lo - 1e-9) and np.all(q <= hi + 1e-9)
-        if (
-            inside
-            and np.linalg.norm(error[:3]) < POSITION_TOLERANCE_M
-            and np.linalg.norm(error[3:]) < ROTATION_TOLERANCE_RAD
-        ):
+        q = ik.solve(rotation, position, start, iterations)
+        if q is not None:
             return q
     return None
 

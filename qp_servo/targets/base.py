@@ -277,3 +277,13 @@ class FeatureDescriptor(abc.ABC):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """Image points (m, 2) px that must stay in view, their depths (m,) m, and the
         borders (left, right, top, bottom) each is kept from, (m, 4) bool or None."""
+
+    def goal_in_camera(
+        self, s: np.ndarray, intrinsics: CameraIntrinsics | None = None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        r"""The desired camera's pose in the current camera's optical frame,
+        :math:`({}^cR_{c^*}, {}^cp_{c^*})` (m), from features ``s`` (and the camera's
+        ``intrinsics``), where the features determine it (a full pose: a marker's);
+        None otherwise (the default)."""
+        del s, intrinsics
+        return None

@@ -19,6 +19,17 @@ the robot and solved by a backend (the ``solver`` setting names one,
 :mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
 dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
+Joint guidance (``joint_guidance`` :math:`w_g > 0`, a descriptor with a pose: 2.5-D).
+Where the features give the goal pose of the camera
+(:meth:`~qp_servo.targets.base.FeatureDescriptor.goal_in_camera`), mink's IK
+(:class:`~qp_servo.robots.inverse_kinematics.CameraPoseIK`, within the limits less the
+margin, warm-started at the last goal) gives joints :math:`q_g` at it, and
+``mink.PostureTask`` adds :math:`w_g^2 \|\Delta q + \gamma (q - q_g)\|^2`,
+:math:`\gamma = \min(1, \lambda T)`: a pull along the straight joint segment to
+:math:`q_g`, which stays inside the (convex) joint box. At the goal :math:`e = 0`
+and :math:`q = q_g`, so the term adds no bias there. It is off on a robot without
+joint limits (a free camera), and for a step whose IK finds no :math:`q_g`.
+
 Failure handling. A backend's solution is used only if it is finite and satisfies
 :math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
 :math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
@@ -45,6 +56,7 @@ import numpy as np
 from ...camera import CameraIntrinsics
 from ...exceptions import InvalidController
 from ...robots import Kinematics
+from ...robots.inverse_kinematics import CameraPoseIK
 from ...targets.base import FeatureDescriptor
 from ...targets.points import point_interaction_matrix
 from ..base import Command, FeatureState, Law, LawDiagnostics, Observation
@@ -71,6 +83,10 @@ ACTIVE_TOLERANCE = 1e-3
 #: :math:`\max(1, \|h\|_\infty)`, in the QP's :math:`\Delta q` units, rad or m)
 #: before the solve counts as failed: well above solver round-off, far below a fault.
 SOLUTION_TOLERANCE = 1e-6
+#: IK steps of the joint guidance: for its first goal, then per control step
+#: (warm-started at the last goal, which the estimate moves a little each frame).
+GUIDANCE_IK_FIRST = 100
+GUIDANCE_IK_STEP = 3
 
 
 class QPLaw(Law):
@@ -163,6 +179,19 @@ class QPLaw(Law):
         self._task_scaling = bool(s.task_scaling)
         self._regularisation = s.regularisation
         self._null_damping = float(s.null_damping)
+        # The guidance steers clear of joint limits: without any (a free camera's pose
+        # coordinates), it has nothing to do and is off.
+        self._guidance = float(s.joint_guidance) if limited.any() else 0.0
+        self._ik = None
+        if self._guidance > 0:
+            middle = 0.5 * (self._q_low + self._q_high)  # Any q: the mount is fixed.
+            q_ref = np.where(np.isfinite(middle), middle, 0.0)
+            self._ik = CameraPoseIK(kin, q_ref, self.limit_margin)
+        if self._guidance > 0 and self.descriptor.goal_in_camera(self.s_star, intrinsics) is None:
+            raise InvalidController(
+                f"--law-option joint_guidance needs a descriptor that gives the goal pose "
+                f"(2.5d), not {self.descriptor.name}"
+            )
         self._twist_weights = twist_pixel_weights(intrinsics, self.descriptor.desired_depth)
         if s.feature_weights == "twist":
             self.weights = twist_feature_weights(self._l_star, self._twist_weights)
@@ -205,6 +234,16 @@ class QPLaw(Law):
             self.twist_tasks = ()
             self.smoothness_task = SmoothnessTask(nv, self._smoothness_weight, self.period)
             others = [self.damping_task, self.smoothness_task]
+        self.guidance_task = None
+        if self._guidance > 0:  # Towards the joints of the estimated goal pose.
+            cost = np.zeros(nv)
+            cost[self._dofs] = self._guidance
+            self._guidance_cost = cost
+            self.guidance_task = mink.PostureTask(
+                self.model, cost=np.zeros(nv), gain=min(1.0, self.gain * self.period)
+            )  # Off (cost 0) until a goal is known.
+            self.guidance_task.set_target_from_configuration(self.configuration)
+            others.append(self.guidance_task)
         if self._task_scaling:  # The feedback scaled to the bounds (its own module).
             self.feature_task = ScaledFeatureTask(
                 self.weights,
@@ -246,6 +285,9 @@ class QPLaw(Law):
         """Forget the feed-forward estimate; start from command ``previous`` (default
         rest: see :meth:`Law.reset`)."""
         super().reset(previous)
+        self._q_goal = None
+        if self.guidance_task is not None:  # Off until the first goal.
+            self.guidance_task.set_cost(np.zeros(self.model.nv))
         self.filter.reset()
         self.world_filter.reset()
 
@@ -360,6 +402,8 @@ class QPLaw(Law):
             full_jacobian = np.zeros((6, self.model.nv))
             full_jacobian[:, self._dofs] = camera_jacobian
             full_task = state.interaction @ full_jacobian
+        if self.guidance_task is not None:
+            self._guide(state, image_q)
         self.feature_task.set_features(
             state, feedforward if self.use_feedforward else None, full_task
         )
@@ -389,6 +433,26 @@ class QPLaw(Law):
         # (solver tolerance) is counted by the metrics, not hidden.
         self.previous = qdot
         return Command(qdot, status, state, self._diagnostics(qdot, index))
+
+    def _guide(self, state: FeatureState, image_q: np.ndarray) -> None:
+        """Aim the posture task at joints that give the goal pose estimated from the
+        features (mink's IK from the last such joints, else from the image's), or
+        switch it off for this step when the IK finds none within the limits."""
+        goal = self.descriptor.goal_in_camera(state.s, self.intrinsics)
+        rot, pos = self.kinematics.camera_pose(image_q)
+        rotation, position = rot @ goal[0], pos + rot @ goal[1]
+        if self._q_goal is None:
+            q_goal = self._ik.solve(rotation, position, image_q, GUIDANCE_IK_FIRST)
+        else:
+            q_goal = self._ik.solve(rotation, position, self._q_goal, GUIDANCE_IK_STEP)
+        self._q_goal = q_goal
+        if q_goal is None:
+            self.guidance_task.set_cost(np.zeros(self.model.nv))
+            return
+        self.guidance_task.set_cost(self._guidance_cost)
+        target = self.configuration.q.copy()
+        target[self.kinematics.qpos_indices] = q_goal
+        self.guidance_task.set_target(target)
 
     def _diagnostics(self, qdot: np.ndarray, index: int) -> LawDiagnostics:
         r"""What held this step's command ``qdot``, solved with limit set ``index``.

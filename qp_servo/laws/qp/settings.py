@@ -51,6 +51,12 @@ class QPSettings(LawSettings):
     task_scaling: bool = setting(
         False, "scale the feedback so the ideal step fits the bounds, keeping its direction"
     )
+    joint_guidance: float = setting(
+        0.0,
+        "weight of a posture task towards the joints that give the goal pose estimated "
+        "from the features, px per rad (0: off; needs a descriptor with a pose: 2.5d)",
+        minimum=0.0,
+    )
     feedforward: bool = setting(True, "feed the target's estimated motion forward")
     limit_margin: float = setting(
         0.05, "joint-limit margin, rad (less than half the smallest range)", minimum=0.0

@@ -451,6 +451,22 @@ class Marker25DDescriptor(MarkerDescriptor):
         )
         return self._corners_of_pose(rotation_exp(s[3:]).T, centre, intrinsics)
 
+    def goal_in_camera(self, s: np.ndarray, intrinsics: CameraIntrinsics | None = None):
+        r"""The desired camera in the current one: the marker is at
+        :math:`({}^cR_m, {}^cp_m) = (\exp(\theta u)^T, Z (x, y, 1))` and at
+        :math:`(I, (0, 0, Z^*))` from the desired camera, so
+        :math:`{}^cR_{c^*} = {}^cR_m` and :math:`{}^cp_{c^*} = {}^cp_m - {}^cR_m (0, 0, Z^*)`.
+        Needs the intrinsics (the centre is in pixels): without them, None."""
+        if intrinsics is None:
+            return None
+        s = np.asarray(s, dtype=float)
+        z = float(np.exp(s[2]))
+        centre = z * np.array(
+            [(s[0] - intrinsics.cx) / intrinsics.f, (s[1] - intrinsics.cy) / intrinsics.f, 1.0]
+        )
+        rotation = rotation_exp(s[3:]).T
+        return rotation, centre - rotation[:, 2] * self.desired_depth
+
 
 _CLASSES = {
     "points": MarkerPointsDescriptor,

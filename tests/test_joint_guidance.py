@@ -1,0 +1,37 @@
+"""The QP law's joint guidance: a posture task towards the IK of the goal pose that
+the features estimate (``--law-option joint_guidance``, docs/qp.md)."""
+
+import pytest
+
+from qp_servo.camera import CameraIntrinsics
+from qp_servo.exceptions import InvalidController
+from qp_servo.laws.presets import make_factory
+from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
+from qp_servo.scenario import load_scenario
+from qp_servo.scene.contract import load_scene
+
+T = 0.02
+
+
+def test_guidance_needs_a_descriptor_that_gives_the_goal_pose():
+    scene = load_scene("marker_tracking")
+    factory = make_factory("qp-points", joint_guidance=100.0)
+    with pytest.raises(InvalidController, match="joint_guidance needs"):
+        factory(scene.kinematics(), CameraIntrinsics.from_fovy(640, 480, 60), scene.target, T)
+
+
+@pytest.mark.slow
+def test_guidance_leaves_the_joint_limit_where_the_features_alone_stall():
+    """Seed 29 of the Puma's start poses (9 deg roll, 30 deg tilt, 0.51 Z*): on the
+    features alone joint 4 reaches its lower limit margin and the law stalls there;
+    guided towards the goal's joints, the same law converges within every limit."""
+    scenario = load_scenario("marker_start_poses").with_overrides(seed=29)
+    outcomes = {}
+    for guidance in (0.0, 100.0):
+        spec = ControllerSpec("qp-marker", options={"joint_guidance": guidance})
+        metrics = run_controller(spec, scenario, scene=SceneSpec(robot="arm")).metrics
+        outcomes[guidance] = metrics["outcome"]
+        if guidance:
+            assert metrics["joint_limit_violations"] == 0
+            assert metrics["velocity_limit_violations"] == 0
+    assert outcomes == {0.0: "stalled", 100.0: "success"}
