@@ -159,3 +159,38 @@ def test_compare_rate_json(tmp_path):
     expected = data["serial_wall_s"] / (data["parallel_wall_s"] * cores)
     assert data["parallel_efficiency"] == pytest.approx(expected)
     assert data["workers"] >= cores and len(data["serial_walls_s"]) == 1
+
+
+def test_start_pose_failures_json(tmp_path):
+    """A one-run sweep too short to converge: its failure is rerun and examined."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(
+        'controllers = ["qp-marker"]\nscenarios = ["marker_start_poses"]\nseeds = [29]\n'
+        'robot = "arm"\n[set]\nduration_s = 0.4\n',
+        encoding="utf-8",
+    )
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "qp_servo", "sweep", str(spec), "--out", str(sweep), "--jobs", "1"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = tmp_path / "failures.json"
+    cmd = [
+        sys.executable,
+        str(BENCHMARKS / "start_pose_failures.py"),
+        str(spec),
+        str(sweep),
+        "--json",
+        str(out),
+    ]
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=TIMEOUT_S, cwd=BENCHMARKS.parent
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    data = json.loads(out.read_text(encoding="utf-8"))
+    assert data["counts"] == [
+        {"controller": "qp-marker", "success": False, "goal_local": False, "runs": 1}
+    ]  # Seed 29's goal: reached only from a random restart (docs/markers.md).
+    (failure,) = data["failures"]
+    assert failure["seed"] == 29 and failure["outcome"] == "stalled"
+    assert 1 <= failure["nearest_joint"] <= 6 and failure["nearest_distance"] >= 0.0
+    assert set(failure["error_px"]) == {"start", "2 s", "4 s", "end"}
