@@ -4,7 +4,6 @@ the features estimate (``--law-option joint_guidance``, docs/qp.md)."""
 import pytest
 
 from qp_servo.camera import CameraIntrinsics
-from qp_servo.exceptions import InvalidController
 from qp_servo.laws.presets import make_factory
 from qp_servo.runs.episode import ControllerSpec, SceneSpec, run_controller
 from qp_servo.scenario import load_scenario
@@ -13,11 +12,20 @@ from qp_servo.scene.contract import load_scene
 T = 0.02
 
 
-def test_guidance_needs_a_descriptor_that_gives_the_goal_pose():
-    scene = load_scene("marker_tracking")
-    factory = make_factory("qp-points", joint_guidance=100.0)
-    with pytest.raises(InvalidController, match="joint_guidance needs"):
-        factory(scene.kinematics(), CameraIntrinsics.from_fovy(640, 480, 60), scene.target, T)
+@pytest.mark.parametrize(
+    ("scene_name", "robot", "descriptor", "guided"),
+    [
+        ("marker_tracking", "arm", "2.5d", True),
+        ("marker_tracking", "arm", "pose-camera", True),
+        ("marker_tracking", "arm", "points", False),  # No goal pose from the corners.
+        ("free_camera_marker", "free-camera", "2.5d", False),  # No joint limits.
+    ],
+)
+def test_guidance_is_on_where_it_has_a_goal_and_limits(scene_name, robot, descriptor, guided):
+    scene = load_scene(scene_name, robot=robot)
+    factory = make_factory("qp-marker", descriptor=descriptor, joint_guidance=100.0)
+    law = factory(scene.kinematics(), CameraIntrinsics.from_fovy(640, 480, 60), scene.target, T)
+    assert (law.guidance_task is not None) is guided
 
 
 @pytest.mark.slow

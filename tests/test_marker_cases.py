@@ -211,7 +211,7 @@ def test_corner_noise_has_the_stated_spread():
 def test_the_textbook_pbvs_loses_the_marker_that_qp_marker_keeps_in_view():
     """marker_visibility (free camera): the textbook PBVS (s = (c*t_c, theta u)) drives
     the camera on a straight line and the corners leave the image (measured: 397 of 400
-    steps lost); qp-marker keeps every detected corner at least its 20 px margin inside
+    steps lost); qp-marker keeps every detected corner at least its 40 px margin inside
     (measured 108 px: its 2.5-D centre goes straight to the image centre) on every step
     and converges within its bounds."""
     scenario = load_scenario("marker_visibility").with_overrides(duration_s=6.0)
@@ -219,7 +219,7 @@ def test_the_textbook_pbvs_loses_the_marker_that_qp_marker_keeps_in_view():
     pbvs = run_controller(ControllerSpec("pbvs-camera"), short, scene=FREE).metrics
     assert pbvs["target_lost_steps"] > 50 and pbvs["settling_time_s"] is None
     qp = run_controller(ControllerSpec("qp-marker"), scenario, scene=FREE).metrics
-    assert qp["target_lost_steps"] == 0 and qp["image_margin_px_min"] >= 20.0
+    assert qp["target_lost_steps"] == 0 and qp["image_margin_px_min"] >= 40.0
     assert qp["settling_time_s"] is not None and qp["center_error_px_steady"] <= 0.5
     assert qp["velocity_limit_violations"] == 0 and qp["joint_limit_violations"] == 0
 

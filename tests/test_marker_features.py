@@ -395,10 +395,11 @@ def test_sinc_is_unnormalised_and_gives_the_cotangent_form(theta):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-def test_goal_in_camera_puts_the_marker_at_its_desired_pose(seed):
-    """The desired camera c* that the 2.5-D features give sees the marker at
+@pytest.mark.parametrize("name", ["pose", "pose-camera", "2.5d"])
+def test_goal_in_camera_puts_the_marker_at_its_desired_pose(seed, name):
+    """The desired camera c* that the pose features give sees the marker at
     (I, (0, 0, Z*)): cT_m = cT_c* c*T_m with the marker's true pose cT_m."""
-    desc = Marker25DDescriptor(SIZE, Z_STAR)
+    desc = make_marker_descriptor(name, SIZE, Z_STAR)
     rotation, translation = random_pose(500 + seed)
     s, _ = desc.measure(detection(rotation, translation), K)
     goal_rotation, goal_position = desc.goal_in_camera(s, K)
@@ -406,5 +407,5 @@ def test_goal_in_camera_puts_the_marker_at_its_desired_pose(seed):
     np.testing.assert_allclose(
         goal_position + goal_rotation @ np.array([0.0, 0.0, Z_STAR]), translation, atol=1e-9
     )
-    assert desc.goal_in_camera(s) is None  # The centre is in pixels: K is needed.
+    assert desc.goal_in_camera(s) is None  # The 2.5-D centre is in pixels: K is needed.
     assert MarkerPointsDescriptor(SIZE, Z_STAR).goal_in_camera(s, K) is None

@@ -42,6 +42,15 @@ chosen:
   at lambda = 4, 0.52 at 6 and 0.45 at 8, with 0.17, 0.27 and 0.47 rad/s^2 of jitter;
   ``marker_textbook`` settles in 2.4 s instead of 4.3 (free camera 2.2 instead of
   3.2).
+- ``qp-marker``: the QP on 2.5-D features with the corners kept 40 px in view,
+  weights in image motion (``feature_weights`` and ``regularisation`` = twist), task
+  scaling, and ``joint_guidance`` = 100 px per rad: on the Puma's start-pose sweep
+  every failure without it ended with a joint (4, once 5) pinned at its limit margin
+  (179 of 200 succeeded); guided towards the goal's joints it reaches the goal from
+  more of them (docs/markers.md, docs/qp.md). The margin is 40 px, not 20: the
+  detector lost the marker seen obliquely with a corner 22 px from the border, and the
+  guided path takes the corners to the margin more often than the feature path. A
+  free camera has no joint limits: the guidance is off there.
 """
 
 from __future__ import annotations
@@ -165,6 +174,8 @@ PRESETS: dict[str, Preset] = {
                 "damping": 0.05,
                 "smoothness": 0.1,
                 "depth_weight": 1.0,
+                "joint_guidance": 100.0,
+                "visibility_margin_px": 40.0,
             },
         ),
         Preset("pinv", "pinv", "sphere", "eq. 5 with any descriptor (default sphere)"),

@@ -19,7 +19,7 @@ the robot and solved by a backend (the ``solver`` setting names one,
 :mod:`.backends`; or a backend object). With n controlled joints in a model of nv > n
 dofs, the other dofs are held (:math:`\Delta q_i = 0`).
 
-Joint guidance (``joint_guidance`` :math:`w_g > 0`, a descriptor with a pose: 2.5-D).
+Joint guidance (``joint_guidance`` :math:`w_g > 0`).
 Where the features give the goal pose of the camera
 (:meth:`~qp_servo.targets.base.FeatureDescriptor.goal_in_camera`), mink's IK
 (:class:`~qp_servo.robots.inverse_kinematics.CameraPoseIK`, within the limits less the
@@ -27,8 +27,14 @@ margin, warm-started at the last goal) gives joints :math:`q_g` at it, and
 ``mink.PostureTask`` adds :math:`w_g^2 \|\Delta q + \gamma (q - q_g)\|^2`,
 :math:`\gamma = \min(1, \lambda T)`: a pull along the straight joint segment to
 :math:`q_g`, which stays inside the (convex) joint box. At the goal :math:`e = 0`
-and :math:`q = q_g`, so the term adds no bias there. It is off on a robot without
-joint limits (a free camera), and for a step whose IK finds no :math:`q_g`.
+and :math:`q = q_g`. Near the goal the features alone converge, and track a moving
+target (whose goal the IK's :math:`q_g` follows a frame late): the weight fades
+from its full value at :math:`\|W e\| = 2u` to 0 at :math:`u`
+(``joint_guidance_until_px``), where the guidance stops until the law is reset (a
+latch: guided and unguided steps taking turns near the goal kept the arm swinging
+about it). It is off on a robot without
+joint limits (a free camera) or with a descriptor that gives no pose (a marker's
+corners alone), and for a step whose IK finds no :math:`q_g`.
 
 Failure handling. A backend's solution is used only if it is finite and satisfies
 :math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
@@ -181,17 +187,15 @@ class QPLaw(Law):
         self._null_damping = float(s.null_damping)
         # The guidance steers clear of joint limits: without any (a free camera's pose
         # coordinates), it has nothing to do and is off.
-        self._guidance = float(s.joint_guidance) if limited.any() else 0.0
+        # and without a goal pose from the descriptor (the corners alone), none to aim at.
+        has_pose = self.descriptor.goal_in_camera(self.s_star, intrinsics) is not None
+        self._guidance = float(s.joint_guidance) if limited.any() and has_pose else 0.0
+        self._guidance_until = float(s.joint_guidance_until_px)
         self._ik = None
         if self._guidance > 0:
             middle = 0.5 * (self._q_low + self._q_high)  # Any q: the mount is fixed.
             q_ref = np.where(np.isfinite(middle), middle, 0.0)
             self._ik = CameraPoseIK(kin, q_ref, self.limit_margin)
-        if self._guidance > 0 and self.descriptor.goal_in_camera(self.s_star, intrinsics) is None:
-            raise InvalidController(
-                f"--law-option joint_guidance needs a descriptor that gives the goal pose "
-                f"(2.5d), not {self.descriptor.name}"
-            )
         self._twist_weights = twist_pixel_weights(intrinsics, self.descriptor.desired_depth)
         if s.feature_weights == "twist":
             self.weights = twist_feature_weights(self._l_star, self._twist_weights)
@@ -286,6 +290,7 @@ class QPLaw(Law):
         rest: see :meth:`Law.reset`)."""
         super().reset(previous)
         self._q_goal = None
+        self._guidance_done = False
         if self.guidance_task is not None:  # Off until the first goal.
             self.guidance_task.set_cost(np.zeros(self.model.nv))
         self.filter.reset()
@@ -402,7 +407,7 @@ class QPLaw(Law):
             full_jacobian = np.zeros((6, self.model.nv))
             full_jacobian[:, self._dofs] = camera_jacobian
             full_task = state.interaction @ full_jacobian
-        if self.guidance_task is not None:
+        if self.guidance_task is not None and not self._guidance_done:
             self._guide(state, image_q)
         self.feature_task.set_features(
             state, feedforward if self.use_feedforward else None, full_task
@@ -437,7 +442,14 @@ class QPLaw(Law):
     def _guide(self, state: FeatureState, image_q: np.ndarray) -> None:
         """Aim the posture task at joints that give the goal pose estimated from the
         features (mink's IK from the last such joints, else from the image's), or
-        switch it off for this step when the IK finds none within the limits."""
+        switch it off for this step when the IK finds none within the limits, and for
+        good (until :meth:`reset`) once the weighted feature error is under
+        ``joint_guidance_until_px``."""
+        error = float(np.linalg.norm(self.weights * state.error))
+        if error < self._guidance_until:
+            self._guidance_done = True
+            self.guidance_task.set_cost(np.zeros(self.model.nv))
+            return
         goal = self.descriptor.goal_in_camera(state.s, self.intrinsics)
         rot, pos = self.kinematics.camera_pose(image_q)
         rotation, position = rot @ goal[0], pos + rot @ goal[1]
@@ -449,7 +461,10 @@ class QPLaw(Law):
         if q_goal is None:
             self.guidance_task.set_cost(np.zeros(self.model.nv))
             return
-        self.guidance_task.set_cost(self._guidance_cost)
+        # Full weight far from the goal, fading to 0 near it, where the features alone
+        # converge (and track a moving target, whose goal the IK's q_g lags).
+        fade = min(1.0, error / self._guidance_until - 1.0)
+        self.guidance_task.set_cost(self._guidance_cost * fade)
         target = self.configuration.q.copy()
         target[self.kinematics.qpos_indices] = q_goal
         self.guidance_task.set_target(target)

@@ -54,8 +54,15 @@ class QPSettings(LawSettings):
     joint_guidance: float = setting(
         0.0,
         "weight of a posture task towards the joints that give the goal pose estimated "
-        "from the features, px per rad (0: off; needs a descriptor with a pose: 2.5d)",
+        "from the features, px per rad (0: off; off too without joint limits or a pose)",
         minimum=0.0,
+    )
+    joint_guidance_until_px: float = setting(
+        10.0,
+        "weighted feature error, px, at which the guidance stops until the law is reset "
+        "(full weight from twice it, fading in between)",
+        minimum=0.0,
+        open_minimum=True,
     )
     feedforward: bool = setting(True, "feed the target's estimated motion forward")
     limit_margin: float = setting(

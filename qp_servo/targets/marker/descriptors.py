@@ -185,6 +185,26 @@ class MarkerDescriptor(FeatureDescriptor):
     ) -> np.ndarray:
         return intrinsics.project(marker_corners(self.marker_size) @ rotation.T + translation)
 
+    def marker_pose(
+        self, s: np.ndarray, intrinsics: CameraIntrinsics
+    ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The marker's pose in the camera, :math:`({}^cR_o, {}^ct_o)` (m), that features
+        ``s`` say, where they determine it (the pose descriptors); None otherwise."""
+        del s, intrinsics
+        return None
+
+    def goal_in_camera(self, s: np.ndarray, intrinsics: CameraIntrinsics | None = None):
+        r"""The desired camera in the current one. The marker is at
+        :math:`({}^cR_o, {}^ct_o)` (:meth:`marker_pose`) and must be at
+        :math:`(I, (0, 0, Z^*))` from the desired camera, so
+        :math:`{}^cR_{c^*} = {}^cR_o` and :math:`{}^cp_{c^*} = {}^ct_o - {}^cR_o (0, 0, Z^*)`.
+        None without the intrinsics or a pose."""
+        pose = None if intrinsics is None else self.marker_pose(s, intrinsics)
+        if pose is None:
+            return None
+        rotation, translation = pose
+        return rotation, translation - rotation[:, 2] * self.desired_depth
+
 
 @dataclass(frozen=True)
 class MarkerPointsDescriptor(MarkerDescriptor):
@@ -325,9 +345,12 @@ class MarkerPoseDescriptor(MarkerDescriptor):
         """The rows (3, 6) of L for the translation features: :math:`[-I, [{}^c t_o]_\times]`."""
         return np.hstack([-np.eye(3), skew(s[:3])])
 
-    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    def marker_pose(self, s: np.ndarray, intrinsics: CameraIntrinsics):
         s = np.asarray(s, dtype=float)
-        return self._corners_of_pose(rotation_exp(s[3:]).T, s[:3], intrinsics)
+        return rotation_exp(s[3:]).T, s[:3]
+
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return self._corners_of_pose(*self.marker_pose(s, intrinsics), intrinsics)
 
 
 @dataclass(frozen=True)
@@ -376,10 +399,10 @@ class MarkerCameraPoseDescriptor(MarkerPoseDescriptor):
         """The rows (3, 6) of L for :math:`{}^{c^*} t_c`: :math:`[{}^{c^*} R_c, 0]`."""
         return np.hstack([rotation_exp(s[3:]), np.zeros((3, 3))])
 
-    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    def marker_pose(self, s: np.ndarray, intrinsics: CameraIntrinsics):
         s = np.asarray(s, dtype=float)
         camera = rotation_exp(s[3:])  # c*R_c.
-        return self._corners_of_pose(camera.T, camera.T @ (self._goal_target() - s[:3]), intrinsics)
+        return camera.T, camera.T @ (self._goal_target() - s[:3])
 
 
 @dataclass(frozen=True)
@@ -443,29 +466,16 @@ class Marker25DDescriptor(MarkerDescriptor):
         lmat[3:, 3:] = theta_u_interaction(s[3:])
         return lmat
 
-    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+    def marker_pose(self, s: np.ndarray, intrinsics: CameraIntrinsics):
         s = np.asarray(s, dtype=float)
         z = float(np.exp(s[2]))
         centre = z * np.array(
             [(s[0] - intrinsics.cx) / intrinsics.f, (s[1] - intrinsics.cy) / intrinsics.f, 1.0]
         )
-        return self._corners_of_pose(rotation_exp(s[3:]).T, centre, intrinsics)
+        return rotation_exp(s[3:]).T, centre
 
-    def goal_in_camera(self, s: np.ndarray, intrinsics: CameraIntrinsics | None = None):
-        r"""The desired camera in the current one: the marker is at
-        :math:`({}^cR_m, {}^cp_m) = (\exp(\theta u)^T, Z (x, y, 1))` and at
-        :math:`(I, (0, 0, Z^*))` from the desired camera, so
-        :math:`{}^cR_{c^*} = {}^cR_m` and :math:`{}^cp_{c^*} = {}^cp_m - {}^cR_m (0, 0, Z^*)`.
-        Needs the intrinsics (the centre is in pixels): without them, None."""
-        if intrinsics is None:
-            return None
-        s = np.asarray(s, dtype=float)
-        z = float(np.exp(s[2]))
-        centre = z * np.array(
-            [(s[0] - intrinsics.cx) / intrinsics.f, (s[1] - intrinsics.cy) / intrinsics.f, 1.0]
-        )
-        rotation = rotation_exp(s[3:]).T
-        return rotation, centre - rotation[:, 2] * self.desired_depth
+    def image_points(self, s: np.ndarray, intrinsics: CameraIntrinsics) -> np.ndarray:
+        return self._corners_of_pose(*self.marker_pose(s, intrinsics), intrinsics)
 
 
 _CLASSES = {
