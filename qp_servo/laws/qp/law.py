@@ -185,9 +185,8 @@ class QPLaw(Law):
         self._task_scaling = bool(s.task_scaling)
         self._regularisation = s.regularisation
         self._null_damping = float(s.null_damping)
-        # The guidance steers clear of joint limits: without any (a free camera's pose
-        # coordinates), it has nothing to do and is off.
-        # and without a goal pose from the descriptor (the corners alone), none to aim at.
+        # The guidance steers clear of joint limits: it is off without any (a free
+        # camera's pose coordinates) and without a goal pose to aim at (the corners).
         has_pose = self.descriptor.goal_in_camera(self.s_star, intrinsics) is not None
         self._guidance = float(s.joint_guidance) if limited.any() and has_pose else 0.0
         self._guidance_until = float(s.joint_guidance_until_px)
