@@ -34,14 +34,13 @@ import numpy as np
 from machine import machine_info, write_json
 
 from qp_servo.loop.closed_loop import ClosedLoop
+from qp_servo.loop.placement import GOAL_LIMIT_MARGIN
 from qp_servo.robots.inverse_kinematics import reach
 from qp_servo.runs.episode import SceneSpec, run_controller
 from qp_servo.sweep.spec import load_spec
 from qp_servo.sweep.stats import is_success
 from qp_servo.sweep.store import read_rows
 
-#: The QP's joint-limit margin (rad), as the draw's check uses it.
-LIMIT_MARGIN = 0.05
 #: Joints that came within this of a limit (rad or m) are listed.
 NEAR = 0.08
 
@@ -60,7 +59,7 @@ def reachable_locally(cell) -> bool | None:
         q0 = np.asarray(loop.q0, dtype=float)
         rotation, position = kinematics.camera_pose(q0)
         goal = loop.start_pose.goal_pose(rotation, position, loop.law.descriptor.desired_depth)
-        return reach(kinematics, *goal, q0, margin=LIMIT_MARGIN, restarts=0) is not None
+        return reach(kinematics, *goal, q0, margin=GOAL_LIMIT_MARGIN, restarts=0) is not None
 
 
 def examine(cell) -> dict:

@@ -75,6 +75,11 @@ def place_target(
     return TargetPlacement(trajectory, rotation, quaternion)
 
 
+#: Kept from each joint limit (rad or m) by the IK that checks a drawn goal: the QP's
+#: default ``limit_margin``.
+GOAL_LIMIT_MARGIN = 0.05
+
+
 def resolve_start_pose(
     scenario: Scenario,
     target: Target,
@@ -85,7 +90,7 @@ def resolve_start_pose(
     home_rotation: np.ndarray,
     intrinsics: CameraIntrinsics,
     desired_depth: float,
-    limit_margin: float = 0.05,
+    limit_margin: float = GOAL_LIMIT_MARGIN,
 ) -> tuple[Scenario, StartPose | None, int]:
     """A scenario with a ``start_pose`` distribution as one with its seed's draw
     (:mod:`qp_servo.start_poses`): its ``target_rotation`` and ``static`` shift set, its
