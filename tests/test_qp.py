@@ -10,6 +10,8 @@ from qp_servo.camera import CameraIntrinsics, optical_pose, world_to_camera
 from qp_servo.laws.base import Observation
 from qp_servo.laws.presets import make_factory
 from qp_servo.laws.qp.backends import available_solvers
+from qp_servo.laws.qp.law import SOLUTION_TOLERANCE
+from qp_servo.robots.driver import check_command
 from qp_servo.runs.episode import run_episode
 from qp_servo.scene.contract import load_scene
 from qp_servo.targets.sphere.descriptors import make_descriptor
@@ -49,6 +51,17 @@ class OutOfBoundsBackend:
 
     def solve(self, problem):
         return np.full(problem.P.shape[0], 1e5)
+
+
+class RoundOffBackend:
+    """A QP backend that reports a fixed Delta q: used just over the velocity bounds, by
+    less than the law's solution tolerance (DAQP was once 2.8e-5 of a bound over)."""
+
+    def __init__(self, dq):
+        self.dq = np.asarray(dq, dtype=float)
+
+    def solve(self, problem):
+        return self.dq.copy()
 
 
 def sphere_in_camera(model, data, q, target_world):
@@ -194,6 +207,25 @@ def test_a_solution_outside_the_bounds_is_a_failed_solve(model, kin):
     assert cmd.status == "fallback"
     assert np.all(np.isfinite(cmd.qdot))
     assert np.all(np.abs(cmd.qdot) <= kin.limits.qdot_max)
+
+
+def test_solver_round_off_over_a_velocity_bound_is_clipped_to_it(model, kin):
+    """A solution within the solution check's tolerance but over a velocity bound by more
+    than a driver accepts is used (status ok), clipped to the bound: the command passes
+    the driver's check and never exceeds a bound."""
+    limits = kin.limits
+    raw = limits.qdot_max * T + 0.5 * SOLUTION_TOLERANCE  # Delta q, rad.
+    assert limits.velocity_violation(raw / T)  # Over by more than the driver's tolerance.
+    law = make_factory("qp", backend=RoundOffBackend(raw))(kin, K, SphereTarget(R), T)
+    law.reset(previous=limits.qdot_max.copy())  # At the bound: the acceleration rows hold.
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
+    detection = detection_of(sphere_in_camera(model, data, QN, target))
+    cmd = law.compute(Observation(0.0, QN.copy(), law.previous.copy(), detection))
+    assert cmd.status == "ok"
+    assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
+    np.testing.assert_allclose(cmd.qdot, limits.qdot_max, rtol=1e-4)
+    check_command(cmd.qdot, limits)  # Raises DriverError if refused.
 
 
 def test_huge_pixel_noise_never_exceeds_a_velocity_bound():

@@ -40,8 +40,12 @@ Failure handling. A backend's solution is used only if it is finite and satisfie
 :math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
 :math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
 solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
-with 1e6 px of noise); anything else is a failed solve. Round-off below that tolerance
-is left to the metrics, which count every step over a velocity bound. A solve that
+with 1e6 px of noise); anything else is a failed solve. A solution within that
+tolerance is then clipped to the velocity bounds: its round-off (once 2.8e-5 of a bound
+over, from DAQP) is a command a robot driver refuses
+(:func:`~qp_servo.robots.driver.check_command`), and the clip moves each
+:math:`\dot q_i` towards 0 by at most :math:`\epsilon \max(1, \|h\|_\infty) / T`, which keeps
+it inside the joint limits' box (that contains 0 while q is within the limits). A solve that
 fails is retried without the visibility limit, then
 without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
 the acceleration bound a property of the arm, so it goes last); if that fails too, the
@@ -433,8 +437,9 @@ class QPLaw(Law):
             status = LawStatus.RELAXED
         if qdot is None:
             qdot, status = self._decelerate(q), LawStatus.FALLBACK
-        # The solution is returned as the solver gave it: any overshoot of a bound
-        # (solver tolerance) is counted by the metrics, not hidden.
+        # The solver's round-off over a velocity bound, which the check above lets
+        # through, clipped: a driver would refuse the command (module docstring).
+        qdot = np.minimum(np.maximum(qdot, -self.limits.qdot_max), self.limits.qdot_max)
         self.previous = qdot
         return Command(qdot, status, state, self._diagnostics(qdot, index))
 
