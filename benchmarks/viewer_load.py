@@ -5,11 +5,13 @@ Serves an ``.rrd`` file with the ``rerun`` binary of the active environment
 software WebGL renderer, and takes a screenshot every ``--every`` seconds. The
 recording counts as loaded when the screenshots stay the same, pixel for pixel, for
 ``--settle`` seconds (the viewer draws nothing new once every chunk has arrived and
-every view has drawn it; while loading it pauses for up to ~5 s); the time reported
-is that of the first of those shots, from the moment the page was opened. The shots
-are kept in ``--out`` so that "loaded" can be checked by eye: a view that stopped
-changing because it is stuck shows there (once in six runs the viewer got the
-recording's name and no data, and its empty page "settled").
+every view has drawn it; while loading on an idle machine it pauses for up to ~5 s);
+the time reported is that of the first of those shots, from the moment the page was
+opened. The shots are kept in ``--out`` so that "loaded" can be checked by eye, and
+the server's log in ``OUT/server.log``. On a busy machine the viewer can show the
+recording's name and no data for over 30 s before the data comes (load average 7 on 2
+cores: 5 of 6 runs "settled" on that empty page at 12-20 s): there, pass ``--settle
+60``, and read a load time measured on an idle machine only.
 
 Usage::
 
@@ -121,6 +123,7 @@ def measure(
         raise SystemExit("need the rerun binary (rerun-sdk) and Debian's chromium package")
     out.mkdir(parents=True, exist_ok=True)
     web, grpc = free_port(), free_port()
+    server_log = (out / "server.log").open("w")  # What the server says, for a failed load.
     server = subprocess.Popen(
         [
             rerun,
@@ -134,7 +137,7 @@ def measure(
             str(grpc),
         ],
         stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+        stderr=server_log,
         start_new_session=True,
     )
     url = (
@@ -180,6 +183,7 @@ def measure(
     finally:
         os.killpg(server.pid, signal.SIGTERM)  # the server and its viewer child
         server.wait(timeout=10)
+        server_log.close()
     return {"loaded_s": loaded, "first_drawn_s": first_drawn, "shots": shots, "clicks": clicked}
 
 

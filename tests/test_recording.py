@@ -46,6 +46,7 @@ from qp_servo.recording import (
     merge_recordings,
     open_stream,
 )
+from qp_servo.recording.blueprints import Framing, decade_range, zero_based_range
 from qp_servo.recording.styles import COMPONENT_COLORS
 from qp_servo.scenario import load_scenario
 from qp_servo.scene.contract import load_scene
@@ -797,6 +798,60 @@ def test_merge_parallel_parts(tmp_path) -> None:
     out2 = tmp_path / "merged2.rrd"
     assert merge_recordings(parts, str(out2), APP) == presets
     _verify(out2)
+    _assert_axes_fit_the_data(Recording(out2), presets)
+
+
+def _axis_ranges(reader: RrdReader) -> list[tuple[float, float]]:
+    """The y ranges set on the plots of the (last) blueprint in a recording file."""
+    ranges = []
+    for chunk in reader.stream(store=reader.blueprints()[-1]):
+        batch = chunk.to_record_batch()
+        if "ScalarAxis:range" in batch.schema.names:
+            ranges += [tuple(r[0]) for r in batch.column("ScalarAxis:range").to_pylist() if r]
+    return ranges
+
+
+def _assert_axes_fit_the_data(rec: Recording, presets: list[str]) -> None:
+    """The merged layout's plots have y ranges from the runs' data, in steps the viewer
+    labels: the step time from 0 to the next 1, 2 or 5 x 10^k over every run's median;
+    each log10 error on whole decades holding every run's values but its lowest 1 %."""
+    ranges = set(_axis_ranges(rec.reader))
+    medians = [rec.scalars(f"/{p}/law/step_time_rolling/median_us")[:, 0] for p in presets]
+    top = max(float(np.max(m)) for m in medians)
+    steps = [r for r in ranges if r[0] == 0.0 and r[1] >= top]
+    assert len(steps) == 1, ranges
+    # A tenth of a step over m 10^k >= top, m <= 4: at most 4 steps of the axis.
+    step = 10.0 ** np.ceil(np.log10(top / 4))
+    multiple = steps[0][1] / step - 0.1
+    assert multiple == pytest.approx(round(multiple)) and 1 <= round(multiple) <= 4
+    assert (round(multiple) - 1) * step < top <= round(multiple) * step
+    for series in ("mae_px", "center_error_px", "depth_error_cm"):
+        values = [rec.scalars(f"/{p}/errors/log10/{series}")[:, 0] for p in presets]
+        values = [v[v > np.log10(recording.recorder.LOG_FLOOR_PX)] for v in values]
+        high = max(float(np.max(v)) for v in values)
+        low = min(float(np.percentile(v, 1)) for v in values)
+        fitting = [
+            r
+            for r in ranges
+            if r[0] == np.floor(low) and r[1] == max(np.ceil(high), np.floor(low) + 1)
+        ]
+        assert fitting, (series, low, high, ranges)
+
+
+def test_value_ranges_and_their_axes() -> None:
+    """Framing.with_values grows a series' range; the axes are labelled steps of it."""
+    framing = Framing((0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    assert framing.value_range("a") is None
+    framing = framing.with_values("a", np.array([3.0, np.nan, -1.0]))
+    framing = framing.with_values("a", np.array([7.5])).with_values("b", np.array([2.0]))
+    assert framing.value_range("a") == (-1.0, 7.5) and framing.value_range("b") == (2.0, 2.0)
+    assert framing.with_values("a", np.array([np.inf])) == framing  # Nothing finite.
+    assert framing.including(np.zeros((1, 3)), end_s=2.0).values == framing.values
+    assert decade_range(-2.7, 0.97) == (-3.0, 1.0)
+    assert decade_range(1.0, 1.0) == (1.0, 2.0)  # Never an empty range.
+    tops = [zero_based_range(h)[1] for h in (946.2, 1000.0, 1.2, 4.5, 0.03, 0.0)]
+    assert tops == pytest.approx([1100.0, 1100.0, 2.1, 11.0, 0.031, 1.0])  # 4.5: 1 step of 10.
+    assert all(zero_based_range(h)[0] == 0.0 for h in (946.2, 0.0))
 
 
 def _rgb(packed: int) -> tuple[int, int, int]:

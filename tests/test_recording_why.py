@@ -186,7 +186,9 @@ def test_the_qp_internals(comparison) -> None:
 
 def test_the_comparison_layout(comparison) -> None:
     """The comparison tab holds the event markers, both camera paths, both image-plane
-    paths and the ratio; no plot has a fixed y range; every plot spans the whole run."""
+    paths and the ratio; the y ranges set are whole decades (log10 plots) or from 0 (the
+    step time), fitted to the data (checked in test_recording); every plot spans the
+    whole run."""
     _, reader, _, _, _ = comparison
     store = reader.blueprints()[-1]
     queries, ranges, time_ranges = set(), [], []
@@ -207,7 +209,8 @@ def test_the_comparison_layout(comparison) -> None:
             f"/{name}/image_plane/paths",
             f"/{name}/command/ratio",
         } <= queries
-    assert not [r for r in ranges if r]  # Every y range comes from the data.
+    fitted = [tuple(r[0]) for r in ranges if r]
+    assert fitted and all(lo == int(lo) and hi == int(hi) or lo == 0.0 for lo, hi in fitted)
     assert time_ranges and len(set(time_ranges)) == 1  # One time axis: 0 .. the run's end.
     assert "580000000" in time_ranges[0]  # The last step, 0.58 s, in ns.
 

@@ -18,8 +18,9 @@ Readability rules of every layout:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import rerun.blueprint as rrb
@@ -54,6 +55,11 @@ class Framing:
             bodies) during the run, world, m.
         end_s: The last simulated time (s): every plot's time axis runs 0..end_s;
             None while unknown (a live run), then the axes are linked.
+        values: ``(series, lo, hi)``: the range of a series over every run, by its
+            path under a run's root (``P.log_error(key)``, :data:`STEP_TIME_MEDIAN`),
+            known once the runs are (:func:`~.merge.merge_recordings` reads them back).
+            The comparison tab's plots fit their y axes to them, in steps the viewer
+            labels; a series without one gets the viewer's own range.
     """
 
     camera: tuple[float, float, float]
@@ -61,6 +67,7 @@ class Framing:
     lo: tuple[float, float, float] | None = None
     hi: tuple[float, float, float] | None = None
     end_s: float | None = None
+    values: tuple[tuple[str, float, float], ...] = ()
 
     @classmethod
     def of(cls, frame) -> Framing:
@@ -83,7 +90,25 @@ class Framing:
         lo = _vec(stacked.min(axis=0)) if len(stacked) else self.lo
         hi = _vec(stacked.max(axis=0)) if len(stacked) else self.hi
         ends = [e for e in (self.end_s, end_s) if e is not None]
-        return Framing(self.camera, self.target, lo, hi, max(ends) if ends else None)
+        end = max(ends) if ends else None
+        return Framing(self.camera, self.target, lo, hi, end, self.values)
+
+    def with_values(self, series: str, values: np.ndarray) -> Framing:
+        """This framing with the range of ``series`` grown to hold the finite ``values``."""
+        v = np.asarray(values, dtype=float).ravel()
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            return self
+        lo, hi = float(v.min()), float(v.max())
+        known = self.value_range(series)
+        if known is not None:
+            lo, hi = min(lo, known[0]), max(hi, known[1])
+        others = tuple(r for r in self.values if r[0] != series)
+        return replace(self, values=(*others, (series, lo, hi)))
+
+    def value_range(self, series: str) -> tuple[float, float] | None:
+        """The ``(lo, hi)`` of ``series`` over every run, or None if not known."""
+        return next(((lo, hi) for name, lo, hi in self.values if name == series), None)
 
 
 def _vec(v) -> tuple[float, float, float]:
@@ -182,21 +207,70 @@ def _time_axis(framing: Framing) -> rrb.TimeAxis:
     )
 
 
-def _plot(contents: list[str] | str, name: str, framing: Framing) -> rrb.TimeSeriesView:
+def _plot(
+    contents: list[str] | str,
+    name: str,
+    framing: Framing,
+    y_range: tuple[float, float] | None = None,
+) -> rrb.TimeSeriesView:
     contents = [contents] if isinstance(contents, str) else contents
     return rrb.TimeSeriesView(
-        contents=contents, name=name, plot_legend=_LEGEND, axis_x=_time_axis(framing)
+        contents=contents,
+        name=name,
+        plot_legend=_LEGEND,
+        axis_x=_time_axis(framing),
+        axis_y=None if y_range is None else rrb.ScalarAxis(range=y_range),
+    )
+
+
+def decade_range(lo: float, hi: float) -> tuple[float, float]:
+    """A log10 plot's y range: whole decades around ``lo``..``hi`` (the viewer labels
+    the integers, so both ends carry a label)."""
+    low, high = math.floor(lo), math.ceil(hi)
+    return (float(low), float(high if high > low else low + 1))
+
+
+#: Most grid steps of a power of ten on an axis from 0 (:func:`zero_based_range`): the
+#: viewer labels steps of about 28 px (the depth plot's four decades in a 130 px panel
+#: of the reference comparison, 1600x1000), and no finer ones.
+ZERO_BASED_STEPS = 4
+
+
+def zero_based_range(hi: float) -> tuple[float, float]:
+    """A positive series' y range: from 0 to a tenth of a step over m 10^k, the least
+    multiple of the least power of ten with m <= :data:`ZERO_BASED_STEPS` that is at
+    or over ``hi``. The viewer labels only the multiples of a power of ten that lie far
+    enough apart, and none at the top edge: on a short panel a range such as 300..950
+    us holds none (no label at all), 0..1100 has 0 and 1000."""
+    if not hi > 0.0:
+        return (0.0, 1.0)
+    step = 10.0 ** math.ceil(math.log10(hi / ZERO_BASED_STEPS))
+    multiple = math.ceil(hi / step * (1 - 1e-12))
+    return (0.0, (multiple + 0.1) * step)
+
+
+def _step_time_plot(roots: Sequence[str], framing: Framing) -> rrb.TimeSeriesView:
+    """The rolling median of the law's step time of the runs at ``roots``, from 0 up."""
+    known = framing.value_range(P.STEP_TIME_MEDIAN)
+    return _plot(
+        [P.at(r, P.STEP_TIME_MEDIAN) for r in roots],
+        f"law step time, median of the last {P.STEP_TIME_WINDOW} steps (us)",
+        framing,
+        None if known is None else zero_based_range(known[1]),
     )
 
 
 def _error_plot(roots: Sequence[str], key: str, title: str, framing: Framing):
-    """The log10 plot of error ``key`` of the runs at ``roots``, with their events."""
+    """The log10 plot of error ``key`` of the runs at ``roots``, with their events, on
+    whole decades of the runs' range when known."""
     contents = []
     for root in roots:
         contents.append(P.at(root, P.log_error(key)))
         contents.extend(P.at(root, P.event(key, kind)) for kind in EVENTS)
     unit = _LOG_CM if key == "depth_error_m" else _LOG_PX
-    return _plot(contents, f"{title} ({unit})", framing)
+    known = framing.value_range(P.log_error(key))
+    y_range = None if known is None else decade_range(*known)
+    return _plot(contents, f"{title} ({unit})", framing, y_range)
 
 
 def _scene_view(roots: Sequence[str], name: str, framing: Framing, whole: bool = True):
@@ -370,11 +444,7 @@ def blueprint(
             "command against its bound: max over the joints of |qdot_cmd| / qdot_max (1)",
             framing,
         ),
-        _plot(
-            [P.at(r, P.STEP_TIME_ROLLING) + "/median_us" for r in roots],
-            "law step time, median of the last 25 steps (us)",
-            framing,
-        ),
+        _step_time_plot(roots, framing),
     )
     side = rrb.Vertical(
         rrb.TextDocumentView(origin=P.KEY, name="key"),

@@ -9,6 +9,7 @@ titles and units read from each run's ``R/info``).
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 
@@ -23,6 +24,7 @@ from .blueprints import Framing, RunLayout
 from .blueprints import blueprint as default_layout
 from .key import key_document
 from .paths import entity_root
+from .recorder import LOG_FLOOR_PX
 from .sinks import RecordingError, close_stream, open_stream
 from .styles import DESIRED, DETECTED, series_colors
 
@@ -214,7 +216,48 @@ def _framing(readers: Sequence[RrdReader], prefixes: Sequence[str]) -> Framing |
                     times = batch.column("sim_time").to_numpy(zero_copy_only=False)
                     end = float(np.max(times.astype("timedelta64[ns]").astype(np.int64))) * 1e-9
                 framing = framing.including(_points(batch.column(component)), end_s=end)
+    return _with_value_ranges(framing, readers, prefixes)
+
+
+#: Percent of a run's lowest log10 errors left out of the plots' range (the cusps).
+LOG_RANGE_PERCENTILE = 1.0
+#: The series whose range over the runs the comparison plots are fitted to.
+_RANGED = tuple(P.log_error(key) for key in P.ERRORS) + (P.STEP_TIME_MEDIAN,)
+
+
+def _with_value_ranges(
+    framing: Framing, readers: Sequence[RrdReader], prefixes: Sequence[str]
+) -> Framing:
+    """``framing`` with the range of each :data:`_RANGED` series over the runs.
+
+    Of a log10 error, a value at the floor (:data:`~.recorder.LOG_FLOOR_PX`) is a zero
+    error, not a size, and a run's lowest :data:`LOG_RANGE_PERCENTILE` % are left out: a
+    signed error that crosses zero (the depth's) draws a cusp toward minus infinity for
+    a step, which would stretch the axis by decades that no other step uses (and the
+    viewer labels no decade of an axis that holds too many for its height)."""
+    floor = math.log10(LOG_FLOOR_PX)
+    paths = {P.at(entity_root(p), series): series for p in prefixes for series in _RANGED}
+    for reader in readers:
+        for chunk in reader.stream().filter(is_static=False, components="Scalars:scalars"):
+            series = paths.get(chunk.entity_path)
+            if series is None:
+                continue
+            values = _scalars(chunk.to_record_batch().column("Scalars:scalars"))
+            if series != P.STEP_TIME_MEDIAN:
+                values = values[values > floor + 1e-9]
+                if values.size:
+                    low = np.percentile(values, LOG_RANGE_PERCENTILE)
+                    values = np.array([low, values.max()])
+            framing = framing.with_values(series, values)
     return framing
+
+
+def _scalars(column) -> np.ndarray:
+    """A column of Scalars (one or more per row) as a flat float array."""
+    flat = column
+    while hasattr(flat, "flatten"):
+        flat = flat.flatten()
+    return np.asarray(flat.to_numpy(zero_copy_only=False), dtype=float)
 
 
 def _first_frame(readers: Sequence[RrdReader], prefixes: Sequence[str]):

@@ -43,7 +43,7 @@ Entity paths, under ``R = /{prefix}`` (or the root when there is no prefix)::
                                           where unlimited; a free camera's pose)
     R/joints/{j}/velocity                 Scalars [qdot_cmd, qdot, -qdot_max, qdot_max]
     R/law/step_time_us                    Scalars, the law's computation time
-    R/law/step_time_rolling/median_us     Scalars, median of the last 25 step times (from
+    R/law/step_time_rolling/median_us     Scalars, median of the last STEP_TIME_WINDOW steps (from
                                           the 5th step on)
     R/law/step_time_rolling/p90_us        Scalars, their 90th percentile
     R/law/status_code                     Scalars, :attr:`LawStatus.code` (-1: other)
@@ -95,6 +95,10 @@ EVENTS_LOG = "events/log"
 COMMAND_RATIO = "command/ratio"
 STEP_TIME = "law/step_time_us"
 STEP_TIME_ROLLING = "law/step_time_rolling"
+#: Steps of the rolling median and p90 of the law's step time (``law/step_time_rolling``).
+STEP_TIME_WINDOW = 25
+STEP_TIME_MEDIAN = f"{STEP_TIME_ROLLING}/median_us"
+STEP_TIME_P90 = f"{STEP_TIME_ROLLING}/p90_us"
 STATUS_CODE = "law/status_code"
 STATUS = "law/status"
 MARGIN = "law/visibility_margin_px"

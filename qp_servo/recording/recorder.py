@@ -48,7 +48,7 @@ from .events import EVENTS, EventDetector
 from .geoms import geom_archetype, geom_name, xyzw
 from .joint_axes import JointAxes
 from .key import key_document
-from .paths import entity_root
+from .paths import STEP_TIME_WINDOW, entity_root
 from .rows import ERROR_KEYS, Rows, points_column
 from .sinks import RecordingError
 from .streams import OPEN_RECORDERS, stream_state
@@ -77,8 +77,6 @@ TRAIL_EVERY = 100
 #: Status words and their code in ``law/status_code``: :attr:`LawStatus.code` (``held``
 #: has its own; a word that is no :class:`LawStatus` is -1).
 STATUS_CODES: dict[str, int] = {status.value: status.code for status in LawStatus}
-#: Steps of the rolling median and p90 of the law's step time (``law/step_time_rolling``).
-STEP_TIME_WINDOW = 25
 #: ... from this many steps on (the run's first steps include one-off set-up costs).
 STEP_TIME_MIN_SAMPLES = 5
 #: Floor of the log10 error series, px or cm (a zero error is drawn at log10 of this);
@@ -517,12 +515,8 @@ class Recorder:
                 (P.joint(j, "velocity"), velocities, [2.0, 1.0, 1.0, 1.0][: len(velocities)])
             )
         series.append((P.STEP_TIME, [f"{name}: law step time (us)"], [1.0]))
-        series.append(
-            (f"{P.STEP_TIME_ROLLING}/median_us", [f"{name}: law step time, median (us)"], [2.0])
-        )
-        series.append(
-            (f"{P.STEP_TIME_ROLLING}/p90_us", [f"{name}: law step time, p90 (us)"], [1.0])
-        )
+        series.append((P.STEP_TIME_MEDIAN, [f"{name}: law step time, median (us)"], [2.0]))
+        series.append((P.STEP_TIME_P90, [f"{name}: law step time, p90 (us)"], [1.0]))
         if self.layout.internals:
             series.append((P.MARGIN, [f"{name}: visibility margin left (px)"], [2.0]))
         return series
@@ -916,9 +910,9 @@ class Recorder:
         rolling, full = self._rolling_step_time(rows.law_us[:n])
         if full.any():  # Rows with too few samples (the run's first steps) are left out.
             at = [int(i) for i in np.flatnonzero(full)]
-            for k, key in enumerate(("median_us", "p90_us")):
+            for k, series in enumerate((P.STEP_TIME_MEDIAN, P.STEP_TIME_P90)):
                 send(
-                    f"{P.at(r, P.STEP_TIME_ROLLING)}/{key}",
+                    P.at(r, series),
                     rows.indexes(at),
                     rr.Scalars.columns(scalars=rolling[full, k]),
                 )

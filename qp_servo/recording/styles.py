@@ -27,6 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..outputs.palette import NEUTRAL, PALETTE, RGB, tint
+from . import paths as P
 
 #: Lighter tint of the controller colour for a run's secondary series (measured
 #: velocity, the rolling p90 of the step time).
@@ -81,7 +82,7 @@ def series_colors(subpath: str, n: int, base: Sequence[int]) -> list[RGB]:
         return ([base, tint(base, SECONDARY_TINT)] + [NEUTRAL] * max(n - 2, 0))[:n]
     if subpath == "command/ratio":
         return ([base] + [NEUTRAL] * (n - 1))[:n]
-    if subpath == "law/step_time_rolling/p90_us":
+    if subpath == P.STEP_TIME_P90:
         return [tint(base, SECONDARY_TINT)] * n
     return [base] * n
 
