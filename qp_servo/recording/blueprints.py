@@ -56,10 +56,11 @@ class Framing:
         end_s: The last simulated time (s): every plot's time axis runs 0..end_s;
             None while unknown (a live run), then the axes are linked.
         values: ``(series, lo, hi)``: the range of a series over every run, by its
-            path under a run's root (``P.log_error(key)``, :data:`STEP_TIME_MEDIAN`),
+            path under a run's root (``P.log_error(key)``, ``P.STEP_TIME_MEDIAN``),
             known once the runs are (:func:`~.merge.merge_recordings` reads them back).
-            The comparison tab's plots fit their y axes to them, in steps the viewer
-            labels; a series without one gets the viewer's own range.
+            The error plots (comparison and run tabs) and the step-time plot fit their
+            y axes to them, in steps the viewer labels; a series without one gets the
+            viewer's own range.
     """
 
     camera: tuple[float, float, float]
@@ -225,7 +226,8 @@ def _plot(
 
 def decade_range(lo: float, hi: float) -> tuple[float, float]:
     """A log10 plot's y range: whole decades around ``lo``..``hi`` (the viewer labels
-    the integers, so both ends carry a label)."""
+    the integers, but none at the top edge: one decade at least, so the bottom's
+    label is there)."""
     low, high = math.floor(lo), math.ceil(hi)
     return (float(low), float(high if high > low else low + 1))
 
