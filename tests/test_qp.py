@@ -226,6 +226,24 @@ def test_solver_round_off_over_a_velocity_bound_is_clipped_to_it(model, kin):
     assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
     np.testing.assert_allclose(cmd.qdot, limits.qdot_max, rtol=1e-4)
     check_command(cmd.qdot, limits)  # Raises DriverError if refused.
+    assert cmd.diagnostics.active["velocity"] == limits.size  # Every joint at its bound.
+
+
+def test_the_solution_check_is_row_by_row(model, kin):
+    """A joint box crossed by 10 x the tolerance is a failed solve, although the
+    visibility rows' px (|h| in the hundreds) would hide it in one slack scaled by the
+    largest |h_i|."""
+    limits = kin.limits
+    raw = limits.qdot_max * T + 10 * SOLUTION_TOLERANCE
+    law = make_factory("qp", backend=RoundOffBackend(raw))(kin, K, SphereTarget(R), T)
+    law.reset(previous=limits.qdot_max.copy())
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
+    detection = detection_of(sphere_in_camera(model, data, QN, target))
+    cmd = law.compute(Observation(0.0, QN.copy(), law.previous.copy(), detection))
+    assert cmd.status == "fallback"
+    assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
+    assert np.max(np.abs(law.build_problem(0).h)) > 10.0  # One slack would have hidden it.
 
 
 def test_huge_pixel_noise_never_exceeds_a_velocity_bound():

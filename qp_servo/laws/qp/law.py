@@ -37,14 +37,15 @@ joint limits (a free camera) or with a descriptor that gives no pose (a marker's
 corners alone), and for a step whose IK finds no :math:`q_g`.
 
 Failure handling. A backend's solution is used only if it is finite and satisfies
-:math:`G \Delta q \le h + \epsilon \max(1, \|h\|_\infty)` with
+every row :math:`G_i \Delta q \le h_i + \epsilon \max(1, |h_i|)` with
 :math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
 solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
 with 1e6 px of noise); anything else is a failed solve. A solution within that
 tolerance is then clipped to the velocity bounds: its round-off (once 2.8e-5 of a bound
 over, from DAQP) is a command a robot driver refuses
 (:func:`~qp_servo.robots.driver.check_command`), and the clip moves each
-:math:`\dot q_i` towards 0 by at most :math:`\epsilon \max(1, \|h\|_\infty) / T`, which keeps
+:math:`\dot q_i` towards 0 by at most :math:`\epsilon \max(1, \dot q_{max,i} T) / T`
+(5e-5 rad/s at 50 Hz, for any bound under 1/T), which keeps
 it inside the joint limits' box (that contains 0 while q is within the limits). A solve that
 fails is retried without the visibility limit, then
 without the acceleration limit as well (status ``relaxed``: the image margin is a wish,
@@ -89,8 +90,8 @@ from .tasks.twist_task import TwistTask, twist_feature_weights, twist_pixel_weig
 
 #: A limit row counts as active within this fraction of its bound (``LawDiagnostics``).
 ACTIVE_TOLERANCE = 1e-3
-#: Relative slack of a backend's solution over its constraints (of
-#: :math:`\max(1, \|h\|_\infty)`, in the QP's :math:`\Delta q` units, rad or m)
+#: Relative slack of a backend's solution over each of its constraint rows (of
+#: :math:`\max(1, |h_i|)`, in the row's units: rad or m of :math:`\Delta q`, px)
 #: before the solve counts as failed: well above solver round-off, far below a fault.
 SOLUTION_TOLERANCE = 1e-6
 #: IK steps of the joint guidance: for its first goal, then per control step
@@ -330,8 +331,11 @@ class QPLaw(Law):
         if x is None or not all(np.isfinite(x).tolist()):
             return None
         if problem.G is not None and problem.h.size:
-            slack = SOLUTION_TOLERANCE * max(1.0, float(np.max(np.abs(problem.h))))
-            if float(np.max(problem.G.dot(x) - problem.h)) > slack:
+            # Row by row: the rows mix units (rad or m of the joint boxes, px of the
+            # visibility rows), so one slack scaled by the largest |h_i| would let a
+            # joint box be crossed by a visibility row's slack.
+            slack = SOLUTION_TOLERANCE * np.maximum(1.0, np.abs(problem.h))
+            if np.any(problem.G.dot(x) - problem.h > slack):
                 return None
         return (x if self._all_dofs else x[self._dofs]) / self.period
 
@@ -437,8 +441,9 @@ class QPLaw(Law):
             status = LawStatus.RELAXED
         if qdot is None:
             qdot, status = self._decelerate(q), LawStatus.FALLBACK
-        # The solver's round-off over a velocity bound, which the check above lets
-        # through, clipped: a driver would refuse the command (module docstring).
+        # The solver's round-off over a velocity bound, which _solve's check lets
+        # through, clipped: a driver would refuse the command (module docstring). A
+        # fallback's deceleration is within the bounds already.
         qdot = np.minimum(np.maximum(qdot, -self.limits.qdot_max), self.limits.qdot_max)
         self.previous = qdot
         return Command(qdot, status, state, self._diagnostics(qdot, index))
