@@ -13,6 +13,7 @@ from __future__ import annotations
 import concurrent.futures
 import dataclasses
 import gc
+import math
 import multiprocessing
 import os
 import socket
@@ -452,7 +453,28 @@ def test_batches_keep_every_step(tmp_path, records, batch_steps) -> None:
     assert steps[0] == 4 and np.allclose(
         rec.scalars("/law/step_time_rolling/median_us")[:, 0], want
     )
+    _assert_ranges_are_the_whole_runs(rec)
     _verify(path)
+
+
+def _assert_ranges_are_the_whole_runs(rec: Recording) -> None:
+    """The merge's fitted range of the log10 MAE is the whole run's (its chunks
+    together): its lowest 1 % (and the floor) left out, its event markers kept."""
+    from qp_servo.recording.merge import _framing
+
+    floor = np.log10(recording.recorder.LOG_FLOOR_PX)
+    mae = rec.scalars("/errors/log10/mae_px")[:, 0]
+    mae = mae[mae > floor + 1e-9]
+    markers = [
+        rec.scalars(e)[:, 0]
+        for e, rows in rec.temporal.items()
+        if e.startswith("/events/mae_px/") and "Scalars:scalars" in rows
+    ]
+    markers = np.concatenate([m[m > floor + 1e-9] for m in markers] + [np.zeros(0)])
+    low = min([float(np.percentile(mae, 1))] + markers.tolist())
+    high = max([float(mae.max())] + markers.tolist())
+    framing = _framing([rec.reader], [""])
+    assert framing.value_range("errors/log10/mae_px") == pytest.approx((low, high))
 
 
 def test_live_stream_batches_by_time(tmp_path, records) -> None:
@@ -813,7 +835,7 @@ def _axis_ranges(reader: RrdReader) -> list[tuple[float, float]]:
 
 def _assert_axes_fit_the_data(rec: Recording, presets: list[str]) -> None:
     """The merged layout's plots have y ranges from the runs' data, in steps the viewer
-    labels: the step time from 0 to the next 1, 2 or 5 x 10^k over every run's median;
+    labels: the step time from 0 to just over m 10^k (m <= 4) over every run's median;
     each log10 error on whole decades holding every run's values but its lowest 1 %."""
     ranges = set(_axis_ranges(rec.reader))
     medians = [rec.scalars(f"/{p}/law/step_time_rolling/median_us")[:, 0] for p in presets]
@@ -852,6 +874,9 @@ def test_value_ranges_and_their_axes() -> None:
     tops = [zero_based_range(h)[1] for h in (946.2, 1000.0, 1.2, 4.5, 0.03, 0.0)]
     assert tops == pytest.approx([1100.0, 1100.0, 2.1, 11.0, 0.031, 1.0])  # 4.5: 1 step of 10.
     assert all(zero_based_range(h)[0] == 0.0 for h in (946.2, 0.0))
+    for bad in (lambda: zero_based_range(math.inf), lambda: decade_range(math.nan, 1.0)):
+        with pytest.raises(ValueError, match="finite"):
+            bad()
 
 
 def _rgb(packed: int) -> tuple[int, int, int]:

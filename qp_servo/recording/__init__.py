@@ -40,7 +40,7 @@ from __future__ import annotations
 from .blueprints import Framing, RunLayout, blueprint, eye_for
 from .events import EVENTS, EventDetector
 from .merge import merge_recordings
-from .paths import entity_root
+from .paths import STEP_TIME_WINDOW, entity_root
 from .recorder import (
     BATCH_SECONDS,
     BATCH_STEPS,
@@ -49,7 +49,6 @@ from .recorder import (
     JPEG_QUALITY,
     QUEUE_SIZE,
     STATUS_CODES,
-    STEP_TIME_WINDOW,
     Recorder,
 )
 from .sinks import (

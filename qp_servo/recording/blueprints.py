@@ -2,9 +2,11 @@
 
 Readability rules of every layout:
 
-- plots fit their data: no fixed y range (errors on log10 scales, the feature errors on
-  a signed log scale, one plot per unit), every plot of a layout on the same time axis
-  (the whole run, :attr:`Framing.end_s`, once known);
+- plots fit their data (errors on log10 scales, the feature errors on a signed log
+  scale, one plot per unit): the error and step-time plots' y ranges come from the
+  runs' values (:attr:`Framing.values`, once known) in steps the viewer labels, the
+  others are the viewer's own; every plot of a layout on the same time axis (the
+  whole run, :attr:`Framing.end_s`, once known);
 - the plots' legends are hidden (they covered the curves; the viewer's selection panel
   turns them on): the ``/key`` document names the colours and markers, and each plot's
   title names its quantity and unit;
@@ -228,6 +230,8 @@ def decade_range(lo: float, hi: float) -> tuple[float, float]:
     """A log10 plot's y range: whole decades around ``lo``..``hi`` (the viewer labels
     the integers, but none at the top edge: one decade at least, so the bottom's
     label is there)."""
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"a range needs finite ends, got {lo}..{hi}")
     low, high = math.floor(lo), math.ceil(hi)
     return (float(low), float(high if high > low else low + 1))
 
@@ -244,6 +248,8 @@ def zero_based_range(hi: float) -> tuple[float, float]:
     or over ``hi``. The viewer labels only the multiples of a power of ten that lie far
     enough apart, and none at the top edge: on a short panel a range such as 300..950
     us holds none (no label at all), 0..1100 has 0 and 1000."""
+    if not math.isfinite(hi):
+        raise ValueError(f"a range needs a finite top, got {hi}")
     if not hi > 0.0:
         return (0.0, 1.0)
     step = 10.0 ** math.ceil(math.log10(hi / ZERO_BASED_STEPS))
@@ -359,7 +365,7 @@ def _run_views(root: str, name: str, framing: Framing, layout: RunLayout) -> rrb
     law += [
         _plot(
             P.at(root, P.STEP_TIME_ROLLING),
-            f"{name}: law step time, median and p90 of the last 25 steps (us)",
+            f"{name}: law step time, median and p90 of the last {P.STEP_TIME_WINDOW} steps (us)",
             framing,
         ),
         rrb.TextLogView(origin=P.at(root, P.STATUS), name=f"{name}: status"),

@@ -22,6 +22,7 @@ from ..outputs.palette import RGB, controller_colors
 from . import paths as P
 from .blueprints import Framing, RunLayout
 from .blueprints import blueprint as default_layout
+from .events import EVENTS
 from .key import key_document
 from .paths import entity_root
 from .recorder import LOG_FLOOR_PX
@@ -221,7 +222,8 @@ def _framing(readers: Sequence[RrdReader], prefixes: Sequence[str]) -> Framing |
 
 #: Percent of a run's lowest log10 errors left out of the plots' range (the cusps).
 LOG_RANGE_PERCENTILE = 1.0
-#: The series whose range over the runs the comparison plots are fitted to.
+#: The series whose range over the runs the plots are fitted to (each log10 error
+#: also holds its event markers, which sit on its curve).
 _RANGED = tuple(P.log_error(key) for key in P.ERRORS) + (P.STEP_TIME_MEDIAN,)
 
 
@@ -234,21 +236,32 @@ def _with_value_ranges(
     error, not a size, and a run's lowest :data:`LOG_RANGE_PERCENTILE` % are left out: a
     signed error that crosses zero (the depth's) draws a cusp toward minus infinity for
     a step, which would stretch the axis by decades that no other step uses (and the
-    viewer labels no decade of an axis that holds too many for its height)."""
+    viewer labels no decade of an axis that holds too many for its height). Its event
+    markers are kept in the range (above the floor), wherever they are."""
     floor = math.log10(LOG_FLOOR_PX)
-    paths = {P.at(entity_root(p), series): series for p in prefixes for series in _RANGED}
+    wanted: dict[str, tuple[str, str, bool]] = {}  # entity -> (run, series, is_marker)
+    for p in prefixes:
+        root = entity_root(p)
+        for series in _RANGED:
+            wanted[P.at(root, series)] = (p, series, False)
+        for key in P.ERRORS:
+            for kind in EVENTS:
+                wanted[P.at(root, P.event(key, kind))] = (p, P.log_error(key), True)
+    gathered: dict[tuple[str, str, bool], list[np.ndarray]] = {}
     for reader in readers:
         for chunk in reader.stream().filter(is_static=False, components="Scalars:scalars"):
-            series = paths.get(chunk.entity_path)
-            if series is None:
-                continue
-            values = _scalars(chunk.to_record_batch().column("Scalars:scalars"))
-            if series != P.STEP_TIME_MEDIAN:
-                values = values[values > floor + 1e-9]
-                if values.size:
-                    low = np.percentile(values, LOG_RANGE_PERCENTILE)
-                    values = np.array([low, values.max()])
-            framing = framing.with_values(series, values)
+            found = wanted.get(chunk.entity_path)
+            if found is not None:
+                column = chunk.to_record_batch().column("Scalars:scalars")
+                gathered.setdefault(found, []).append(_scalars(column))
+    for (_, series, marker), parts in gathered.items():
+        values = np.concatenate(parts)  # One run's whole series: its chunks together.
+        values = values[np.isfinite(values)]
+        if series != P.STEP_TIME_MEDIAN:
+            values = values[values > floor + 1e-9]
+            if values.size and not marker:
+                values = np.array([np.percentile(values, LOG_RANGE_PERCENTILE), values.max()])
+        framing = framing.with_values(series, values)
     return framing
 
 
