@@ -131,16 +131,18 @@ def plot(robots: dict[str, dict[str, dict[int, dict]]], path: str) -> None:
                 s=22,
                 label="failure",
             )
-            ax.set_xlim(0, 180)
-            ax.set_ylim(0, 60)
+            ax.set_xlim(-3, 183)  # The draws' 0-180 and 0-60 deg, with room for a dot.
+            ax.set_ylim(-1.5, 61.5)
             ax.set_title(f"{robot}: {law} ({len(ok)}/{len(runs)})", fontsize=9)
             if i == len(robots) - 1:
                 ax.set_xlabel("roll about the optical axis, deg")
             if j == 0:
                 ax.set_ylabel("tilt, deg")
             ax.grid(alpha=0.3)
-    axes[0][0].legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
+    # Above the panels, not on a panel's dots: filled in each law's colour, open grey.
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
@@ -159,7 +161,10 @@ def main(argv: list[str] | None = None) -> int:
         same = paired_rows(rows)
         n, m = len(rows["qp-marker"]), len(same["qp-marker"])
         draws = [r.get("start_draws") for r in rows["qp-marker"].values()]
-        print(f"### {robot}: {n} draws of qp-marker, {m} of them run by every law\n")
+        if m == n:
+            print(f"### {robot}: {n} draws, run by every law\n")
+        else:
+            print(f"### {robot}: {n} draws of qp-marker, {m} of them run by every law\n")
         print(f"Start poses drawn per kept one: {sum(draws)} for {n}.\n")
         print(table(rows) + "\n")
         print(f"Paired, on the {m} draws every law ran:\n")
