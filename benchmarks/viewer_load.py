@@ -8,10 +8,10 @@ recording counts as loaded when the screenshots stay the same, pixel for pixel, 
 every view has drawn it; while loading on an idle machine it pauses for up to ~5 s);
 the time reported is that of the first of those shots, from the moment the page was
 opened. The shots are kept in ``--out`` so that "loaded" can be checked by eye, and
-the server's log in ``OUT/server.log``. On a busy machine the viewer can show the
-recording's name and no data for over 30 s before the data comes (load average 7 on 2
-cores: 5 of 6 runs "settled" on that empty page at 12-20 s): there, pass ``--settle
-60``, and read a load time measured on an idle machine only.
+the server's log in ``OUT/server.log``. The viewer can show the recording's name and
+no data, an empty page, for over 30 s before the data comes (on 2 cores, in 3 of 9
+runs idle and 5 of 6 at load average 7, before this script waited them out): a page
+whose middle is one colour (:func:`is_blank`) does not count as settled.
 
 Usage::
 
@@ -38,6 +38,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 from machine import machine_info, package_versions, write_json
 
 
@@ -62,11 +63,24 @@ def wait_for_ports(ports: list[int], timeout_s: float = 30.0) -> None:
                 time.sleep(0.2)
 
 
+def is_blank(png: Path) -> bool:
+    """Whether the middle of the page (the viewport, between the panels) is one colour:
+    the viewer's empty page, with the recording's name and no data yet, which can stay
+    unchanged past any settle time. A loaded recording draws its views there."""
+    image = cv2.imread(str(png), cv2.IMREAD_GRAYSCALE)
+    if image is None:
+        return True
+    h, w = image.shape
+    middle = image[int(0.15 * h) : int(0.7 * h), int(0.25 * w) : int(0.75 * w)]
+    return float(middle.std()) < 1.0
+
+
 def shoot_until_settled(
     page, out: Path, prefix: str, every_s: float, settle_s: float, timeout_s: float
 ) -> tuple[float | None, float | None, list[dict]]:
     """Screenshot ``page`` every ``every_s`` s into ``out/{prefix}-NNN.png`` until the
-    shots stay the same for ``settle_s`` s or ``timeout_s`` s have passed.
+    shots stay the same for ``settle_s`` s, with the views drawn (not :func:`is_blank`),
+    or ``timeout_s`` s have passed.
 
     Returns ``(settled_s, first_changed_s, shots)``: the time (s from the call) of the
     first of the equal shots, or None if they never settled; the time of the first
@@ -85,7 +99,8 @@ def shoot_until_settled(
         print(f"{t:7.1f} s  {path.name}  {digest}", flush=True)
         if len(shots) > 1 and first_changed is None and digest != shots[0]["sha256"]:
             first_changed = round(t, 1)
-        if len(shots) > 1 and digest == shots[-2]["sha256"] and first_changed is not None:
+        same = len(shots) > 1 and digest == shots[-2]["sha256"]
+        if same and first_changed is not None and not is_blank(path):
             same_since = shots[-2]["t_s"] if same_since is None else same_since
             if t - same_since >= settle_s:
                 settled = same_since
