@@ -197,3 +197,13 @@ def test_start_pose_failures_json(tmp_path):
     assert failure["seed"] == 29 and failure["outcome"] in OUTCOMES[1:]
     assert 1 <= failure["nearest_joint"] <= 6 and failure["nearest_distance"] >= 0.0
     assert set(failure["error_px"]) == {"start", "2 s", "4 s", "end"}
+    # The summary of the same sweep: its one failed draw counted, the figure written.
+    png = tmp_path / "poses.png"
+    cmd = [sys.executable, str(BENCHMARKS / "start_pose_sweeps.py"), "--puma", str(sweep)]
+    proc = subprocess.run(
+        [*cmd, "--png", str(png)], capture_output=True, text=True, timeout=TIMEOUT_S
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "### Puma: 1 draws of qp-marker, 0 of them run by every law" in proc.stdout
+    assert "| qp-marker | 1 | 0/1 |" in proc.stdout
+    assert png.stat().st_size > 10_000
