@@ -229,6 +229,18 @@ def test_solver_round_off_over_a_velocity_bound_is_clipped_to_it(model, kin):
     assert cmd.diagnostics.active["velocity"] == limits.size  # Every joint at its bound.
 
 
+def test_a_held_step_after_a_reset_over_the_bounds_is_within_them(model, kin):
+    """A law reset from a command over the velocity bounds (what the arm was doing)
+    holds, on a step without a new image, a command within them."""
+    limits = kin.limits
+    law = make_factory("qp")(kin, K, SphereTarget(R), T)
+    law.reset(previous=-2.0 * limits.qdot_max)
+    cmd = law.compute(Observation(0.0, QN.copy(), law.previous.copy(), None, new_frame=False))
+    assert cmd.status == "held"
+    assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
+    np.testing.assert_allclose(cmd.qdot, -limits.qdot_max)  # QN is far from every limit.
+
+
 def test_the_solution_check_is_row_by_row(model, kin):
     """A joint box crossed by 10 x the tolerance is a failed solve, although the
     visibility rows' px (|h| in the hundreds) would hide it in one slack scaled by the

@@ -364,10 +364,13 @@ class QPLaw(Law):
         return estimate, d.features_of_point(rot_now.T.dot(velocity))
 
     def _hold(self, q: np.ndarray) -> np.ndarray:
-        """The previous command, cut to what the joint limits (with margin) allow."""
+        """The previous command, within the velocity bounds (a :meth:`reset` may start
+        from any command) and cut to what the joint limits (with margin) allow."""
+        bound = self.limits.qdot_max
+        previous = np.minimum(np.maximum(self.previous, -bound), bound)
         lo = (self._q_low - q) / self.period
         hi = (self._q_high - q) / self.period
-        return np.clip(self.previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
+        return np.clip(previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
 
     def compute(self, observation: Observation) -> Command:
         q = np.asarray(observation.q, dtype=float)
