@@ -209,6 +209,17 @@ def test_a_solution_outside_the_bounds_is_a_failed_solve(model, kin):
     assert np.all(np.abs(cmd.qdot) <= kin.limits.qdot_max)
 
 
+def _step_at_the_bounds(model, kin, raw):
+    """One step of the qp law, at QN moving at the velocity bounds (so that the
+    acceleration rows hold), whose backend reports Delta q ``raw``: (law, command)."""
+    law = make_factory("qp", backend=RoundOffBackend(raw))(kin, K, SphereTarget(R), T)
+    law.reset(previous=kin.limits.qdot_max.copy())
+    data = mujoco.MjData(model)
+    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
+    detection = detection_of(sphere_in_camera(model, data, QN, target))
+    return law, law.compute(Observation(0.0, QN.copy(), law.previous.copy(), detection))
+
+
 def test_solver_round_off_over_a_velocity_bound_is_clipped_to_it(model, kin):
     """A solution within the solution check's tolerance but over a velocity bound by more
     than a driver accepts is used (status ok), clipped to the bound: the command passes
@@ -216,12 +227,7 @@ def test_solver_round_off_over_a_velocity_bound_is_clipped_to_it(model, kin):
     limits = kin.limits
     raw = limits.qdot_max * T + 0.5 * SOLUTION_TOLERANCE  # Delta q, rad.
     assert limits.velocity_violation(raw / T)  # Over by more than the driver's tolerance.
-    law = make_factory("qp", backend=RoundOffBackend(raw))(kin, K, SphereTarget(R), T)
-    law.reset(previous=limits.qdot_max.copy())  # At the bound: the acceleration rows hold.
-    data = mujoco.MjData(model)
-    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
-    detection = detection_of(sphere_in_camera(model, data, QN, target))
-    cmd = law.compute(Observation(0.0, QN.copy(), law.previous.copy(), detection))
+    _, cmd = _step_at_the_bounds(model, kin, raw)
     assert cmd.status == "ok"
     assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
     np.testing.assert_allclose(cmd.qdot, limits.qdot_max, rtol=1e-4)
@@ -246,13 +252,7 @@ def test_the_solution_check_is_row_by_row(model, kin):
     visibility rows' px (|h| in the hundreds) would hide it in one slack scaled by the
     largest |h_i|."""
     limits = kin.limits
-    raw = limits.qdot_max * T + 10 * SOLUTION_TOLERANCE
-    law = make_factory("qp", backend=RoundOffBackend(raw))(kin, K, SphereTarget(R), T)
-    law.reset(previous=limits.qdot_max.copy())
-    data = mujoco.MjData(model)
-    target = target_ahead(model, QN, [0.05, 0.0, 0.8])
-    detection = detection_of(sphere_in_camera(model, data, QN, target))
-    cmd = law.compute(Observation(0.0, QN.copy(), law.previous.copy(), detection))
+    law, cmd = _step_at_the_bounds(model, kin, limits.qdot_max * T + 10 * SOLUTION_TOLERANCE)
     assert cmd.status == "fallback"
     assert np.all(np.abs(cmd.qdot) <= limits.qdot_max)
     assert np.max(np.abs(law.build_problem(0).h)) > 10.0  # One slack would have hidden it.

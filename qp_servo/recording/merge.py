@@ -188,8 +188,7 @@ _LIST_VALUES = ("feature_units", "joint_names", "joint_position_titles", "joint_
 
 def _points(column) -> np.ndarray:
     """A column of 3-D vectors (one or more per row) as an (n, 3) array."""
-    flat = column.flatten().flatten().to_numpy(zero_copy_only=False)
-    return np.asarray(flat, dtype=float).reshape(-1, 3)
+    return _scalars(column).reshape(-1, 3)
 
 
 def _framing(readers: Sequence[RrdReader], prefixes: Sequence[str]) -> Framing | None:
@@ -266,7 +265,8 @@ def _with_value_ranges(
 
 
 def _scalars(column) -> np.ndarray:
-    """A column of Scalars (one or more per row) as a flat float array."""
+    """A column of numbers (lists of them, or lists of fixed-size lists) as one flat
+    float array."""
     flat = column
     while hasattr(flat, "flatten"):
         flat = flat.flatten()

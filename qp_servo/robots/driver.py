@@ -127,4 +127,4 @@ def check_command(qdot: np.ndarray, limits: ArmLimits) -> np.ndarray:
             f"refused: joint {worst + 1} velocity {command[worst]:.4g} rad/s is over its "
             f"bound {limits.qdot_max[worst]:.4g} rad/s ({ratio[worst]:.3g} x)"
         )
-    return np.clip(command, -limits.qdot_max, limits.qdot_max)
+    return limits.clip_velocity(command)

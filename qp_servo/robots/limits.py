@@ -55,6 +55,12 @@ class ArmLimits:
         """Whether q lies outside [q_min, q_max] by more than ``tol``."""
         return bool(np.any(q < self.q_min - tol) or np.any(q > self.q_max + tol))
 
+    def clip_velocity(self, qdot: np.ndarray) -> np.ndarray:
+        r"""``qdot`` (n,) with each entry clipped to :math:`[-\dot q_{max,i}, \dot q_{max,i}]`
+        (a new array; np.clip's min(max()), without its wrapper: this is on the control
+        step's path)."""
+        return np.minimum(np.maximum(qdot, -self.qdot_max), self.qdot_max)
+
     def velocity_violation(self, qdot: np.ndarray, tol: float = VELOCITY_TOLERANCE) -> bool:
         """Whether any |qdot_i| exceeds its bound by more than ``tol`` (relative), or is
         not a number (NaN compares false with any bound: it is not within it)."""

@@ -313,7 +313,7 @@ class QPLaw(Law):
         accel = None if self._accel is None else self._accel[self._dofs]
         step = accel * self.period if accel is not None else np.abs(self.previous)
         qdot = np.sign(self.previous) * np.maximum(np.abs(self.previous) - step, 0.0)
-        qdot = np.clip(qdot, -self.limits.qdot_max, self.limits.qdot_max)
+        qdot = self.limits.clip_velocity(qdot)
         lo = (self.limits.q_min - q) / self.period
         hi = (self.limits.q_max - q) / self.period
         return np.clip(qdot, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
@@ -366,8 +366,7 @@ class QPLaw(Law):
     def _hold(self, q: np.ndarray) -> np.ndarray:
         """The previous command, within the velocity bounds (a :meth:`reset` may start
         from any command) and cut to what the joint limits (with margin) allow."""
-        bound = self.limits.qdot_max
-        previous = np.minimum(np.maximum(self.previous, -bound), bound)
+        previous = self.limits.clip_velocity(self.previous)
         lo = (self._q_low - q) / self.period
         hi = (self._q_high - q) / self.period
         return np.clip(previous, np.minimum(lo, 0.0), np.maximum(hi, 0.0))
@@ -447,7 +446,7 @@ class QPLaw(Law):
         # The solver's round-off over a velocity bound, which _solve's check lets
         # through, clipped: a driver would refuse the command (module docstring). A
         # fallback's deceleration is within the bounds already.
-        qdot = np.minimum(np.maximum(qdot, -self.limits.qdot_max), self.limits.qdot_max)
+        qdot = self.limits.clip_velocity(qdot)
         self.previous = qdot
         return Command(qdot, status, state, self._diagnostics(qdot, index))
 
