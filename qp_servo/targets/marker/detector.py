@@ -341,7 +341,7 @@ def _fit_side(
     # profiles): a profile's own ends may lie on a blurred neighbouring edge (a white
     # data cell inside, the background outside) when cells are ~2 px across.
     values = profiles[inside] if inside.any() else profiles
-    lo, hi = np.percentile(values, 5), np.percentile(values, 95)
+    lo, hi = np.percentile(values, (5, 95))  # One partition for both.
     level = np.full(EDGE_SAMPLES, 0.5 * (lo + hi))
     above = profiles >= level[:, None]
     rising = ~above[:, :-1] & above[:, 1:]
@@ -380,17 +380,18 @@ def _fit_edge_model(g, a, b, point, direction, normal, half, lo, hi):
     x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, w_img - 1), min(y1, height - 1)
     if x1 <= x0 or y1 <= y0:
         return point, direction
-    xs, ys = np.meshgrid(np.arange(x0, x1 + 1), np.arange(y0, y1 + 1))
-    pix = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(float)
     length = float(np.linalg.norm(b - a))
-    along = (pix - point) @ direction
     mid = 0.5 * (a + b)
     t_mid = (mid - point) @ direction
+    bands = ((direction, t_mid, 0.38 * length), (n, 0.0, width))
+    xs, ys = _band_pixels(x0, y0, x1, y1, point, bands)
+    pix = np.stack([xs, ys], axis=1).astype(float)
+    along = (pix - point) @ direction
     s0 = (pix - point) @ n
     keep = (np.abs(along - t_mid) <= 0.38 * length) & (np.abs(s0) <= width)
     if np.count_nonzero(keep) < 3 * MIN_EDGE_POINTS:
         return point, direction
-    values = (g[ys.ravel()[keep], xs.ravel()[keep]] - lo) / (hi - lo)
+    values = (g[ys[keep], xs[keep]] - lo) / (hi - lo)
     pix = pix[keep] - mid
     angle = np.arctan2(n[1], n[0])
     offset = float((point - mid) @ n)
@@ -416,6 +417,35 @@ def _fit_edge_model(g, a, b, point, direction, normal, half, lo, hi):
     if rms > EDGE_FIT_MAX_RMS:
         return point, direction
     return mid + offset * nn, np.array([-nn[1], nn[0]])
+
+
+def _band_pixels(x0: int, y0: int, x1: int, y1: int, point: np.ndarray, bands) -> tuple:
+    """The pixels (x, y) of the box ``[x0, x1] x [y0, y1]`` row by row (the order of
+    ``np.meshgrid``'s raveled grid) that may lie in every band ``|(p - point) . v - c| <=
+    r`` of ``bands`` ((v, c, r) each): each row's x interval of each band, widened by 1
+    px, so that the caller's exact test keeps the same pixels as on the whole box, in
+    the same order, at the cost of the band's pixels instead of the box's (a 45 deg side
+    of 200 px: ~2 000 instead of ~40 000)."""
+    rows = np.arange(y0, y1 + 1)
+    lo = np.full(rows.shape, float(x0))
+    hi = np.full(rows.shape, float(x1))
+    for v, c, r in bands:
+        # (x - px) v_x + (y - py) v_y - c = alpha x + beta, for each row y.
+        alpha = float(v[0])
+        beta = (rows - point[1]) * v[1] - point[0] * v[0] - c
+        if abs(alpha) > 1e-9:
+            e1, e2 = (-r - beta) / alpha, (r - beta) / alpha
+            lo = np.maximum(lo, np.minimum(e1, e2) - 1.0)
+            hi = np.minimum(hi, np.maximum(e1, e2) + 1.0)
+        else:
+            outside = np.abs(beta) > r + 1.0
+            hi = np.where(outside, lo - 1.0, hi)
+    lo, hi = np.ceil(lo), np.floor(hi)
+    counts = np.maximum(hi - lo + 1.0, 0.0).astype(np.intp)
+    total = int(counts.sum())
+    first = np.cumsum(counts) - counts
+    xs = np.repeat(lo.astype(np.intp), counts) + (np.arange(total) - np.repeat(first, counts))
+    return xs, np.repeat(rows, counts)
 
 
 def _bilinear(g: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
