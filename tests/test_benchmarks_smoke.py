@@ -179,6 +179,20 @@ def test_goal_noise_json(tmp_path):
             assert row["min_re_z_d0"] >= -1e-9 and row["min_re_z_d1"] >= -1e-9
 
 
+@pytest.mark.parametrize("robot", ["free-camera", "arm"])
+def test_tracking_acceleration_json(tmp_path, robot):
+    """Tracking the marker circle takes joint acceleration: the free camera's ideal
+    tracker translates on the circle, ω² r = (2π/8 s)² 0.15 m; qp-marker's steady jitter
+    is that motion (within 10 %, over the circle's whole period), not chatter."""
+    data = _run("tracking_acceleration.py", tmp_path, "--robot", robot, "--period", "8")
+    _assert_finite(data)
+    ideal = data["ideal_rms_accel_rad_s2"]
+    if robot == "free-camera":
+        assert ideal == pytest.approx((2 * math.pi / 8.0) ** 2 * 0.15, rel=0.03)
+    assert data["jitter_rad_s2_steady"] == pytest.approx(ideal, rel=0.1)
+    assert data["final_translation_error_mm"] < 1.0
+
+
 def test_start_pose_failures_json(tmp_path):
     """A one-run sweep too short to converge: its failure is rerun and examined."""
     spec = tmp_path / "spec.toml"
