@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         keys = [k for _, k, _ in COLUMNS if k != "seed"]
         median = {k: float(np.median([r[k] for r in rows])) for k in keys}
         worst = {k: float(np.max([abs(r[k]) for r in rows])) for k in keys}
-        for label, values in (("median", median), ("worst |.|", worst)):
+        for label, values in (("median", median), ("worst (absolute)", worst)):
             cells = [label] + [f.format(values[k]) for _, k, f in COLUMNS[1:]]
             print("| " + " | ".join(cells) + " |")
         if not args.no_loop:

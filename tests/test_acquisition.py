@@ -32,7 +32,11 @@ from qp_servo.calibration.transforms import difference, invert, pose
 from qp_servo.camera import CameraIntrinsics, optical_pose
 from qp_servo.lens import Lens
 from qp_servo.rendering.renderer import EyeRenderer
-from qp_servo.robots.inverse_kinematics import solve_camera_pose
+from qp_servo.robots.inverse_kinematics import (
+    POSITION_TOLERANCE_M,
+    ROTATION_TOLERANCE_RAD,
+    CameraPoseIK,
+)
 from qp_servo.scene import load_scene, reset_to_home
 from qp_servo.scene.files import scenes_dir
 
@@ -66,18 +70,22 @@ def test_the_rendered_board_is_where_the_code_puts_it(fr3):
 
 
 def test_inverse_kinematics_reaches_a_pose_and_gives_up_on_an_unreachable_one(fr3):
+    """The acquisition's IK (mink's, within the joint limits): a view near home is
+    reached to its tolerances, one 5 m away is not."""
     kinematics = fr3.kinematics(kinematic=True)
+    ik = CameraPoseIK(kinematics, fr3.home, margin=0.0)
     rotation, position = kinematics.camera_pose(fr3.home)
     goal = pose(np.array([0.2, -0.1, 0.3]), [0.03, -0.04, 0.05])
     goal_rotation, goal_position = rotation @ goal[:3, :3], position + rotation @ goal[:3, 3]
-    q = solve_camera_pose(kinematics, fr3.home, goal_rotation, goal_position)
+    q = ik.solve(goal_rotation, goal_position, fr3.home, 300)
     assert q is not None
     reached_rotation, reached_position = kinematics.camera_pose(q)
-    np.testing.assert_allclose(reached_position, goal_position, atol=1e-6)
-    np.testing.assert_allclose(reached_rotation, goal_rotation, atol=1e-6)
+    np.testing.assert_allclose(reached_position, goal_position, atol=POSITION_TOLERANCE_M)
+    angle = np.arccos(np.clip((np.trace(reached_rotation.T @ goal_rotation) - 1) / 2, -1, 1))
+    assert angle < ROTATION_TOLERANCE_RAD
     limits = kinematics.limits
     assert np.all(q >= limits.q_min) and np.all(q <= limits.q_max)
-    assert solve_camera_pose(kinematics, fr3.home, rotation, position + [5.0, 0, 0]) is None
+    assert ik.solve(rotation, position + [5.0, 0, 0], fr3.home, 300) is None
 
 
 def test_visible_fraction_counts_corners_inside_the_image():

@@ -41,9 +41,9 @@ def calibration(tmp_path_factory):
 
 
 def test_intrinsics_against_the_mujoco_camera(calibration):
-    """Measured (seed 0): fx +0.043 %, fy +0.032 %, cx +0.04 px, cy +0.02 px, RMS
-    0.108 px, undistortion 0.132 px. Over 18 seeds the undistortion is 0.131 px
-    (median), 0.239 px (worst): 6 of 18 seeds exceed 0.15 px."""
+    """Measured (seed 0): fx +0.052 %, fy +0.039 %, cx +0.01 px, cy +0.01 px, RMS
+    0.108 px, undistortion 0.105 px. Over 18 seeds the undistortion is 0.130 px
+    (median), 0.267 px (worst): 7 of 18 seeds exceed 0.15 px."""
     _, acquisition, found, lens, _ = calibration
     errors = intrinsics_errors(lens, acquisition.lens)
     print(errors, found.rms_px)
@@ -54,7 +54,7 @@ def test_intrinsics_against_the_mujoco_camera(calibration):
 
 
 def test_hand_eye_against_the_scenes_mount(calibration):
-    """Measured (seed 0): 0.07 mm, 0.016 deg (18 seeds: at most 0.16 mm, 0.033 deg)."""
+    """Measured (seed 0): 0.09 mm, 0.018 deg (18 seeds: at most 0.13 mm, 0.038 deg)."""
     _, acquisition, _, _, result = calibration
     translation_mm, angle_deg = mount_error(result.flange_T_camera, acquisition.parent_T_camera)
     print(result.summary())
@@ -67,7 +67,7 @@ def test_qp_tracks_the_circle_on_the_distorted_camera_with_its_calibration(calib
 
     Without undistortion it is *not* measurably worse here: the target is held at the
     principal point, where the lens moves nothing to third order (k1 r^3 f: 0.0002 px
-    at 5 px from the centre). Measured: ideal 0.4585, calibrated 0.4651,
+    at 5 px from the centre). Measured: ideal 0.4585, calibrated 0.4577,
     not undistorted 0.4587 px. The lens shows in the transient, far from the centre
     (benchmarks/calibration_sim.py: the law's measurement error)."""
     folder = calibration[0]

@@ -3,9 +3,10 @@ the eye camera takes one image at each, with the robot's pose, as on a real arm.
 
 :func:`collect_views` adds the board to a scene (:mod:`.board_scene`), draws board
 poses (:mod:`.view_poses`), reaches each with the camera's inverse kinematics
-(:func:`~qp_servo.robots.inverse_kinematics.solve_camera_pose`; a free camera is placed
-directly), keeps the poses that are reachable within the joint limits and show at
-least the distribution's ``min_visible`` share of the board through the lens,
+(mink's, :class:`~qp_servo.robots.inverse_kinematics.CameraPoseIK`, within the joint
+limits, from the start pose; a free camera is placed directly), keeps the poses that
+are reachable within the joint limits and show at least the distribution's
+``min_visible`` share of the board through the lens,
 renders them (through the distortion, :class:`~qp_servo.rendering.distorted.
 DistortedRenderer`, when one is given) and writes the calibration folder
 (:mod:`qp_servo.calibration.dataset`): ``view_000.png``..., ``poses.json`` with the
@@ -43,10 +44,13 @@ from ..lens import Lens
 from ..rendering.distorted import DistortedRenderer
 from ..rendering.renderer import EyeRenderer
 from ..robots import ArmRobot, FreeCamera, FreeCameraKinematics
-from ..robots.inverse_kinematics import solve_camera_pose
+from ..robots.inverse_kinematics import CameraPoseIK
 from ..scene.contract import Scene, reset_to_home
 from .board_scene import DEFAULT_DISTANCE_M, board_model
 from .view_poses import ViewDistribution, propose_view, visible_fraction
+
+#: IK steps to reach a view from the start pose (mink's, each a small QP).
+IK_ITERATIONS = 300
 
 #: The truth files :func:`collect_views` writes beside the views.
 TRUTH_INTRINSICS = "truth_intrinsics.json"
@@ -269,6 +273,8 @@ class _Placer:
         else:
             self.kinematics = scene.kinematics(kinematic=True)
             self.robot = ArmRobot(model, self.kinematics, scene.camera, None)
+            # Views anywhere within the limits (no QP margin): the arm is only posed.
+            self.ik = CameraPoseIK(self.kinematics, self.home, margin=0.0)
 
     def place(self, data: mujoco.MjData, world_T_camera: np.ndarray) -> bool:
         """Move the robot in ``data`` (forward pass done); False when unreachable."""
@@ -276,7 +282,7 @@ class _Placer:
         if self.kinematics is None:
             q = np.concatenate([position, Rotation.from_matrix(rotation).as_rotvec()])
         else:
-            q = solve_camera_pose(self.kinematics, self.home, rotation, position)
+            q = self.ik.solve(rotation, position, self.home, IK_ITERATIONS)
             if q is None:
                 return False
         self.robot.reset(data, q)

@@ -34,7 +34,7 @@ MIN_DEPTH_M = 0.05
 #: The untilted board's width over the image width: the board fills the frame and
 #: more, so the corners reach the image's edges in every view. On the FR3's camera
 #: (fovy 60 deg, k1 = -0.25) over 18 seeds of 20 views, (0.8, 1.3) leaves the
-#: undistortion of the central 80 % at 0.131 px (median; worst 0.239) where the
+#: undistortion of the central 80 % at 0.130 px (median; worst 0.267) where the
 #: synthetic bench's (0.6, 1.05) leaves 0.18 px (worst 0.31, 10 seeds).
 FILL = (0.8, 1.3)
 #: Share of the corners a view must show (a board larger than the frame shows ~60 %).

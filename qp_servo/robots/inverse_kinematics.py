@@ -32,19 +32,7 @@ is drawn, that its goal can be reached (:mod:`qp_servo.start_poses`);
 :class:`CameraPoseIK` gives the QP law's joint guidance its goal joints.
 
 The simulated calibration acquisition (:mod:`qp_servo.acquisition.collect`) poses the
-arm with :func:`solve_camera_pose` instead: damped least squares on the camera-twist
-Jacobian :math:`J` (optical frame), from the start configuration,
-
-.. math::
-
-    \Delta q = J^T (J J^T + \lambda^2 I)^{-1} e, \qquad
-    q \leftarrow \mathrm{clip}(q + \Delta q, q_{min}, q_{max}),
-
-until :math:`e` is under :data:`DLS_TOLERANCE_M` and :data:`DLS_TOLERANCE_RAD` (the
-damping :math:`\lambda` keeps the steps bounded near singularities; a goal out of reach
-or forbidden by the joint limits stalls, and ends unconverged). Its views, and so the
-calibration figures of docs/calibration.md, are that solver's: mink's steps reach the
-same views 1e-9 to 1e-7 m apart, which moves the calibration in its last digits.
+arm with :class:`CameraPoseIK` too, within the joint limits (no margin).
 """
 
 from __future__ import annotations
@@ -64,14 +52,6 @@ ROTATION_TOLERANCE_RAD = 1e-3
 IK_DAMPING = 1e-3
 #: The QP solver of the IK steps (through qpsolvers).
 IK_SOLVER = "daqp"
-#: :func:`solve_camera_pose`: the damping :math:`\lambda` of its steps (m and rad mixed:
-#: the error's units), its tolerances (m, rad), and its stall test (the error not shrunk
-#: by STALL_PROGRESS, relative, in STALL_ITERATIONS steps: the goal is out of reach).
-DLS_DAMPING = 1e-3
-DLS_TOLERANCE_M = 1e-7
-DLS_TOLERANCE_RAD = 1e-7
-STALL_PROGRESS = 0.01
-STALL_ITERATIONS = 20
 
 
 def pose_error(
@@ -209,47 +189,3 @@ def _solve(kinematics, configuration, task, limits, start, iterations) -> np.nda
         if np.linalg.norm(task.compute_error(configuration)) < 0.1 * POSITION_TOLERANCE_M:
             break
     return configuration.q[kinematics.qpos_indices].copy()
-
-
-def solve_camera_pose(
-    kinematics: Kinematics,
-    q0: np.ndarray,
-    goal_rotation: np.ndarray,
-    goal_position: np.ndarray,
-    max_iterations: int = 300,
-) -> np.ndarray | None:
-    """Joint positions whose optical frame is at the goal, from ``q0``, by damped least
-    squares (module docstring), or None.
-
-    Args:
-        kinematics: The robot (its camera pose, Jacobian and position limits).
-        q0: Start configuration (n,).
-        goal_rotation: World-from-optical rotation (3, 3) of the goal.
-        goal_position: The goal's optical centre (3,), world frame, m.
-        max_iterations: Steps before giving up.
-
-    Returns:
-        q (n,) within the position limits, or None when the goal is not reached to
-        :data:`DLS_TOLERANCE_M` and :data:`DLS_TOLERANCE_RAD`.
-    """
-    limits = kinematics.limits
-    q = np.clip(np.asarray(q0, dtype=float).copy(), limits.q_min, limits.q_max)
-    best, since_best = np.inf, 0
-    for _ in range(max_iterations):
-        rotation, position, jacobian = kinematics.camera_pose_and_jacobian(q)
-        error = pose_error(rotation, position, goal_rotation, goal_position)
-        if (
-            np.linalg.norm(error[:3]) < DLS_TOLERANCE_M
-            and np.linalg.norm(error[3:]) < DLS_TOLERANCE_RAD
-        ):
-            return q
-        size = float(np.linalg.norm(error))
-        if size < (1.0 - STALL_PROGRESS) * best:
-            best, since_best = size, 0
-        else:
-            since_best += 1
-            if since_best >= STALL_ITERATIONS:
-                return None  # Out of reach, or held by a joint limit.
-        gram = jacobian @ jacobian.T + DLS_DAMPING**2 * np.eye(6)
-        q = np.clip(q + jacobian.T @ np.linalg.solve(gram, error), limits.q_min, limits.q_max)
-    return None
