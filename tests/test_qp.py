@@ -469,6 +469,44 @@ def test_the_visibility_limit_keeps_exactly_the_rows_of_the_chosen_borders(model
         np.testing.assert_array_equal(g, g_all[mask.ravel()])
 
 
+def test_a_border_mask_changed_in_place_is_read_again(model, kin):
+    """The limit keeps the pairs of the last mask it was given; a mask array changed in
+    place between steps gives the new mask's rows, not the old ones."""
+    import mink
+
+    from qp_servo.laws.qp.limits.visibility_limit import VisibilityLimit
+
+    config = mink.Configuration(model)
+    jac = kin.camera_jacobian(QN + 0.1)
+    points = np.array([[100.0, 100.0], [500.0, 120.0], [320.0, 60.0], [300.0, 400.0]])
+    depths = np.full(4, 0.8)
+    limit = VisibilityLimit(K, margin_px=20.0, gain=0.5)
+    mask = np.eye(4, dtype=bool)
+    limit.set_points(points, depths, jac, mask)
+    assert len(limit.compute_qp_inequalities(config, T).h) == 4
+    mask[:, 0] = True  # Every point kept from the left border as well.
+    limit.set_points(points, depths, jac, mask)
+    g, h = limit.compute_qp_inequalities(config, T)
+    assert len(h) == 7
+    np.testing.assert_array_equal(g, np.array(_rows(points, depths, mask)) @ jac)
+
+
+def test_the_active_rows_are_counted_when_read_and_pickle_as_their_counts(model, kin):
+    """A QP step's active-row counts are computed from its own problem on first read
+    (then the problem is let go), equal the same counts as a dict, and pickle as one."""
+    import pickle
+
+    limits = kin.limits
+    _, cmd = _step_at_the_bounds(model, kin, limits.qdot_max * T)
+    active = cmd.diagnostics.active
+    assert active._counts is None and active._inputs is not None  # Not counted yet.
+    assert dict(active) == {"velocity": limits.size}
+    assert active._inputs is None  # The problem's arrays are not kept.
+    assert active == {"velocity": limits.size}
+    restored = pickle.loads(pickle.dumps(cmd.diagnostics))
+    assert restored == cmd.diagnostics and type(restored.active) is dict
+
+
 def _rows(points, depths, mask):
     """The visibility rows written out (the point interaction matrix's u or v row,
     negated towards the left and top borders)."""

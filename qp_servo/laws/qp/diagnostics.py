@@ -6,14 +6,16 @@ A row :math:`G_i \Delta q \le h_i` of a limit is active when the command's
 (solvers stop that close; an absolute slack of 1e-12 for the joint rows, rad or m, and
 1e-9 for the visibility rows, px). The rows are those the limits gave the problem
 (:class:`~.problem.StepProblem`), so nothing is derived twice: one product
-:math:`G \Delta q` per step. The visibility margin left is the limit's own
+:math:`G \Delta q` per step, and only when something reads the counts (a recording,
+the events of a run): the law's step returns its command without it
+(:class:`ActiveRows`). The visibility margin left is the limit's own
 (:meth:`~.limits.visibility_limit.VisibilityLimit.margin_px`); the relaxed limits are
 those of the law's full set that the solved set left out.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
 import mink
 import numpy as np
@@ -68,19 +70,70 @@ class Diagnostics:
         """The diagnostics of a step solved with limit set ``index`` (whose problem is
         ``step``) at :math:`\\Delta q` = ``dq`` (nv,)."""
         rows, relaxed = self.plans[index]
-        problem = step.problem
-        active: dict[str, int] = {}
-        if problem.G is not None:
-            motion = problem.G.dot(dq)
-            bound = problem.h - ACTIVE_TOLERANCE * np.abs(problem.h)
-            for position, name, slack in rows:
-                block = step.rows[position]
-                if block.start < block.stop:
-                    count = int(np.count_nonzero(motion[block] >= bound[block] - slack))
-                    if count:
-                        active[name] = count
         margin = float("nan") if self.visibility is None else self.visibility.margin_px()
-        return LawDiagnostics(active, margin, relaxed)
+        return LawDiagnostics(ActiveRows(rows, step, dq), margin, relaxed)
+
+
+class ActiveRows(Mapping[str, int]):
+    """The number of active rows of each named limit at one step (only the limits with
+    some), counted on first read from the step's own :math:`G, h` and :math:`\\Delta q`
+    (module docstring), which it then lets go.
+
+    Args:
+        rows: (position in the step's limit set, name, absolute slack) of each named
+            limit (:attr:`Diagnostics.plans`).
+        step: The step's problem and the rows of each of its limits.
+        dq: The step's :math:`\\Delta q = T \\dot q` (nv,).
+    """
+
+    __slots__ = ("_counts", "_inputs")
+
+    def __init__(
+        self, rows: Sequence[tuple[int, str, float]], step: StepProblem, dq: np.ndarray
+    ) -> None:
+        self._inputs: tuple | None = (rows, step, dq)
+        self._counts: dict[str, int] | None = None
+
+    def _resolved(self) -> dict[str, int]:
+        if self._counts is None:
+            rows, step, dq = self._inputs
+            self._counts = _count_active(rows, step, dq)
+            self._inputs = None  # The problem's arrays are not kept with the record.
+        return self._counts
+
+    def __getitem__(self, name: str) -> int:
+        return self._resolved()[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._resolved())
+
+    def __len__(self) -> int:
+        return len(self._resolved())
+
+    def __repr__(self) -> str:
+        return repr(self._resolved())
+
+    def __reduce__(self):  # Pickled (e.g. to a sweep's parent process) as its counts.
+        return dict, (self._resolved(),)
+
+
+def _count_active(
+    rows: Sequence[tuple[int, str, float]], step: StepProblem, dq: np.ndarray
+) -> dict[str, int]:
+    """Per named limit, its rows of ``step`` that ``dq`` meets (module docstring)."""
+    problem = step.problem
+    active: dict[str, int] = {}
+    if problem.G is None:
+        return active
+    motion = problem.G.dot(dq)
+    bound = problem.h - ACTIVE_TOLERANCE * np.abs(problem.h)
+    for position, name, slack in rows:
+        block = step.rows[position]
+        if block.start < block.stop:
+            count = int(np.count_nonzero(motion[block] >= bound[block] - slack))
+            if count:
+                active[name] = count
+    return active
 
 
 def _index(limits: Sequence[mink.Limit], limit: mink.Limit | None) -> int | None:

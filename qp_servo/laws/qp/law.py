@@ -204,7 +204,7 @@ class QPLaw(Law):
             # visibility rows), so one slack scaled by the largest |h_i| would let a
             # joint box be crossed by a visibility row's slack.
             slack = SOLUTION_TOLERANCE * np.maximum(1.0, np.abs(problem.h))
-            if np.any(problem.G.dot(x) - problem.h > slack):
+            if (problem.G.dot(x) - problem.h > slack).any():  # The method: no wrapper.
                 return None
         return (x if self.parts.all_dofs else x[self.parts.dofs]) / self.period
 

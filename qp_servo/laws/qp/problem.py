@@ -58,7 +58,6 @@ def assemble(
         s.t. :math:`G \\Delta q \\le h`, in ``qpsolvers.Problem`` (P = H, q = c), and
         the rows of each limit in :math:`G, h`.
     """
-    nv = configuration.model.nv
     jacobians: list[np.ndarray] = []
     errors: list[np.ndarray] = []
     mu = 0.0
@@ -75,12 +74,15 @@ def assemble(
             mu += residual[2]
     if jacobians:
         w = np.concatenate(jacobians)
+        nv = w.shape[1]  # The model's, without its attribute look-up.
         hessian = w.T.dot(w)  # ndarray.dot: the BLAS calls of @ (syrk, gemv), cheaper.
         linear = -np.concatenate(errors).dot(w)
     else:
+        nv = configuration.model.nv
         hessian = np.zeros((nv, nv))
         linear = np.zeros(nv)
-    hessian.flat[:: nv + 1] += damping + mu
+    # The diagonal through a view of the (C-contiguous) matrix, not the flat iterator.
+    hessian.reshape(-1)[:: nv + 1] += damping + mu
     if dense_h is not None:
         hessian += dense_h
         linear += dense_c

@@ -11,6 +11,7 @@ noise of the recovered centre.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -148,5 +149,8 @@ def sphere_centre_covariance(
     from an ellipse whose centre and semi-axes carry ``pixel_noise_px`` of noise."""
     sigma = max(float(pixel_noise_px), 1e-3)
     lateral = sigma * depth / focal_px
-    along = (sigma / np.sqrt(2.0)) * depth**2 / (focal_px * radius)
-    return np.diag([lateral**2, lateral**2, along**2])
+    along = (sigma / math.sqrt(2.0)) * depth**2 / (focal_px * radius)
+    covariance = np.zeros((3, 3))  # The diagonal set in place: the QP law's every step.
+    covariance[0, 0] = covariance[1, 1] = lateral**2
+    covariance[2, 2] = along**2
+    return covariance

@@ -48,6 +48,9 @@ class VisibilityLimit(mink.Limit):
         self.depths: np.ndarray | None = None
         self.camera_jacobian: np.ndarray | None = None
         self.borders: np.ndarray | None = None
+        # The last border mask's bytes and its kept (point, border) pairs as 4 i + b.
+        self._borders_key: bytes | None = None
+        self._pairs: list[int] = []
         self._nearest = float("nan")  # The least distance to a margin line, px.
 
     def set_points(
@@ -63,7 +66,14 @@ class VisibilityLimit(mink.Limit):
         self.points = np.asarray(points, dtype=float).reshape(-1, 2)
         self.depths = np.asarray(depths, dtype=float)
         self.camera_jacobian = camera_jacobian
-        self.borders = None if borders is None else np.asarray(borders, dtype=bool).ravel()
+        if borders is None:
+            self.borders = self._borders_key = None
+        else:
+            self.borders = np.asarray(borders, dtype=bool).ravel()
+            key = self.borders.tobytes()
+            if key != self._borders_key:  # A descriptor's mask rarely changes: once.
+                self._borders_key = key
+                self._pairs = [j for j, keep in enumerate(self.borders.tolist()) if keep]
         self._nearest = float("nan")
 
     def margin_px(self) -> float:
@@ -83,7 +93,7 @@ class VisibilityLimit(mink.Limit):
         if self.borders is None:
             pairs = range(4 * len(points))  # Point i, border b as 4 i + b.
         else:
-            pairs = [j for j, keep in enumerate(self.borders.tolist()) if keep]
+            pairs = self._pairs
         # A few points and borders: plain floats beat array set-up here (every QP step).
         coefficients: list[float] = []  # The rows of G / J_c, one after the other.
         h: list[float] = []
@@ -93,16 +103,21 @@ class VisibilityLimit(mink.Limit):
             (pu, pv), z = points[i], depths[i]
             u, v = pu - cx, pv - cy  # Centred pixels.
             # The u row (left/right) or v row (top/bottom) of the point interaction
-            # matrix (qp_servo.targets.points.point_interaction_matrix), towards border b.
-            if b < 2:
-                row = [-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v]
-                distance = pu - limits[0] if b == 0 else limits[1] - pu
+            # matrix (qp_servo.targets.points.point_interaction_matrix), towards border
+            # b: negated towards the left or top border (each entry's negation written
+            # out: the same bits, as rounding is symmetric).
+            if b == 0:
+                coefficients += (f / z, -0.0, -u / z, -u * v / f, (f * f + u * u) / f, -v)
+                distance = pu - limits[0]
+            elif b == 1:
+                coefficients += (-f / z, 0.0, u / z, u * v / f, -(f * f + u * u) / f, v)
+                distance = limits[1] - pu
+            elif b == 2:
+                coefficients += (-0.0, f / z, -v / z, -(f * f + v * v) / f, u * v / f, u)
+                distance = pv - limits[2]
             else:
-                row = [0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u]
-                distance = pv - limits[2] if b == 2 else limits[3] - pv
-            if b in (0, 2):  # Towards the left or top border: the row negated.
-                row = [-x for x in row]
-            coefficients += row
+                coefficients += (0.0, -f / z, v / z, (f * f + v * v) / f, -u * v / f, -u)
+                distance = limits[3] - pv
             h.append(gain * max(distance, 0.0))
             nearest = min(nearest, distance)
         self._nearest = nearest if h else float("nan")
