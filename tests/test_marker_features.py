@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from qp_servo.camera import CameraIntrinsics
-from qp_servo.exceptions import InvalidDescriptor
+from qp_servo.exceptions import GeometryError, InvalidDescriptor
 from qp_servo.targets.marker.descriptors import (
     DEPTH_FROM_CHOICES,
     MARKER_DESCRIPTOR_NAMES,
@@ -250,6 +250,20 @@ def test_diagonal_intersection_is_the_image_of_the_centre(seed):
     np.testing.assert_allclose(
         diagonal_intersection(det.corners), K.project(translation), atol=1e-9
     )
+
+
+def test_diagonal_intersection_is_np_cross_bit_for_bit_and_refuses_parallel_diagonals():
+    """The written-out cross products give np.cross's result to the last bit (seeded
+    quadrilaterals), and diagonals on one line have no intersection."""
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        quad = rng.uniform(0.0, 640.0, (4, 2))
+        p = np.column_stack([quad, np.ones(4)])
+        centre = np.cross(np.cross(p[0], p[2]), np.cross(p[1], p[3]))
+        np.testing.assert_array_equal(diagonal_intersection(quad), centre[:2] / centre[2])
+    on_a_line = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
+    with pytest.raises(GeometryError, match="do not intersect"):
+        diagonal_intersection(on_a_line)
 
 
 @pytest.mark.parametrize(

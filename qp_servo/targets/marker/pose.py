@@ -13,6 +13,7 @@ r"""The marker's pose from its four image corners, and the rotation features' ma
 from __future__ import annotations
 
 import functools
+import math
 
 import cv2
 import numpy as np
@@ -225,9 +226,15 @@ def diagonal_intersection(corners: np.ndarray) -> np.ndarray:
     Raises:
         GeometryError: If the diagonals are parallel (a degenerate quadrilateral).
     """
-    p = np.column_stack([np.asarray(corners, dtype=float).reshape(4, 2), np.ones(4)])
-    centre = np.cross(np.cross(p[0], p[2]), np.cross(p[1], p[3]))
-    scale = np.abs(p[:, :2]).max() * np.linalg.norm(p[0] - p[2]) * np.linalg.norm(p[1] - p[3])
+    (u0, v0), (u1, v1), (u2, v2), (u3, v3) = np.asarray(corners, dtype=float).reshape(4, 2).tolist()
+    # The lines through (u, v, 1) points and their meet, as cross products written out
+    # on plain floats (np.cross's own operations, in its order: the same bits, at a
+    # tenth of its set-up): a = p0 x p2, b = p1 x p3, centre = a x b.
+    a = (v0 - v2, u2 - u0, u0 * v2 - v0 * u2)
+    b = (v1 - v3, u3 - u1, u1 * v3 - v1 * u3)
+    centre = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    largest = max(abs(u0), abs(v0), abs(u1), abs(v1), abs(u2), abs(v2), abs(u3), abs(v3))
+    scale = largest * math.hypot(u0 - u2, v0 - v2) * math.hypot(u1 - u3, v1 - v3)
     if abs(centre[2]) <= 1e-12 * scale:
         raise GeometryError("the marker's image diagonals do not intersect")
-    return centre[:2] / centre[2]
+    return np.array([centre[0] / centre[2], centre[1] / centre[2]])
