@@ -687,8 +687,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     # --quick keeps the reference episode whole: its first 2 s are the transient, whose
-    # steps cost more than the steady tracking's, so a 2 s episode gave another
-    # qp / pinv ratio (1.67 against 1.38). Only the stress episodes are cut.
+    # steps cost more than the steady tracking's, so a 2 s episode gives another
+    # qp / pinv ratio. Only the stress episodes are cut.
     duration = args.duration
     stress_duration = duration if duration is not None else (2.0 if args.quick else None)
     repeats = args.repeats if args.repeats is not None else (1 if args.quick else 5)
