@@ -47,10 +47,10 @@ class VisibilityLimit(mink.Limit):
         self.points: np.ndarray | None = None
         self.depths: np.ndarray | None = None
         self.camera_jacobian: np.ndarray | None = None
-        self.borders: np.ndarray | None = None
-        # The last border mask's bytes and its kept (point, border) pairs as 4 i + b.
+        # The last border mask's bytes and its kept (point, border) pairs as 4 i + b
+        # (None: every border of every point).
         self._borders_key: bytes | None = None
-        self._pairs: list[int] = []
+        self._pairs: list[int] | None = None
         self._nearest = float("nan")  # The least distance to a margin line, px.
 
     def set_points(
@@ -67,13 +67,13 @@ class VisibilityLimit(mink.Limit):
         self.depths = np.asarray(depths, dtype=float)
         self.camera_jacobian = camera_jacobian
         if borders is None:
-            self.borders = self._borders_key = None
+            self._borders_key = self._pairs = None
         else:
-            self.borders = np.asarray(borders, dtype=bool).ravel()
-            key = self.borders.tobytes()
+            mask = np.asarray(borders, dtype=bool).ravel()
+            key = mask.tobytes()
             if key != self._borders_key:  # A descriptor's mask rarely changes: once.
                 self._borders_key = key
-                self._pairs = [j for j, keep in enumerate(self.borders.tolist()) if keep]
+                self._pairs = [j for j, keep in enumerate(mask.tolist()) if keep]
         self._nearest = float("nan")
 
     def margin_px(self) -> float:
@@ -90,10 +90,7 @@ class VisibilityLimit(mink.Limit):
         f, cx, cy, gain = k.f, k.cx, k.cy, self.gain
         limits = (m, k.width - m, m, k.height - m)  # The margin line of each border.
         points, depths = self.points.tolist(), self.depths.tolist()
-        if self.borders is None:
-            pairs = range(4 * len(points))  # Point i, border b as 4 i + b.
-        else:
-            pairs = self._pairs
+        pairs = range(4 * len(points)) if self._pairs is None else self._pairs
         # A few points and borders: plain floats beat array set-up here (every QP step).
         coefficients: list[float] = []  # The rows of G / J_c, one after the other.
         h: list[float] = []
