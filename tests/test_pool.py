@@ -3,8 +3,11 @@ tasks submitted again, workers ended on the way out, signals left to the parent.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -126,3 +129,61 @@ def test_sigterm_as_interrupt_raises_terminated_once_and_restores_the_handler():
                 during_cleanup = signal.getsignal(signal.SIGTERM)
     assert during_cleanup == signal.SIG_IGN  # A second SIGTERM cannot cut the clean-up.
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def _children_busy(proc: subprocess.Popen, count: int, timeout_s: float) -> list[int]:
+    """The pids the ``count`` busy workers of ``proc`` print (``busy PID``)."""
+    pids: list[int] = []
+    deadline = time.monotonic() + timeout_s
+    while len(pids) < count and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        if line.startswith("busy "):
+            pids.append(int(line.split()[1]))
+    return pids
+
+
+def _alive(pid: int) -> bool:
+    """Running (not gone, not a zombie waiting for a parent to reap it)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return state != "Z"
+
+
+@pytest.mark.slow
+@pytest.mark.realtime  # Signals and the wall clock: not beside other tests.
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads /proc")
+def test_busy_workers_end_when_their_parent_is_killed():
+    """SIGKILL of the process that owns the pool (nothing of it runs to clean up):
+    its workers, each busy in a long task, end within seconds instead of running on."""
+    busy = "import os, time; print('busy', os.getpid(), flush=True); time.sleep(60)"
+    script = (
+        "import time\n"
+        "from qp_servo.runs.pool import EpisodePool\n"
+        "with EpisodePool(2) as pool:\n"
+        f"    futures = [pool.submit(exec, {busy!r}) for _ in range(2)]\n"
+        "    time.sleep(60)\n"
+    )
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env
+    )
+    pids: list[int] = []
+    try:
+        pids = _children_busy(proc, 2, timeout_s=60)
+        assert len(pids) == 2, "the workers did not start"
+        proc.kill()
+        proc.wait(10)
+        deadline = time.monotonic() + 10
+        while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [p for p in pids if _alive(p)], "workers outlived their parent"
+    finally:
+        proc.kill()
+        proc.wait(10)
+        for pid in pids:  # Before the fix they would sleep on for a minute.
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)

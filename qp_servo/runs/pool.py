@@ -25,6 +25,11 @@ parent then terminates them). The pool installs no signal handler in the parent:
 :func:`sigterm_as_interrupt` is for the command line, where SIGTERM should take
 Ctrl-C's clean path.
 
+Workers end with their parent however it dies, SIGKILL included (nothing of the parent
+then runs to terminate them): on Linux the kernel kills a worker when the parent's
+thread that started it ends (``prctl(PR_SET_PDEATHSIG)``; use a pool from one thread,
+the one that closes it), elsewhere a thread of the worker polls its parent's pid.
+
 How many workers: :func:`worker_count` (the runs of one comparison are about equally
 long, :func:`balanced_workers` spreads them over the cores).
 """
@@ -32,7 +37,12 @@ long, :func:`balanced_workers` spreads them over the cores).
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -45,6 +55,11 @@ from threadpoolctl import threadpool_limits
 MAX_ATTEMPTS = 3
 #: Seconds to wait for a terminated worker before killing it.
 JOIN_TIMEOUT_S = 5.0
+#: Seconds between a worker's checks that its parent lives, where the kernel cannot
+#: end it with its parent (not Linux).
+PARENT_POLL_S = 0.5
+#: ``prctl``'s option: the signal the kernel sends this process when its parent ends.
+_PR_SET_PDEATHSIG = 1
 #: The exit code of a command ended by SIGTERM: 128 + 15, as a shell reports it.
 EXIT_TERMINATED = 128 + signal.SIGTERM
 
@@ -86,9 +101,33 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _start_worker() -> None:
-    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business, and
-    its BLAS runs on one thread (module doc)."""
+def _end_with_parent(parent_pid: int) -> None:
+    """End this process when its parent (pid ``parent_pid``) ends, however it ends:
+    SIGKILL from the kernel on Linux, else a daemon thread that polls the parent's pid
+    every :data:`PARENT_POLL_S`; at once if the parent has already gone."""
+    watched = False
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            pdeathsig = ctypes.c_ulong(int(signal.SIGKILL))
+            watched = libc.prctl(_PR_SET_PDEATHSIG, pdeathsig, 0, 0, 0) == 0
+    if not watched:
+
+        def poll() -> None:
+            while os.getppid() == parent_pid:
+                time.sleep(PARENT_POLL_S)
+            os._exit(1)
+
+        threading.Thread(target=poll, name="end-with-parent", daemon=True).start()
+    if os.getppid() != parent_pid:  # The parent died before the watch was set.
+        os._exit(1)
+
+
+def _start_worker(parent_pid: int) -> None:
+    """Each worker's initializer: it ends with its parent (pid ``parent_pid``), SIGTERM
+    ends it, SIGINT is the parent's business, and its BLAS runs on one thread (module
+    doc)."""
+    _end_with_parent(parent_pid)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(limits=1, user_api="blas")
@@ -222,6 +261,7 @@ class EpisodePool:
                 max_workers=self.workers,
                 mp_context=get_context("spawn"),
                 initializer=_start_worker,
+                initargs=(os.getpid(),),
             )
         return self._executor
 
