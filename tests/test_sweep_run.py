@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 from ctrl_c import default_ctrl_c
 
+from qp_servo.cli import sweep as command
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
@@ -292,3 +293,24 @@ def test_killing_a_worker_of_a_real_cluster_loses_no_row(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_a_second_sweep_on_the_folder_of_a_running_one_is_refused(tmp_path, capsys):
+    """While a sweep runs, another on its folder (even with --resume, which would run
+    the cells left) ends with one line and exit 2; the first completes its rows."""
+    spec = _spec(tmp_path, 'controllers = ["pinv"]\nseeds = 2\n')
+    out = tmp_path / "out"
+    codes: list[int] = []
+
+    def start_another(status: SweepStatus) -> None:
+        if status.done == 1:
+            argv = [str(tmp_path / "spec.toml"), "--out", str(out), "--resume", "--quiet"]
+            codes.append(command.main([*argv, "--jobs", "1", "--no-plots"]))
+
+    result = run_sweep(spec, out, jobs=1, progress=start_another)
+    assert codes == [2]
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"qp-servo: error: {out} is in use by another sweep (pid {os.getpid()}): wait for "
+        "it to end, or choose another --out"
+    ]
+    assert (result.ran, result.failed) == (2, 0) and len(read_rows(out)) == 2

@@ -11,11 +11,13 @@ Library first; ``qp-servo sweep`` (:mod:`qp_servo.cli.sweep`) only calls these::
 
 Modules: :mod:`.spec` (the TOML form and its validation), :mod:`.engine` (local
 processes or Dask), :mod:`.store` (one Parquet file per finished run, compacted into
-``runs.parquet``), :mod:`.stats` (definitions: bootstrap intervals, success, Wilson,
-paired differences), :mod:`.report` and :mod:`.plots`.
+``runs.parquet``), :mod:`.folder` (the output folder, one sweep at a time),
+:mod:`.stats` (definitions: bootstrap intervals, success, Wilson, paired differences),
+:mod:`.report` and :mod:`.plots`.
 """
 
 from .engine import ClusterError, SweepResult, SweepStatus, connect, run_cell, run_sweep
+from .folder import FolderError, FolderInUse, hold_folder
 from .report import summarise, summarise_rows
 from .spec import Cell, InvalidSweep, SweepSpec, load_spec, parse_spec
 from .stats import bootstrap_ci, is_success, paired_differences, success_rate, wilson_interval
@@ -25,6 +27,8 @@ __all__ = [
     "TIMING_KEYS",
     "Cell",
     "ClusterError",
+    "FolderError",
+    "FolderInUse",
     "InvalidSweep",
     "SweepResult",
     "SweepSpec",
@@ -33,6 +37,7 @@ __all__ = [
     "compact",
     "comparable",
     "connect",
+    "hold_folder",
     "is_success",
     "load_spec",
     "paired_differences",

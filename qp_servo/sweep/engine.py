@@ -42,6 +42,7 @@ from ..json_files import write_json
 from ..outputs.progress import Progress
 from ..runs.episode import SceneSpec, run_recorded
 from ..runs.pool import MAX_ATTEMPTS, EpisodePool
+from .folder import hold_folder
 from .spec import Cell, InvalidSweep, SweepSpec
 from .store import RowStore
 
@@ -376,31 +377,36 @@ def run_sweep(
     Raises:
         InvalidSweep: Rows already in ``out_dir`` without ``resume``, rows there that are
             not cells of ``spec``, a bad ``record``.
+        FolderError: ``out_dir`` cannot be created or written;
+            :class:`~qp_servo.sweep.folder.FolderInUse` if another sweep holds it
+            (:func:`~qp_servo.sweep.folder.hold_folder`).
         ClusterError: The cluster cannot be used; raised before any run starts.
     """
     out = Path(out_dir)
     check_record(spec, record)
-    store = RowStore(out)  # Reads the rows already there; creates nothing.
-    if store.rows and not resume:
-        raise InvalidSweep(
-            f"{out} already holds {len(store.rows)} rows of a sweep: "
-            "pass --resume to complete it, or choose another --out"
-        )
     cells = spec.cells()
-    foreign = set(store.rows) - {c.cell_id for c in cells}
-    if foreign:
-        # A changed spec, or scenario definitions that changed since the rows were
-        # written: mixing them would count stale runs in the summary.
-        raise InvalidSweep(
-            f"{out} holds {len(foreign)} rows that are not cells of this spec (the spec or "
-            "the scenarios changed since they ran): choose another --out"
-        )
-    finished = store.finished()
-    todo = [c for c in cells if c.cell_id not in finished]
-    tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
-    callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
     failed = ran = 0
     with contextlib.ExitStack() as stack:
+        # Made and locked (one sweep at a time), removed again if nothing is written.
+        stack.enter_context(hold_folder(out))
+        store = RowStore(out)  # Reads the rows already there; creates nothing.
+        if store.rows and not resume:
+            raise InvalidSweep(
+                f"{out} already holds {len(store.rows)} rows of a sweep: "
+                "pass --resume to complete it, or choose another --out"
+            )
+        foreign = set(store.rows) - {c.cell_id for c in cells}
+        if foreign:
+            # A changed spec, or scenario definitions that changed since the rows were
+            # written: mixing them would count stale runs in the summary.
+            raise InvalidSweep(
+                f"{out} holds {len(foreign)} rows that are not cells of this spec (the spec "
+                "or the scenarios changed since they ran): choose another --out"
+            )
+        finished = store.finished()
+        todo = [c for c in cells if c.cell_id not in finished]
+        tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
+        callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
         if not tasks:
             rows: Iterable[dict] = ()
         elif client is not None:
@@ -411,7 +417,6 @@ def run_sweep(
         else:
             rows = _local(tasks, jobs)
         # The first run can start (the cluster answered): only now is anything written.
-        out.mkdir(parents=True, exist_ok=True)
         write_json(out / "spec.json", spec.to_dict(), default=str)
         start = time.perf_counter()
         try:
