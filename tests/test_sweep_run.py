@@ -63,6 +63,11 @@ def test_local_sweep_rows_and_summary(tmp_path):
     result = run_sweep(spec, tmp_path / "out", jobs=2, progress=seen.append, record=record)
     assert (result.total, result.ran, result.failed) == (4, 4, 2)
     assert [s.done for s in seen] == [1, 2, 3, 4] and seen[-1].left == 0
+    # The time left: the finished runs' mean time over the 2 workers, updated with each
+    # run (the elapsed time would count the workers' start-up in every run).
+    for k, status in enumerate(seen, 1):
+        mean = sum(s.last["wall_s"] for s in seen[:k]) / k
+        assert status.eta_s == pytest.approx(mean * status.left / 2)
     rows = pq.read_table(tmp_path / "out" / "runs.parquet").to_pylist()
     assert len(rows) == 4
     assert [r["cell_index"] for r in rows] == [0, 1, 2, 3]

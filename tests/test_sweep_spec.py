@@ -179,3 +179,17 @@ def test_robot_key_picks_the_robot_and_keeps_arm_cell_ids():
     assert not {c.cell_id for c in free.cells()} & {c.cell_id for c in arm.cells()}
     with pytest.raises(InvalidSweep, match="robot must be one of"):
         parse_spec(base | {"robot": "drone"})
+
+
+def test_the_first_estimate_says_what_it_leaves_out(tmp_path, capsys):
+    """Before the sweep: the control steps at the nominal rate, said to leave out the
+    workers' start-up and each run's set-up; then the progress line's estimate, from
+    the finished runs' own times, says how many runs it rests on."""
+    spec = load_spec(_write(tmp_path, QP_ONLY))  # 2 cells of 25 steps.
+    line = command.estimate(spec, 2)
+    steps_s = 50 / (engine.STEPS_PER_S * 2)
+    assert f"first estimate {steps_s:.0f} s on 2 local workers" in line
+    assert "start-up and each run's set-up not counted" in line
+    show = engine._progress_bar(2)
+    show(engine.SweepStatus(2, 0, 1, 0, 1, 9.0, 4.0, {"wall_s": 8.0}))
+    assert "est. 4 s more (from 1 run)" in capsys.readouterr().err

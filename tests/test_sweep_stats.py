@@ -167,3 +167,18 @@ def test_success_is_the_outcome_and_converged_the_image_alone():
     rows = [converged | {"outcome": o} for o in ("success", "chattering", "off goal", "lost")]
     assert stats.success_rate(rows)["k"] == 1
     assert stats.success_rate(rows, stats.is_converged)["k"] == 3
+
+
+def test_the_summary_jitter_is_the_steady_one_as_in_the_comparison_table():
+    """The sweep's jitter rows and `compare`'s jitter column are one quantity: the
+    steady state's (second half of the run), as the errors beside them."""
+    from qp_servo.outputs.table import COLUMNS
+    from qp_servo.sweep.report import markdown
+
+    table = [c.key for c in COLUMNS if c.title == "jitter"]
+    sweep = [k for k in stats.MAIN_METRICS if k.startswith("jitter")]
+    assert sweep == table == ["jitter_rad_s2_steady"]
+    rows = [_row("a", s) | {"jitter_rad_s2": 3.0, "jitter_rad_s2_steady": 0.5} for s in range(3)]
+    text = markdown(summarise_rows(rows, ["a"], ["pixel_noise_px"]))
+    assert "## steady jitter (rad/s²) — `jitter_rad_s2_steady`" in text
+    assert "`jitter_rad_s2`" not in text  # Whole-run jitter: in summary.json only.

@@ -101,9 +101,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def estimate(spec: SweepSpec, workers: int | None) -> str:
-    """One line before the sweep starts: its cells and about how long they take (at
-    :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a second per worker; a
-    remote cluster's workers are not known here: per worker)."""
+    """One line before the sweep starts: its cells and a first estimate of their time,
+    the control steps at :data:`~qp_servo.sweep.engine.STEPS_PER_S` rendered steps a
+    second per worker (a remote cluster's workers are not known here: per worker). It
+    says what it leaves out, the workers' start-up and each run's set-up; the progress
+    line then estimates the time left from the finished runs' own times."""
     cells = spec.cells()
     steps = sum(c.scenario_obj.n_steps for c in cells)
     where = "local workers" if workers else "worker (a cluster's: divide by its workers)"
@@ -119,7 +121,9 @@ def estimate(spec: SweepSpec, workers: int | None) -> str:
     return (
         f"sweep: {len(cells)} cells ({len(spec.controllers)} controllers x "
         f"{len(spec.scenarios)} scenarios x {settings} settings x {len(spec.seeds)} seeds), "
-        f"{steps} control steps: about {when} on {workers} {where}"
+        f"{steps} control steps; first estimate {when} on {workers} {where} at "
+        f"{STEPS_PER_S:g} steps/s each (start-up and each run's set-up not counted; the "
+        "progress line re-estimates from the runs' times)"
     )
 
 

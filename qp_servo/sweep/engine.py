@@ -49,8 +49,10 @@ from .store import RowStore
 #: Most local worker processes a sweep starts unless asked (``--yes``): each renders
 #: with its own OpenGL context and holds a few hundred MB.
 MAX_WORKERS = 64
-#: Rendered control steps a worker runs per second, for the sweep's time estimate
-#: (``benchmarks/loop_rate.py`` measures about 240 on 2 cores with a recording).
+#: Rendered control steps a worker runs per second, for the sweep's first time estimate
+#: before any run (``benchmarks/loop_rate.py`` measures about 240 on 2 cores with a
+#: recording); it leaves out the workers' start-up and each run's set-up, which the
+#: estimate during the sweep (:func:`remaining_s`) counts.
 STEPS_PER_S = 200.0
 #: Default seconds to wait for a cluster's scheduler, then for its first worker.
 CONNECT_TIMEOUT_S = 10.0
@@ -63,7 +65,11 @@ class ClusterError(InvalidSweep):
 
 @dataclass(frozen=True)
 class SweepStatus:
-    """Where a sweep stands, passed to a ``progress`` callable after each finished cell."""
+    """Where a sweep stands, passed to a ``progress`` callable after each finished cell.
+
+    ``eta_s`` is an estimate of the seconds left, made again after each cell
+    (:func:`remaining_s`); None until a run has a measured time.
+    """
 
     total: int
     skipped: int
@@ -138,10 +144,29 @@ def _error_row(task: Mapping[str, Any], error: str) -> dict[str, Any]:
 # --------------------------------------------------------------------------- engines
 
 
+def _local_workers(tasks: int, jobs: int | None) -> int:
+    """The local worker processes of ``tasks`` cells: ``jobs`` (default: the CPU count),
+    at most one per cell."""
+    return max(1, min(tasks, jobs or os.cpu_count() or 1))
+
+
+def remaining_s(wall_s: Sequence[float], left: int, workers: int) -> float | None:
+    """The seconds a sweep has left, estimated from its finished runs: their mean wall
+    time (``wall_s``, each run's set-up included, the workers' start-up not) times the
+    ``left`` cells, over ``workers`` processes running at once; None without a time.
+
+    The time elapsed since the sweep started is no measure: it holds the workers'
+    start-up, which an estimate from it would count again for every cell left.
+    """
+    if not wall_s:
+        return None
+    return sum(wall_s) / len(wall_s) * left / max(1, workers)
+
+
 def _local(tasks: list[dict], jobs: int | None) -> Iterator[dict[str, Any]]:
     """Rows of ``tasks`` as they finish, from spawned worker processes; a cell whose
     worker died :data:`MAX_ATTEMPTS` times is a row with that error."""
-    jobs = max(1, min(len(tasks), jobs or os.cpu_count() or 1))
+    jobs = _local_workers(len(tasks), jobs)
     died = f"worker process died ({MAX_ATTEMPTS} attempts)"
     with EpisodePool(jobs, attempts=MAX_ATTEMPTS) as pool:
         rows = pool.imap_unordered(
@@ -329,7 +354,8 @@ def _progress_bar(total: int) -> Callable[[SweepStatus], None]:
 
     def show(status: SweepStatus) -> None:
         eta = "?" if status.eta_s is None else _duration(status.eta_s)
-        bar.advance(f"{status.failed} failed, {status.left} left, ~{eta} left")
+        runs = f"{status.done} run" + ("s" if status.done != 1 else "")
+        bar.advance(f"{status.failed} failed, {status.left} left, est. {eta} more (from {runs})")
         if status.left == 0:
             bar.close()
 
@@ -407,6 +433,7 @@ def run_sweep(
         todo = [c for c in cells if c.cell_id not in finished]
         tasks = [_task(c, out, bool(record) and _matches(c, record)) for c in todo]
         callback = _progress_bar(len(tasks)) if progress is True else (progress or None)
+        remote = client if client is not None else cluster
         if not tasks:
             rows: Iterable[dict] = ()
         elif client is not None:
@@ -419,14 +446,21 @@ def run_sweep(
         # The first run can start (the cluster answered): only now is anything written.
         write_json(out / "spec.json", spec.to_dict(), default=str)
         start = time.perf_counter()
+        walls: list[float] = []
+        seen: set[tuple] = set()  # The (host, pid) of the workers that gave rows.
         try:
             for row in rows:
                 store.add(row)
                 ran += 1
                 failed += bool(row.get("error"))
+                if row.get("wall_s") is not None:
+                    walls.append(float(row["wall_s"]))
+                    seen.add((row.get("host"), row.get("pid")))
                 if callback is not None:
                     elapsed = time.perf_counter() - start
                     left = len(tasks) - ran
+                    # Local: the pool's size; a cluster's: the workers seen so far.
+                    workers = _local_workers(len(tasks), jobs) if remote is None else len(seen)
                     callback(
                         SweepStatus(
                             total=len(cells),
@@ -435,7 +469,7 @@ def run_sweep(
                             failed=failed,
                             left=left,
                             elapsed_s=elapsed,
-                            eta_s=elapsed / ran * left,
+                            eta_s=remaining_s(walls, left, workers),
                             last=row,
                         )
                     )

@@ -195,11 +195,12 @@ def _num(x: float) -> float | None:
 
 
 #: Metrics of the markdown tables (summary.json has every numeric metric), with labels.
+#: "Steady": over the run's second half (:mod:`qp_servo.metrics`), as `compare`'s table.
 MAIN_METRICS = {
     "center_error_px_steady": "steady centre error (px)",
     "depth_error_m_steady": "steady depth error (m)",
     "mae_px_steady": "steady MAE of own descriptor (px)",
-    "jitter_rad_s2": "jitter over the whole run (rad/s²)",
+    "jitter_rad_s2_steady": "steady jitter (rad/s²)",
     "final_jitter_rad_s2": "jitter over the last second (rad/s²)",
     "settling_time_s": "settling time (s)",
     "final_translation_error_mm": "final translation error from the goal (mm)",
