@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 from ctrl_c import default_ctrl_c
 
+from qp_servo.cli import sweep as command
 from qp_servo.sweep import comparable, load_spec, read_rows, run_sweep, summarise
 from qp_servo.sweep.engine import SweepStatus
 
@@ -62,6 +63,11 @@ def test_local_sweep_rows_and_summary(tmp_path):
     result = run_sweep(spec, tmp_path / "out", jobs=2, progress=seen.append, record=record)
     assert (result.total, result.ran, result.failed) == (4, 4, 2)
     assert [s.done for s in seen] == [1, 2, 3, 4] and seen[-1].left == 0
+    # The time left: the finished runs' mean time over the 2 workers, updated with each
+    # run (the elapsed time would count the workers' start-up in every run).
+    for k, status in enumerate(seen, 1):
+        mean = sum(s.last["wall_s"] for s in seen[:k]) / k
+        assert status.eta_s == pytest.approx(mean * status.left / 2)
     rows = pq.read_table(tmp_path / "out" / "runs.parquet").to_pylist()
     assert len(rows) == 4
     assert [r["cell_index"] for r in rows] == [0, 1, 2, 3]
@@ -292,3 +298,24 @@ def test_killing_a_worker_of_a_real_cluster_loses_no_row(tmp_path):
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_a_second_sweep_on_the_folder_of_a_running_one_is_refused(tmp_path, capsys):
+    """While a sweep runs, another on its folder (even with --resume, which would run
+    the cells left) ends with one line and exit 2; the first completes its rows."""
+    spec = _spec(tmp_path, 'controllers = ["pinv"]\nseeds = 2\n')
+    out = tmp_path / "out"
+    codes: list[int] = []
+
+    def start_another(status: SweepStatus) -> None:
+        if status.done == 1:
+            argv = [str(tmp_path / "spec.toml"), "--out", str(out), "--resume", "--quiet"]
+            codes.append(command.main([*argv, "--jobs", "1", "--no-plots"]))
+
+    result = run_sweep(spec, out, jobs=1, progress=start_another)
+    assert codes == [2]
+    assert capsys.readouterr().err.strip().splitlines() == [
+        f"qp-servo: error: {out} is in use by another sweep (pid {os.getpid()}): wait for "
+        "it to end, or choose another --out"
+    ]
+    assert (result.ran, result.failed) == (2, 0) and len(read_rows(out)) == 2
