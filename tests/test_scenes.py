@@ -108,3 +108,24 @@ def test_a_ball_joint_is_not_a_controlled_joint(tmp_path):
     assert scene.joints == ("elbow",)
     with pytest.raises(SceneError, match="joint 'swivel' is not a hinge or slide joint"):
         load_scene(str(xml), joints=["swivel", "elbow"])
+
+
+@pytest.mark.parametrize("name", ["panda_sphere", "marker_tracking"])
+def test_a_scene_copied_away_from_its_neighbours_says_they_are_relative(tmp_path, name):
+    """A shipped scene names its neighbours (the arm, ``sphere_world.xml``, the marker's
+    texture) by relative path: copied alone it cannot load, and the one-line error says
+    which file is missing, where MuJoCo looked, and to copy the neighbours too."""
+    import shutil
+
+    alone = tmp_path / f"{name}.xml"
+    shutil.copy(scenes_dir() / alone.name, alone)
+    if name == "marker_tracking":  # The includes are there; the texture is not.
+        for neighbour in ("puma560.xml", "sphere_world.xml"):
+            shutil.copy(scenes_dir() / neighbour, tmp_path / neighbour)
+    missing = "panda.xml" if name == "panda_sphere" else "marker_apriltag36h11_0.png"
+    with pytest.raises(SceneError) as info:
+        load_model(str(alone))
+    message = str(info.value)
+    assert "\n" not in message
+    assert f"'{missing}'" in message and str(tmp_path / missing) in message
+    assert "relative" in message and str(scenes_dir()) in message

@@ -7,6 +7,7 @@ searched, so regular and editable installs find them.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import mujoco
@@ -70,5 +71,25 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         # Its message spans lines (the error, then the element, file and line): all of
         # it, on one line.
         message = " ".join(str(exc).split()) or "parse error"
-        raise SceneError(f"cannot load scene {path}: {message}") from None
+        raise SceneError(f"cannot load scene {path}: {_unopened_file(message, path)}") from None
     return model
+
+
+def _unopened_file(message: str, path: Path) -> str:
+    """MuJoCo's one-line parse error, explained when it is a file the scene names
+    (``<include file>``, a texture, a mesh) that is not where MuJoCo looked: relative
+    to the scene's folder, as the shipped scenes name their neighbours."""
+    found = re.search(r"Error opening file '([^']*)'(.*)", message)
+    if found is None:
+        return message
+    missing, where = found.group(1), found.group(2).strip()
+    try:
+        shipped = f" (the shipped scenes' are in {scenes_dir()})"
+    except SceneError:
+        shipped = ""
+    return (
+        f"MuJoCo cannot open {missing!r}{f' ({where})' if where else ''}: a scene names its "
+        f"files (includes, textures, meshes) by paths relative to its own folder, and "
+        f"{path.parent / missing} does not exist; copy the files it names along with the "
+        f"scene{shipped} or write their paths absolute"
+    )
