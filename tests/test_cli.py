@@ -220,3 +220,27 @@ def test_table_formats(fmt, capsys):
     out = capsys.readouterr().out
     first = out.lstrip().splitlines()[0]
     assert {"markdown": first.startswith("|"), "csv": "," in first, "json": first[0] in "[{"}[fmt]
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "live"])
+def test_image_every_help_states_the_file_cap_and_a_given_n_is_passed_on(command, capsys):
+    """The default is every step to a viewer, at most FILE_IMAGE_RATE_HZ images per
+    simulated second to a file; no ``--image-every`` is None (the library's default),
+    a given N is passed on as given (the library obeys it)."""
+    from qp_servo.cli.main import build_parser
+    from qp_servo.recording import FILE_IMAGE_RATE_HZ
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"at most {FILE_IMAGE_RATE_HZ:g} images per simulated second" in text
+    assert "every N steps (default: 1)" not in text
+    required = {
+        "run": ["--controller", "qp"],
+        "compare": ["--out", "o"],
+        "live": ["--controller", "qp", "--driver", "sim", "--scene", "panda_sphere"],
+    }
+    parser = build_parser()
+    assert parser.parse_args([command, *required[command]]).image_every is None
+    given = parser.parse_args([command, *required[command], "--image-every", "1"])
+    assert given.image_every == 1

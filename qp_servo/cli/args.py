@@ -22,7 +22,7 @@ from ..laws.qp.settings import QPSettings
 from ..lens import Lens
 from ..loop.simulated_loop import SimulatedLoop
 from ..outputs.table import FORMATS
-from ..recording import open_stream
+from ..recording import FILE_IMAGE_RATE_HZ, open_stream
 from ..runs.episode import ControllerSpec, SceneSpec
 from ..scenario import VISIONS, Scenario, load_scenario
 from ..scene.contract import ROBOT_KINDS
@@ -447,9 +447,10 @@ def add_image_every(p) -> None:
     p.add_argument(
         "--image-every",
         type=integer("--image-every", 1),
-        default=1,
+        default=None,
         metavar="N",
-        help="log the camera image every N steps",
+        help="log the camera image every N steps, as given (default: every step to a "
+        f"viewer, at most {FILE_IMAGE_RATE_HZ:g} images per simulated second to a file)",
     )
 
 

@@ -3,9 +3,10 @@ steps get one, their JPEG encoding on the recorder's worker thread, and the chun
 are sent in.
 
 What a recording weighs is its images (a 20 s run at 50 Hz: 1000 JPEGs of ~8 kB, 85 %
-of a comparison's file at quality 80). A stream that only writes a file therefore keeps
-at most :data:`FILE_IMAGE_RATE_HZ` images per simulated second (enough to scrub; the
-3-D pose and every plot keep every step) at :data:`JPEG_QUALITY`.
+of a comparison's file at quality 80). Unless told how many steps apart to log them, a
+stream that only writes a file therefore keeps at most :data:`FILE_IMAGE_RATE_HZ`
+images per simulated second (enough to scrub; the 3-D pose and every plot keep every
+step) at :data:`JPEG_QUALITY`; an interval given is obeyed.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import cv2
 import numpy as np
 import rerun as rr
 
-#: At most this many images per simulated second on a stream that only writes a file.
+#: At most this many images per simulated second on a stream that only writes a file,
+#: when no interval is given.
 FILE_IMAGE_RATE_HZ = 10.0
 #: JPEG quality of the logged images (the scene is flat colours: 60 keeps the sphere's
 #: and the marker's edges clean at 70 % of the bytes of 80).
@@ -38,13 +40,15 @@ class EncodedImage(NamedTuple):
     jpeg: bytes
 
 
-def image_interval(every: int, rate_hz: float, file_rate_hz: float | None) -> int:
-    """Steps between two logged images: every ``every``-th step, and on a stream that
-    only writes a file (``file_rate_hz`` given) at most ``file_rate_hz`` images per
-    simulated second at a control rate of ``rate_hz``."""
-    if file_rate_hz is None:
+def image_interval(every: int | None, rate_hz: float, file_rate_hz: float | None) -> int:
+    """Steps between two logged images: ``every`` when given (obeyed as it is); else
+    every step, or on a stream that only writes a file (``file_rate_hz`` given) at most
+    ``file_rate_hz`` images per simulated second at a control rate of ``rate_hz`` (Hz)."""
+    if every is not None:
         return int(every)
-    return max(int(every), math.ceil(float(rate_hz) / file_rate_hz - 1e-9))
+    if file_rate_hz is None:
+        return 1
+    return max(1, math.ceil(float(rate_hz) / file_rate_hz - 1e-9))
 
 
 def to_bgr(image: np.ndarray) -> np.ndarray:

@@ -16,12 +16,13 @@ entity (the entities: :mod:`.paths`). It coordinates:
   sends each full batch as one chunk per entity (``send_columns``), in order.
 
 A stream that only writes a file gets its rows in batches of :data:`FILE_BATCH_STEPS`
-steps (fewer, larger chunks load faster) and at most
+steps (fewer, larger chunks load faster) and, unless ``image_every`` is given, at most
 :data:`~.images.FILE_IMAGE_RATE_HZ` images per simulated second; a stream that feeds a
 viewer gets them in batches of :data:`BATCH_STEPS` steps or :data:`BATCH_SECONDS` and
-every ``image_every``-th image. A recorder takes other values (and its JPEG encoder) as
-arguments. :meth:`Recorder.close` (or :func:`~.sinks.close_stream`) sends the last
-rows; recorders still open at exit are closed then.
+every image. A given ``image_every`` is obeyed on either. A recorder takes other values
+(and its JPEG encoder) as arguments. :meth:`Recorder.close` (or
+:func:`~.sinks.close_stream`) sends the last rows; recorders still open at exit are
+closed then.
 """
 
 from __future__ import annotations
@@ -88,14 +89,14 @@ atexit.register(_close_open_recorders)
 
 
 def _check_arguments(
-    image_every: int,
+    image_every: int | None,
     jpeg_quality: int,
     batch_steps: int | None,
     file_image_rate_hz: float | None,
 ) -> None:
     """Raises RecordingError for an argument of :class:`Recorder` out of its range."""
-    if int(image_every) != image_every or image_every < 1:
-        raise RecordingError(f"image_every must be an integer >= 1 (got {image_every!r})")
+    if image_every is not None and (int(image_every) != image_every or image_every < 1):
+        raise RecordingError(f"image_every must be an integer >= 1 or None (got {image_every!r})")
     if int(jpeg_quality) != jpeg_quality or not 1 <= jpeg_quality <= 100:
         raise RecordingError(f"jpeg_quality must be an integer in 1..100 (got {jpeg_quality!r})")
     if batch_steps is not None and (int(batch_steps) != batch_steps or batch_steps < 1):
@@ -128,7 +129,9 @@ class Recorder:
         model: The simulated model (geoms of the arm and the world).
         arm_bodies: Body ids whose poses are in ``StepRecord.body_positions``.
         prefix: Entity root ``/{prefix}`` (e.g. the preset) when runs share a stream.
-        image_every: Log the camera image every this many steps (>= 1).
+        image_every: Log the camera image every this many steps (>= 1), as given;
+            None: every step, or on a stream that only writes a file at most
+            ``file_image_rate_hz`` images per simulated second.
         jpeg_quality: JPEG quality of the logged images, 1..100.
         send_blueprint: Send the layout of all recorders of ``stream`` (see
             :func:`blueprint`) when constructed, at the first step and on close.
@@ -139,9 +142,9 @@ class Recorder:
             :data:`BATCH_STEPS`, or :data:`FILE_BATCH_STEPS` on a stream that only
             writes a file).
         batch_seconds: ... or wall time, s, since the first kept row (live streams).
-        file_image_rate_hz: On a stream that only writes a file, at most this many
-            images per simulated second (every ``image_every``-th image, or fewer);
-            None: no cap.
+        file_image_rate_hz: On a stream that only writes a file and without
+            ``image_every``, at most this many images per simulated second; None: no
+            cap.
         encode: The image encoder, ``cv2.imencode``'s signature (a test may pass one
             that fails or is slow).
 
@@ -164,7 +167,7 @@ class Recorder:
         model: mujoco.MjModel,
         arm_bodies: np.ndarray,
         prefix: str = "",
-        image_every: int = 1,
+        image_every: int | None = None,
         jpeg_quality: int = JPEG_QUALITY,
         *,
         send_blueprint: bool = True,
@@ -186,7 +189,7 @@ class Recorder:
             batch_steps = BATCH_STEPS if state.live else FILE_BATCH_STEPS
         self.batch_steps = int(batch_steps)
         self._batch_seconds = float(batch_seconds) if state.live else math.inf
-        # Every image_every-th image, and on a file at most file_image_rate_hz of them.
+        # Every image_every-th image; without it, on a file at most file_image_rate_hz.
         every = image_interval(
             image_every, info.rate_hz, None if state.live else file_image_rate_hz
         )
@@ -216,7 +219,8 @@ class Recorder:
 
     @property
     def image_every(self) -> int:
-        """Steps between two logged images (after the cap of a stream to a file)."""
+        """Steps between two logged images (the one given, else every step, or fewer
+        on a stream to a file)."""
         return self._images.every
 
     @property

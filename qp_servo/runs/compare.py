@@ -29,7 +29,7 @@ def compare(
     out_dir: str | Path,
     record: bool = True,
     jobs: int | None = None,
-    image_every: int = 1,
+    image_every: int | None = None,
     show_progress: bool = True,
     scene: SceneSpec | None = None,
     workers: int | None = None,
@@ -47,7 +47,8 @@ def compare(
             processes as balance them over those cores (:func:`balanced_workers`:
             five runs on two cores take three workers); ``jobs=1`` runs them one
             after the other, in one worker.
-        image_every: Record the camera image every this many steps.
+        image_every: Record the camera image every this many steps; None: at most
+            :data:`~qp_servo.recording.FILE_IMAGE_RATE_HZ` per simulated second.
         show_progress: Print a progress line per finished run.
         scene: The scene (default: the scenario's, else its target kind's for the robot).
         workers: Worker processes, instead of :func:`balanced_workers` of ``jobs``.

@@ -143,8 +143,9 @@ def run_controller(
     return RunResult(ordered, result.series)
 
 
-def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
-    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
+def recorder_factory(stream, name: str, prefix: str = "", image_every: int | None = None):
+    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``
+    (``image_every``: as :class:`~qp_servo.recording.Recorder`'s)."""
 
     def build(loop: SimulatedLoop) -> list:
         info = loop.info(name)
@@ -161,7 +162,7 @@ def run_recorded(
     spec: ControllerSpec,
     scenario: Scenario,
     rrd: str | os.PathLike | None,
-    image_every: int = 1,
+    image_every: int | None = None,
     scene: SceneSpec | None = None,
     prefix: str | None = None,
 ) -> RunResult:
@@ -176,7 +177,8 @@ def run_recorded(
         spec: The controller.
         scenario: The scenario.
         rrd: The recording's file (its folder is created); None: no recording.
-        image_every: Record the camera image every this many steps.
+        image_every: Record the camera image every this many steps; None: at most
+            :data:`~qp_servo.recording.FILE_IMAGE_RATE_HZ` per simulated second.
         scene: The scene (default: the scenario's, else its target kind's for the robot).
         prefix: The run's entity-path prefix (default: the preset's name; ``""``:
             at the root).
