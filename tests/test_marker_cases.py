@@ -165,8 +165,8 @@ def test_bad_markers_exit_2_with_one_line(tmp_path, custom, fragment, capsys):
             ],
             "the target is out of view at the start",
         ),
-        (["--controller", "qp", "--scenario", "marker_circle"], "needs another target"),
-        (["--controller", "pbvs", "--scenario", "circle"], "needs another target"),
+        (["--controller", "qp", "--scenario", "marker_circle"], "needs a sphere target"),
+        (["--controller", "pbvs", "--scenario", "circle"], "needs a marker target"),
     ],
 )
 def test_marker_misuse_exits_2_with_one_line(argv, fragment, capsys):

@@ -10,9 +10,11 @@ import mujoco
 import numpy as np
 
 from ..camera import optical_pose
+from ..exceptions import InvalidDescriptor
+from ..laws.presets import wrong_target
 from ..outputs.overlay import draw_detection
 from ..rendering.renderer import EyeRenderer
-from ..scene.contract import load_scene, reset_to_home
+from ..scene.contract import ROBOT_KINDS, load_scene, reset_to_home, scene_name
 from ..targets.base import DESIRED_DEPTH_M
 from ..targets.registry import check_descriptor_name
 from .args import writable_file
@@ -36,7 +38,17 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="also save the image as PNG here, with the detection, the measured points "
         "(green dots) and the desired points (yellow rings) drawn",
     )
-    p.add_argument("--scene", help="built-in scene name or MJCF path (sphere_tracking)")
+    p.add_argument(
+        "--scene",
+        help="built-in scene name or MJCF path (default: sphere_tracking, or "
+        "free_camera_sphere with --robot free-camera)",
+    )
+    p.add_argument(
+        "--robot",
+        choices=ROBOT_KINDS,
+        default=ROBOT_KINDS[0],
+        help="what the scene's camera is on: the scene's arm, or a free-flying camera",
+    )
     return p
 
 
@@ -44,8 +56,10 @@ def main(args: argparse.Namespace) -> int:
     """Run the command; exit code 1 if the target is not found."""
     if args.descriptor is not None:
         check_descriptor_name(args.descriptor)
-    scene = load_scene(args.scene or "sphere_tracking")
+    scene = load_scene(scene_name(args.scene, None, args.robot), robot=args.robot)
     names = scene.target.descriptor_names if args.descriptor is None else (args.descriptor,)
+    if args.descriptor is not None and args.descriptor not in scene.target.descriptor_names:
+        raise InvalidDescriptor(wrong_target(args.descriptor, scene.target, runs=False))
     descriptors = [scene.target.descriptor(n, DESIRED_DEPTH_M) for n in names]
     detect = scene.target.detector()
     save = writable_file(args.save, "--save") if args.save else None

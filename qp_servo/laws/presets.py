@@ -60,10 +60,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from ..camera import CameraIntrinsics
-from ..exceptions import InvalidController, hint
+from ..exceptions import InvalidController, InvalidDescriptor, QpServoError, hint
 from ..robots import Kinematics
+from ..scenario import available_scenarios, load_scenario
+from ..scene.contract import ROBOT_KINDS
 from ..targets.base import DESIRED_DEPTH_M, Target
-from ..targets.registry import check_descriptor_name
+from ..targets.registry import check_descriptor_name, target_kind, target_kinds
 from .base import Law
 from .pinv import PseudoInverseLaw
 from .qp.backends import QPBackend
@@ -202,6 +204,43 @@ def check_preset_name(name: str) -> Preset:
     return PRESETS[name]
 
 
+def wrong_target(descriptor: str, target: Target, *, runs: bool = True) -> str:
+    """Why ``descriptor`` cannot run on ``target`` and what to give instead, in one line:
+    the built-in scenes (:attr:`~qp_servo.targets.base.Target.default_scenes`) of the
+    kind the descriptor is for and, with ``runs``, its shipped scenarios and the
+    presets whose descriptor fits ``target``."""
+    present = target.kind
+    kinds = [k for k in target_kinds() if descriptor in target_kind(k).descriptor_names]
+    needed = kinds[0] if kinds else None
+    head = (
+        f"descriptor {descriptor} needs a {needed or 'different'} target: this scene's is a "
+        f"{present} (its descriptors: {', '.join(target.descriptor_names)})"
+    )
+    if needed is None:
+        return head
+    scenes = [
+        scene if robot == ROBOT_KINDS[0] else f"{scene} with --robot {robot}"
+        for robot, scene in target_kind(needed).default_scenes.items()
+    ]
+    advice = [f"a {needed} scene (--scene {', or '.join(scenes)})"] if scenes else []
+    if runs:
+        scenarios = [name for name in available_scenarios() if _scenario_target(name) == needed]
+        if scenarios:
+            advice.append(f"a {needed} scenario (--scenario {', '.join(scenarios)})")
+        fits = [p.name for p in PRESETS.values() if p.descriptor in target.descriptor_names]
+        if fits:
+            advice.append(f"a controller for a {present} ({', '.join(fits)})")
+    return f"{head}; give {' or '.join(advice)}" if advice else head
+
+
+def _scenario_target(name: str) -> str | None:
+    """The target kind of the shipped scenario ``name`` (None if it cannot be read)."""
+    try:
+        return load_scenario(name).target
+    except QpServoError:
+        return None
+
+
 def make_factory(
     name: str,
     descriptor: str | None = None,
@@ -234,6 +273,8 @@ def make_factory(
         extra["backend"] = backend
 
     def factory(kinematics, intrinsics, target, period) -> Law:
+        if descriptor_name not in target.descriptor_names:
+            raise InvalidDescriptor(wrong_target(descriptor_name, target))
         desc = target.descriptor(descriptor_name, desired_depth)
         return law_cls(kinematics, desc, intrinsics, period, settings, **extra)
 

@@ -48,8 +48,10 @@ from ..targets.registry import target_from_model, target_kind
 from .camera_mount import mount_camera
 from .files import available_scenes, is_path, load_model, scene_path
 
+#: The robot kind of the free-flying camera (:mod:`qp_servo.robots.free_camera`).
+FREE_CAMERA = "free-camera"
 #: Robot kinds: an arm read from the scene, or the free-flying camera.
-ROBOT_KINDS = ("arm", "free-camera")
+ROBOT_KINDS = ("arm", FREE_CAMERA)
 #: Velocity bound in rad/s (m/s for slides) of a joint without an actuator ctrlrange in
 #: kinematic mode; for the free camera, the bound on each linear velocity component.
 DEFAULT_VELOCITY_LIMIT = 1.0
@@ -246,7 +248,7 @@ def load_scene(
             None,
             np.full(6, np.nan),
         )
-    names = _controlled_joints(model, joints, name)
+    names = _controlled_joints(model, joints, name, on_mocap=_on_mocap(model, cam))
     actuators, bounds, missing = _velocity_actuators(model, names, name)
     acceleration = _acceleration_bounds(model, len(names), name)
     data = mujoco.MjData(model)
@@ -282,7 +284,17 @@ def reset_to_home(model: mujoco.MjModel, data: mujoco.MjData, forward: bool = Tr
         mujoco.mj_forward(model, data)
 
 
-def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scene: str):
+def _on_mocap(model: mujoco.MjModel, camera: int) -> bool:
+    """Whether the camera ``camera`` (id) sits on a mocap body, as a free camera's does."""
+    return bool(model.body_mocapid[int(model.cam_bodyid[camera])] >= 0)
+
+
+def _controlled_joints(
+    model: mujoco.MjModel, joints: Sequence[str] | None, scene: str, on_mocap: bool = False
+):
+    """The controlled joints' names (``joints``, checked, or every hinge and slide joint
+    outside mocap and free bodies); ``on_mocap``: the camera is on a mocap body (a
+    scene without joints is then a free camera's, which the error says)."""
     if joints is None:
         names = []
         for j in range(model.njnt):
@@ -291,7 +303,14 @@ def _controlled_joints(model: mujoco.MjModel, joints: Sequence[str] | None, scen
                 continue
             names.append(model.joint(j).name or f"joint{j}")
         if not names:
-            raise SceneError(f"scene {scene}: no hinge or slide joint to control")
+            free = f"--robot {FREE_CAMERA}"
+            why = (
+                f"its camera is on a mocap body, as a free camera's is: give {free} "
+                "(live runs drive arms only)"
+                if on_mocap
+                else f"an arm needs one ({free} drives a camera on a mocap body)"
+            )
+            raise SceneError(f"scene {scene}: no hinge or slide joint to control; {why}")
         return tuple(names)
     names = tuple(joints)
     if not names:
