@@ -160,6 +160,31 @@ def test_periods_run_on_absolute_deadlines_and_late_ones_are_counted(puma, clock
     assert result.metrics["late_periods"] == 2 * len(late)
 
 
+def test_the_progress_and_the_summary_count_the_same_periods(puma, clock):
+    """A 2.5 T capture every 10th period skips the next deadline. The progress ends at
+    the run's 42 periods, and so do the periods run plus the skipped ones, which the
+    summary names; the last period's overrun past the run's end skips nothing."""
+    from qp_servo.live.period_metrics import period_counts
+
+    driver = sim_driver(puma, clock)
+    loop, cam = build_loop(
+        puma, driver, clock, duration_s=42 * T,
+        wrap=lambda eye: SlowCamera(eye, clock, 2.5 * T, 10),
+    )  # fmt: skip
+    calls: list[tuple[int, int]] = []
+    result = run_loop(loop, cam, progress=lambda k, n: calls.append((k, n)))
+    m = result.metrics
+    assert [p.step for p in result.periods if p.late] == [8, 19, 30, 41]  # 41: the last.
+    assert calls[-1] == (42, 42)
+    assert (m["steps"], m["skipped_periods"]) == (39, 3)
+    assert period_counts(m, RATE, 42) == (
+        "42 periods at 50 Hz (39 run; 3 skipped, the loop still busy at their deadline), 7 late"
+    )
+    assert period_counts(m | {"skipped_periods": 0, "late_periods": 4}, RATE, 39) == (
+        "39 periods at 50 Hz, 4 late"
+    )
+
+
 def test_latency_is_from_the_frames_capture_to_the_command(puma, clock):
     """Each capture costs 4 ms after the frame's stamp; nothing else takes time."""
     driver = sim_driver(puma, clock)

@@ -30,7 +30,7 @@ from ..lens import Lens
 from ..live.clock import RobotClock, WallClock
 from ..live.loop import LiveLoop
 from ..live.opencv_camera import OpenCVCamera, parse_source
-from ..live.period_metrics import LIVE_METRIC_KEYS
+from ..live.period_metrics import LIVE_METRIC_KEYS, period_counts
 from ..live.rendered_eye import RenderedEye
 from ..live.result import LiveResult
 from ..live.settings import LiveSettings
@@ -389,7 +389,7 @@ def _metrics(result: LiveResult, loop: LiveLoop, spec, args, scenario: Scenario)
     return {k: metrics.get(k) for k in keys} | {k: v for k, v in metrics.items() if k not in keys}
 
 
-def _summary_line(metrics: dict) -> str:
+def _summary_line(metrics: dict, planned: int | None) -> str:
     def ms(key: str) -> str:
         value = metrics.get(key)
         return "-" if value is None else f"{value:.1f} ms"
@@ -397,8 +397,8 @@ def _summary_line(metrics: dict) -> str:
     rtf = metrics.get("realtime_factor")
     stop = metrics.get("stop_robot_s")
     return (
-        f"live: {metrics.get('steps', 0)} periods at {metrics.get('rate_hz'):g} Hz, "
-        f"{metrics.get('late_periods')} late; latency p50 {ms('latency_ms_p50')}, "
+        f"live: {period_counts(metrics, metrics['rate_hz'], planned)}; "
+        f"latency p50 {ms('latency_ms_p50')}, "
         f"p99 {ms('latency_ms_p99')}; robot time {metrics.get('robot_time_s') or 0.0:.2f} s"
         + ("" if rtf is None else f" ({rtf:.2f} x real time)")
         + f"; stopped: {metrics.get('stop_reason')}"
@@ -413,7 +413,7 @@ def _report(result: LiveResult, loop: LiveLoop, run: _Run, args, fault: str | No
     if fault is not None:
         metrics["fault"] = fault
     print_table([metrics], args.format)
-    print(_summary_line(metrics))
+    print(_summary_line(metrics, loop.settings.n_steps))
     for line in result.events:
         print(f"  {line}")
     if args.rrd:

@@ -345,6 +345,8 @@ class LiveLoop:
             for stage, a, b in zip(STAGES, marks[:-1], marks[1:], strict=True):
                 self.timing(stage, b - a)
         after = int((clock.now() - t0) // self.period)
+        if self.settings.n_steps is not None:  # A deadline past the run's end is none.
+            after = min(after, self.settings.n_steps)
         skipped = max(0, after - (k + 1))
         timing = PeriodTiming(
             k,

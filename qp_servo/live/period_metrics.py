@@ -32,7 +32,9 @@ Added (:data:`LIVE_METRIC_KEYS`):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -90,6 +92,23 @@ class PeriodTiming:
     skipped: int
     mode: str
     wall_s: float = math.nan
+
+
+def period_counts(metrics: Mapping[str, Any], rate_hz: float, planned: int | None = None) -> str:
+    """The periods of a run's ``metrics`` (:meth:`LiveMetrics.summary`) at ``rate_hz``
+    (Hz) in words: the deadlines passed (as the progress counts them; ``planned``, when
+    the run ended before it, is said too), those run and those skipped, and the late
+    ones (the skipped among them), e.g. ``1000 periods at 50 Hz (908 run; 92 skipped,
+    ...), 184 late``."""
+    run = int(metrics.get("steps") or 0)
+    skipped = int(metrics.get("skipped_periods") or 0)
+    late = metrics.get("late_periods") or 0
+    covered = run + skipped
+    of = f" of {planned}" if planned is not None and covered != planned else ""
+    head = f"{covered}{of} periods at {rate_hz:g} Hz"
+    if skipped:
+        head += f" ({run} run; {skipped} skipped, the loop still busy at their deadline)"
+    return f"{head}, {late} late"
 
 
 def _percentile(values: list[float], q: float) -> float | None:
