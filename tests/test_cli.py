@@ -244,3 +244,14 @@ def test_image_every_help_states_the_file_cap_and_a_given_n_is_passed_on(command
     assert parser.parse_args([command, *required[command]]).image_every is None
     given = parser.parse_args([command, *required[command], "--image-every", "1"])
     assert given.image_every == 1
+
+
+@pytest.mark.slow  # Spawned workers, as the other compare test here.
+def test_compare_counts_the_steps_of_its_runs(tmp_path, capsys):
+    """The progress counts steps within the runs (two runs of 10 steps: 0/20 at the
+    start, 20/20 at the end), with the runs done as its note."""
+    argv = ["compare", "--out", str(tmp_path), "--controllers", "paper-a,paper-b", "--no-rrd"]
+    assert main([*argv, "--duration", "0.2", "--kinematic", "--jobs", "1"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("[")]
+    assert "0/20 steps" in lines[0]
+    assert "20/20 steps" in lines[-1] and lines[-1].endswith("2/2 controllers done")

@@ -15,6 +15,7 @@ from qp_servo.runs.pool import (
     EpisodePool,
     Terminated,
     WorkerDied,
+    report_count,
     sigterm_as_interrupt,
 )
 
@@ -30,6 +31,15 @@ def _square_dying_once(x: int, flags: str) -> int:
         flag.touch()
         os._exit(1)
     return x * x
+
+
+def _count_then_wait(slot: int, count: int, release: str) -> int:
+    """Reports ``count`` in its slot, then waits (10 s at most) for ``release`` to exist."""
+    report_count(slot, count)
+    deadline = time.monotonic() + 10.0
+    while not Path(release).exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return count
 
 
 def _die() -> None:
@@ -126,3 +136,23 @@ def test_sigterm_as_interrupt_raises_terminated_once_and_restores_the_handler():
                 during_cleanup = signal.getsignal(signal.SIGTERM)
     assert during_cleanup == signal.SIG_IGN  # A second SIGTERM cannot cut the clean-up.
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+@pytest.mark.slow  # A spawned worker, as the other pool tests.
+def test_a_task_reports_its_count_to_the_parent_while_it_runs(tmp_path):
+    """The task counts into its slot (a step count, for a progress bar); the parent's
+    tick reads it while the task still runs, and only then lets it end."""
+    release = tmp_path / "release"
+    seen: list[list[int]] = []
+
+    def tick(counts) -> None:
+        seen.append(list(counts))
+        if counts[1] == 7:
+            release.touch()
+
+    with EpisodePool(1, counters=2) as pool:
+        results = list(
+            pool.imap_unordered(_count_then_wait, [(1, 7, str(release))], tick=tick, tick_s=0.01)
+        )
+    assert results == [(0, 7)]
+    assert [0, 7] in seen  # Seen before the result: the task was waiting for the tick.

@@ -49,3 +49,17 @@ def test_on_a_terminal_one_line_is_redrawn():
         bar(step)
     bar.close()
     assert out.getvalue().count("\r") == 10 and out.getvalue().count("\n") == 1
+
+
+def test_update_sets_the_amount_and_the_note():
+    """compare's steps within its runs, with the runs done as the note."""
+    out, clock = io.StringIO(), Clock()
+    bar = Progress(100, "steps", stream=out, interval_s=5.0, clock=clock)
+    bar.update(0, "0/2 controllers done")
+    clock.now = 6.0
+    bar.update(37, "0/2 controllers done")
+    bar.update(100, "2/2 controllers done")
+    lines = out.getvalue().splitlines()
+    assert len(lines) == 3 and "37/100 steps" in lines[1]
+    assert lines[1].endswith("0/2 controllers done")
+    assert lines[-1].startswith("[" + "#" * 30 + "] 100/100 steps")

@@ -60,6 +60,12 @@ class Progress:
         self.done = done
         self._draw("")
 
+    def update(self, done: int, note: str = "") -> None:
+        """Set the amount done, with a note after the time (e.g. ``2/5 controllers
+        done``)."""
+        self.done = done
+        self._draw(note)
+
     def advance(self, note: str = "") -> None:
         self.done += 1
         self._draw(note)

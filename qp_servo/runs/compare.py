@@ -14,13 +14,29 @@ from ..outputs.progress import Progress
 from ..recording import merge_recordings
 from ..scenario import Scenario, load_scenario
 from .episode import ControllerSpec, SceneSpec, run_recorded
-from .pool import EpisodePool, worker_count
+from .pool import EpisodePool, report_count, worker_count
 
 #: The controllers of the reference comparison (``qp-servo compare`` without
 #: ``--controllers``): the paper's three laws, the QP and the QP on the paper's triangle.
 DEFAULT_CONTROLLERS = ("paper-a", "paper-b", "paper-c", "qp", "qp-triangle")
 
-#: The task of compare's worker processes; tests/test_recording.py imports it by this
+#: Seconds between two updates of the progress while the runs go (their steps).
+PROGRESS_TICK_S = 0.5
+
+
+def run_part(
+    slot: int,
+    spec: ControllerSpec,
+    scenario: Scenario,
+    rrd: str | None,
+    image_every: int | None,
+    scene: SceneSpec | None,
+) -> RunResult:
+    """The task of compare's worker processes: :func:`~.episode.run_recorded`, its
+    steps reported in counter ``slot`` of the pool (:func:`~.pool.report_count`)."""
+    return run_recorded(
+        spec, scenario, rrd, image_every, scene, progress=lambda k, n: report_count(slot, k)
+    )
 
 
 def compare(
@@ -49,7 +65,7 @@ def compare(
             after the other, in one worker.
         image_every: Record the camera image every this many steps; None: at most
             :data:`~qp_servo.recording.FILE_IMAGE_RATE_HZ` per simulated second.
-        show_progress: Print a progress line per finished run.
+        show_progress: Show the progress: the steps of the runs, and the runs done.
         scene: The scene (default: the scenario's, else its target kind's for the robot).
         workers: Worker processes, instead of :func:`balanced_workers` of ``jobs``.
 
@@ -74,16 +90,32 @@ def compare(
         stale.unlink()
     parts = [str(out_dir / f".part-{s.name}.rrd") if record else None for s in specs]
     tasks = [
-        (spec, scenario, part, image_every, scene) for spec, part in zip(specs, parts, strict=True)
+        (i, spec, scenario, part, image_every, scene)
+        for i, (spec, part) in enumerate(zip(specs, parts, strict=True))
     ]
     results: dict[int, RunResult] = {}
-    bar = Progress(len(specs), "controllers", enabled=show_progress)
-    bar(0)  # A line at once: the first controller takes a while.
+    steps = max(1, scenario.n_steps)
+    bar = Progress(len(specs) * steps, "steps", enabled=show_progress)
+
+    def show(counts) -> None:
+        # A run's last step counts once its result is back (the bar ends with the runs).
+        done = sum(steps if i in results else min(c, steps - 1) for i, c in enumerate(counts))
+        started = done or results
+        bar.update(
+            done,
+            f"{len(results)}/{len(specs)} controllers done"
+            if started
+            else f"starting {workers} worker process(es) and their runs",
+        )
+
+    show([0] * len(specs))  # A line at once: the first steps take a while.
     try:
-        with EpisodePool(workers) as pool:
-            for index, result in pool.imap_unordered(run_recorded, tasks):
+        with EpisodePool(workers, counters=len(specs)) as pool:
+            for index, result in pool.imap_unordered(
+                run_part, tasks, tick=show, tick_s=PROGRESS_TICK_S
+            ):
                 results[index] = result
-                bar.advance(f"{specs[index].name} done")
+            show([steps] * len(specs))
             bar.close()
             runs = [results[i] for i in range(len(specs))]
             wanted = [n for n in OUTPUTS if record or n != RECORDING]

@@ -165,6 +165,7 @@ def run_recorded(
     image_every: int | None = None,
     scene: SceneSpec | None = None,
     prefix: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """Run one controller with its Rerun recording in its own file: the task of a
     worker process (:mod:`qp_servo.runs.pool`).
@@ -182,16 +183,19 @@ def run_recorded(
         scene: The scene (default: the scenario's, else its target kind's for the robot).
         prefix: The run's entity-path prefix (default: the preset's name; ``""``:
             at the root).
+        progress: Called with (step, total) after each step.
     """
     if rrd is None:
-        return run_controller(spec, scenario, scene=scene)
+        return run_controller(spec, scenario, progress=progress, scene=scene)
     Path(rrd).parent.mkdir(parents=True, exist_ok=True)
     stream = open_stream("qp_servo", rrd=str(rrd))
     try:
         observers = recorder_factory(
             stream, spec.name, spec.name if prefix is None else prefix, image_every
         )
-        return run_controller(spec, scenario, observers, keep_images=True, scene=scene)
+        return run_controller(
+            spec, scenario, observers, progress=progress, keep_images=True, scene=scene
+        )
     finally:
         close_stream(stream)
 

@@ -27,13 +27,18 @@ Ctrl-C's clean path.
 
 How many workers: :func:`worker_count` (the runs of one comparison are about equally
 long, :func:`balanced_workers` spreads them over the cores).
+
+A task can say how far it is (a run's steps, for the parent's progress bar): a pool
+made with ``counters`` shares that many integers with its workers (a shared array,
+handed to each worker when it starts), a task writes one with :func:`report_count`,
+and :meth:`EpisodePool.imap_unordered` hands them to its ``tick`` while it waits.
 """
 
 from __future__ import annotations
 
 import contextlib
 import signal
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
@@ -86,12 +91,26 @@ def sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _start_worker() -> None:
-    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business, and
-    its BLAS runs on one thread (module doc)."""
+#: In a worker process: the counters its pool shares with the parent (set once, by
+#: :func:`_start_worker`), or None.
+_worker_counts: Any = None
+
+
+def _start_worker(counts: Any = None) -> None:
+    """Each worker's initializer: SIGTERM ends it, SIGINT is the parent's business, its
+    BLAS runs on one thread (module doc), and it keeps its pool's counters."""
+    global _worker_counts
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threadpool_limits(limits=1, user_api="blas")
+    _worker_counts = counts
+
+
+def report_count(slot: int, count: int) -> None:
+    """In a task of a pool with counters: set counter ``slot`` to ``count`` (the parent
+    reads it in :meth:`EpisodePool.imap_unordered`'s ``tick``); elsewhere nothing."""
+    if _worker_counts is not None:
+        _worker_counts[slot] = int(count)
 
 
 class EpisodePool:
@@ -104,13 +123,19 @@ class EpisodePool:
         workers: Worker processes (see :func:`worker_count`).
         attempts: Times a task is submitted when its worker process dies.
         window: Tasks submitted and unfinished at most (default: twice ``workers``).
+        counters: Integers shared with the workers (:func:`report_count`), 0: none.
 
     Raises:
         ValueError: ``workers``, ``attempts`` or ``window`` below 1.
     """
 
     def __init__(
-        self, workers: int, *, attempts: int = MAX_ATTEMPTS, window: int | None = None
+        self,
+        workers: int,
+        *,
+        attempts: int = MAX_ATTEMPTS,
+        window: int | None = None,
+        counters: int = 0,
     ) -> None:
         window = 2 * workers if window is None else window
         for name, value in (("workers", workers), ("attempts", attempts), ("window", window)):
@@ -119,6 +144,7 @@ class EpisodePool:
         self.workers = int(workers)
         self.attempts = int(attempts)
         self.window = int(window)
+        self._counts = get_context("spawn").Array("q", counters, lock=False) if counters else None
         self._executor: ProcessPoolExecutor | None = None
 
     def __enter__(self) -> EpisodePool:
@@ -136,14 +162,19 @@ class EpisodePool:
         fn: Callable,
         tasks: Iterable[tuple],
         died: Callable[[int], Any] | None = None,
+        tick: Callable[[Sequence[int]], Any] | None = None,
+        tick_s: float = 0.5,
     ) -> Iterator[tuple[int, Any]]:
         """``(index, fn(*tasks[index]))`` for every task, as the tasks finish.
 
         An exception raised by ``fn`` is raised here (the generator then ends). A
         task whose worker process died ``attempts`` times gives ``died(index)``, or
         raises :class:`WorkerDied` if ``died`` is None. The tasks are submitted in
-        order, those of a dead pool again before the others.
+        order, those of a dead pool again before the others. ``tick``, if given, is
+        called with the pool's counters (:func:`report_count`) at least every
+        ``tick_s`` seconds while tasks run.
         """
+        timeout = None if tick is None else float(tick_s)
         tasks = list(tasks)
         tries = [0] * len(tasks)
         pending = list(reversed(range(len(tasks))))  # pop() takes them in order.
@@ -172,7 +203,11 @@ class EpisodePool:
                     index = pending.pop()
                     tries[index] += 1
                     futures[future] = index
-                finished, _ = wait(futures, return_when=FIRST_COMPLETED) if futures else ((), ())
+                finished, _ = (
+                    wait(futures, timeout, return_when=FIRST_COMPLETED) if futures else ((), ())
+                )
+                if tick is not None:
+                    tick(self._counts if self._counts is not None else ())
                 for future in finished:
                     index = futures.pop(future)
                     try:
@@ -222,6 +257,7 @@ class EpisodePool:
                 max_workers=self.workers,
                 mp_context=get_context("spawn"),
                 initializer=_start_worker,
+                initargs=(self._counts,),
             )
         return self._executor
 
