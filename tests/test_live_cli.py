@@ -185,3 +185,18 @@ def test_live_has_help(capsys):
     assert info.value.code == 0
     out = capsys.readouterr().out
     assert "usage: qp-servo live" in out and "docs/real-robot.md" in out
+
+
+def test_a_marker_runs_table_names_its_error_as_run_does(tmp_path, capsys):
+    """The image-error column is the target kind's (``corner`` on a marker) in ``live``
+    as in ``run``: the metrics say the target kind."""
+    from qp_servo.targets.registry import target_kind
+
+    metrics_path = tmp_path / "m.json"
+    argv = ["live", "--driver", "sim", "--scene", "marker_tracking", "--quiet"]
+    argv += ["--scenario", "marker_textbook", "--controller", "ibvs-points", "--duration", "0.1"]
+    code, out, err = run_cli([*argv, "--metrics-json", str(metrics_path)], capsys)
+    assert code == 0, err
+    title = target_kind("marker").image_error_name.split()[0]
+    assert out.splitlines()[0].split()[:3] == ["controller", "MAE", title]
+    assert json.loads(metrics_path.read_text())["target"] == "marker"

@@ -381,6 +381,7 @@ def _metrics(result: LiveResult, loop: LiveLoop, spec, args, scenario: Scenario)
         "scenario": scenario.name,
         "scene": loop.scene.name,
         "robot": loop.scene.robot,
+        "target": loop.scene.target.kind,
         "driver": str(args.driver),
         "camera": args.source,
     } | loop.law.metadata()
