@@ -255,3 +255,23 @@ def test_compare_counts_the_steps_of_its_runs(tmp_path, capsys):
     lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("[")]
     assert "0/20 steps" in lines[0]
     assert "20/20 steps" in lines[-1] and lines[-1].endswith("2/2 controllers done")
+
+
+def test_list_fits_the_text_width_and_keeps_every_word(capsys):
+    """``qp-servo list`` wraps its long lines (a scenario list, preset descriptions,
+    setting helps) within the text width, and every name and description is there."""
+    from qp_servo.laws.presets import LAWS, PRESETS
+    from qp_servo.outputs.table import TEXT_WIDTH
+    from qp_servo.scenario import available_scenarios
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines()) <= TEXT_WIDTH
+    flat = " ".join(out.split())
+    for name in available_scenarios():
+        assert f" {name}," in flat or f" {name} " in flat or flat.endswith(name), name
+    for preset in PRESETS.values():
+        assert " ".join(preset.description.split()) in flat, preset.name
+    for cls in LAWS.values():
+        for spec in cls.SETTINGS.specs():
+            assert " ".join(spec.describe().split()) in flat, spec.name

@@ -4,11 +4,13 @@ trajectories, QP solvers, controllers, and every law's settings)."""
 from __future__ import annotations
 
 import argparse
+import textwrap
 
 from ..exceptions import SceneError
 from ..laws.presets import LAWS, PRESETS
 from ..laws.qp.backends import available_solvers
 from ..laws.settings import show
+from ..outputs.table import TEXT_WIDTH
 from ..scenario import available_scenarios
 from ..scene.contract import ROBOT_KINDS, load_scene
 from ..scene.files import available_scenes
@@ -25,6 +27,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
 
 
+def _print(line: str, indent: int | None = None) -> None:
+    """Print ``line`` wrapped within :data:`TEXT_WIDTH` columns, its continuation lines
+    indented by ``indent`` spaces (default: 4 more than the line's own indent)."""
+    if indent is None:
+        indent = len(line) - len(line.lstrip()) + 4
+    print(
+        textwrap.fill(
+            line,
+            TEXT_WIDTH,
+            subsequent_indent=" " * indent,
+            break_long_words=False,
+            break_on_hyphens=False,
+        )
+    )
+
+
 def main(args: argparse.Namespace) -> int:
     """Print the lists; exit code 0."""
     del args
@@ -37,22 +55,21 @@ def main(args: argparse.Namespace) -> int:
                 continue
             what = "free camera" if robot == "free-camera" else f"{scene.size} joints"
             print(f"  {name:22s} --robot {robot:12s} {what}, {scene.target.describe()}")
-    print("scenarios:    " + ", ".join(available_scenarios()))
+    _print("scenarios:    " + ", ".join(available_scenarios()), 14)
     print("descriptors (--descriptor; by target kind):")
     for kind in target_kinds():
-        print(f"  {kind:8s} " + ", ".join(target_kind(kind).descriptor_names))
-    print("trajectories: " + ", ".join(TRAJECTORY_NAMES))
-    print("QP solvers:   " + ", ".join(available_solvers()))
+        _print(f"  {kind:8s} " + ", ".join(target_kind(kind).descriptor_names), 11)
+    _print("trajectories: " + ", ".join(TRAJECTORY_NAMES), 14)
+    _print("QP solvers:   " + ", ".join(available_solvers()), 14)
     print("controllers (preset, law, descriptor, settings that differ from the law's):")
+    wide = max(len(p.descriptor) for p in PRESETS.values())
     for p in PRESETS.values():
         changes = ", ".join(f"{k}={show(v)}" for k, v in p.changes.items() if k != "gain")
-        print(
-            f"  {p.name:15s} {p.law:15s} {p.descriptor:9s} gain {show(p.settings.gain):6s} "
-            f"{p.description}" + (f" [{changes}]" if changes else "")
-        )
+        head = f"  {p.name:15s} {p.law:15s} {p.descriptor:{wide}s} gain {show(p.settings.gain):6s} "
+        _print(head + p.description + (f" [{changes}]" if changes else ""), len(head))
     print("law settings (--law-option KEY=VALUE, sweeps' law.KEY; type = default, range):")
     for law, cls in LAWS.items():
         print(f"  {law} ({cls.SETTINGS.__name__}):")
         for spec in cls.SETTINGS.specs():
-            print(f"    {spec.describe()}")
+            _print(f"    {spec.describe()}")
     return 0
