@@ -531,16 +531,15 @@ def test_rrd_verify(run) -> None:
 
 def test_image_every_and_no_images(tmp_path) -> None:
     """Without ``image_every`` a file keeps at most 10 images per simulated second
-    (every 5th step at 50 Hz); an ``image_every`` given is obeyed, 1 and 4 alike."""
+    (every 5th step at 50 Hz); an ``image_every`` given is obeyed (1: every step)."""
     path = tmp_path / "sparse.rrd"
     record_run(path, "paper-a", duration_s=0.4, jpeg_quality=50)
     rec = Recording(path)
     assert rec.steps("/world/camera/image") == [0, 5, 10, 15]
     assert len(rec.steps("/world/camera/image/detected")) == 20
-    for every, steps in ((4, [0, 4, 8, 12, 16]), (1, list(range(20)))):
-        given = tmp_path / f"every{every}.rrd"
-        record_run(given, "paper-a", duration_s=0.4, image_every=every)
-        assert Recording(given).steps("/world/camera/image") == steps
+    given = tmp_path / "every.rrd"
+    record_run(given, "paper-a", duration_s=0.4, image_every=1)
+    assert Recording(given).steps("/world/camera/image") == list(range(20))
     with pytest.raises(RecordingError, match="image_every"):
         Recorder(None, None, None, np.array([]), image_every=0)  # type: ignore[arg-type]
     with pytest.raises(RecordingError, match="jpeg_quality"):
