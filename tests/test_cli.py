@@ -220,3 +220,58 @@ def test_table_formats(fmt, capsys):
     out = capsys.readouterr().out
     first = out.lstrip().splitlines()[0]
     assert {"markdown": first.startswith("|"), "csv": "," in first, "json": first[0] in "[{"}[fmt]
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "live"])
+def test_image_every_help_states_the_file_cap_and_a_given_n_is_passed_on(command, capsys):
+    """The default is every step to a viewer, at most FILE_IMAGE_RATE_HZ images per
+    simulated second to a file; no ``--image-every`` is None (the library's default),
+    a given N is passed on as given (the library obeys it)."""
+    from qp_servo.cli.main import build_parser
+    from qp_servo.recording import FILE_IMAGE_RATE_HZ
+
+    with pytest.raises(SystemExit):
+        main([command, "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"at most {FILE_IMAGE_RATE_HZ:g} images per simulated second" in text
+    assert "every N steps (default: 1)" not in text
+    required = {
+        "run": ["--controller", "qp"],
+        "compare": ["--out", "o"],
+        "live": ["--controller", "qp", "--driver", "sim", "--scene", "panda_sphere"],
+    }
+    parser = build_parser()
+    assert parser.parse_args([command, *required[command]]).image_every is None
+    given = parser.parse_args([command, *required[command], "--image-every", "1"])
+    assert given.image_every == 1
+
+
+@pytest.mark.slow  # Spawned workers, as the other compare test here.
+def test_compare_counts_the_steps_of_its_runs(tmp_path, capsys):
+    """The progress counts steps within the runs (two runs of 10 steps: 0/20 at the
+    start, 20/20 at the end), with the runs done as its note."""
+    argv = ["compare", "--out", str(tmp_path), "--controllers", "paper-a,paper-b", "--no-rrd"]
+    assert main([*argv, "--duration", "0.2", "--kinematic", "--jobs", "1"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("[")]
+    assert "0/20 steps" in lines[0]
+    assert "20/20 steps" in lines[-1] and lines[-1].endswith("2/2 controllers done")
+
+
+def test_list_fits_the_text_width_and_keeps_every_word(capsys):
+    """``qp-servo list`` wraps its long lines (a scenario list, preset descriptions,
+    setting helps) within the text width, and every name and description is there."""
+    from qp_servo.laws.presets import LAWS, PRESETS
+    from qp_servo.outputs.table import TEXT_WIDTH
+    from qp_servo.scenario import available_scenarios
+
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines()) <= TEXT_WIDTH
+    flat = " ".join(out.split())
+    for name in available_scenarios():
+        assert f" {name}," in flat or f" {name} " in flat or flat.endswith(name), name
+    for preset in PRESETS.values():
+        assert " ".join(preset.description.split()) in flat, preset.name
+    for cls in LAWS.values():
+        for spec in cls.SETTINGS.specs():
+            assert " ".join(spec.describe().split()) in flat, spec.name

@@ -143,8 +143,9 @@ def run_controller(
     return RunResult(ordered, result.series)
 
 
-def recorder_factory(stream, name: str, prefix: str = "", image_every: int = 1):
-    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``."""
+def recorder_factory(stream, name: str, prefix: str = "", image_every: int | None = None):
+    """Observers factory for :func:`run_controller`: one Rerun recorder on ``stream``
+    (``image_every``: as :class:`~qp_servo.recording.Recorder`'s)."""
 
     def build(loop: SimulatedLoop) -> list:
         info = loop.info(name)
@@ -161,9 +162,10 @@ def run_recorded(
     spec: ControllerSpec,
     scenario: Scenario,
     rrd: str | os.PathLike | None,
-    image_every: int = 1,
+    image_every: int | None = None,
     scene: SceneSpec | None = None,
     prefix: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RunResult:
     """Run one controller with its Rerun recording in its own file: the task of a
     worker process (:mod:`qp_servo.runs.pool`).
@@ -176,20 +178,24 @@ def run_recorded(
         spec: The controller.
         scenario: The scenario.
         rrd: The recording's file (its folder is created); None: no recording.
-        image_every: Record the camera image every this many steps.
+        image_every: Record the camera image every this many steps; None: at most
+            :data:`~qp_servo.recording.FILE_IMAGE_RATE_HZ` per simulated second.
         scene: The scene (default: the scenario's, else its target kind's for the robot).
         prefix: The run's entity-path prefix (default: the preset's name; ``""``:
             at the root).
+        progress: Called with (step, total) after each step.
     """
     if rrd is None:
-        return run_controller(spec, scenario, scene=scene)
+        return run_controller(spec, scenario, progress=progress, scene=scene)
     Path(rrd).parent.mkdir(parents=True, exist_ok=True)
     stream = open_stream("qp_servo", rrd=str(rrd))
     try:
         observers = recorder_factory(
             stream, spec.name, spec.name if prefix is None else prefix, image_every
         )
-        return run_controller(spec, scenario, observers, keep_images=True, scene=scene)
+        return run_controller(
+            spec, scenario, observers, progress=progress, keep_images=True, scene=scene
+        )
     finally:
         close_stream(stream)
 
