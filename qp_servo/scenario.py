@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .camera import FOVY_RANGE_DEG
-from .exceptions import InvalidScenario, InvalidTrajectory, hint
+from .exceptions import InvalidScenario, InvalidTrajectory, QpServoError, hint
 from .scene.files import scenes_dir
 from .start_poses import parse_start_pose
 from .targets.registry import target_kinds
@@ -37,6 +37,12 @@ _FLOAT_FIELDS = ("duration_s", "rate_hz", "pixel_noise_px", "drop_frames")
 _INT_FIELDS = ("latency_steps", "seed", "width", "height")
 #: Largest eye image side, in pixels.
 MAX_IMAGE_SIDE_PX = 4096
+#: Longest run, s (an hour: 180 000 control steps at 50 Hz, 3.6 million at 1 kHz); a
+#: live run without an end has no duration (``--duration forever``).
+MAX_DURATION_S = 3600.0
+#: Control (and camera) rates, Hz: a period from 1 s down to 1 ms (a Franka's own
+#: control rate).
+RATE_RANGE_HZ = (1.0, 1000.0)
 #: How the simulated camera sees the target: rendered and detected, or exactly.
 VISIONS = ("rendered", "exact")
 
@@ -63,8 +69,8 @@ class Scenario:
         trajectory: Spec string of the target's trajectory (see :mod:`qp_servo.trajectories`);
             checked with :func:`~qp_servo.trajectories.parse_trajectory`. Without a centre it
             is placed on the camera's optical axis at the start pose.
-        duration_s: Length of the run in s, > 0.
-        rate_hz: Control (and camera) rate in Hz, > 0.
+        duration_s: Length of the run in s, in (0, :data:`MAX_DURATION_S`].
+        rate_hz: Control (and camera) rate in Hz, in :data:`RATE_RANGE_HZ`.
         pixel_noise_px: Standard deviation of the noise added to measured image
             features, in pixels, >= 0.
         latency_steps: Delay of the measurement in control steps, integer >= 0.
@@ -183,6 +189,7 @@ class Scenario:
         for key in ("duration_s", "rate_hz", "width", "height"):
             if getattr(self, key) <= 0:
                 raise InvalidScenario(f"{key} must be > 0 (got {getattr(self, key)!r})")
+        check_duration_rate(self.duration_s, self.rate_hz, InvalidScenario)
         for key in ("width", "height"):
             if getattr(self, key) > MAX_IMAGE_SIDE_PX:
                 raise InvalidScenario(
@@ -318,6 +325,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+def check_duration_rate(
+    duration_s: float | None, rate_hz: float, error: type[QpServoError]
+) -> None:
+    """Refuse a duration (s, None: no end) over :data:`MAX_DURATION_S` or a rate (Hz)
+    outside :data:`RATE_RANGE_HZ`, with ``error`` (one line); for the simulated runs'
+    scenarios and the live loop's settings alike.
+    """
+    if duration_s is not None and duration_s > MAX_DURATION_S:
+        raise error(f"duration_s must be at most {MAX_DURATION_S:g} s (got {duration_s:g})")
+    lo, hi = RATE_RANGE_HZ
+    if not lo <= rate_hz <= hi:
+        raise error(f"rate_hz must be in [{lo:g}, {hi:g}] Hz (got {rate_hz:g})")
 
 
 def _is_number(value: object) -> bool:

@@ -93,6 +93,11 @@ BAD = [
     (["run", "--controller", "qp", "--law-option", "visibility_margin_px=-10"], ">= 0"),
     (["run", "--controller", "qp", "--metrics-json", "/sys/m.json"], "cannot write"),
     (["run"], "--controller"),
+    (["run", "--controller", "qp", "--duration", "1e308"], "duration_s must be at most 3600 s"),
+    (["run", "--controller", "qp", "--duration", "1e12"], "duration_s must be at most 3600 s"),
+    (["run", "--controller", "qp", "--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
+    (["compare", "--out", "x", "--duration", "1e308"], "duration_s must be at most 3600 s"),
+    (["compare", "--out", "x", "--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
     (["frobnicate"], "invalid choice"),
 ]
 
@@ -220,3 +225,10 @@ def test_table_formats(fmt, capsys):
     out = capsys.readouterr().out
     first = out.lstrip().splitlines()[0]
     assert {"markdown": first.startswith("|"), "csv": "," in first, "json": first[0] in "[{"}[fmt]
+
+
+def test_a_refused_compare_leaves_no_out_folder(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--out", str(out), "--duration", "1e308"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert not out.exists()

@@ -48,6 +48,12 @@ def run_cli(argv, capsys):
         (["--q0", "0,0,0"], "q0 has 3 values but scene sphere_tracking controls 6 joints"),
         (["--q0", "5,0.785,-3.14,0,0.785,0"], "q0 of joint j1 is 5, outside its range"),
         (["--duration", "-1"], "--duration must be > 0"),
+        (["--duration", "1e308"], "duration_s must be at most 3600 s"),
+        (["--duration", "1e12"], "duration_s must be at most 3600 s"),
+        (["--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
+        (["--hold-periods", "1e308"], "hold_periods must be at most 50 periods"),
+        (["--stale-periods", "1000000"], "stale_periods must be at most 50 periods"),
+        (["--lost-timeout", "1e308"], "lost_timeout_s must be at most 10 s"),
         (["--scene", "fr3_sphere", "--scenario", "joint_limit"], "is written for scene sphere"),
     ],
 )

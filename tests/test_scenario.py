@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from qp_servo.exceptions import InvalidScenario
-from qp_servo.scenario import Scenario, available_scenarios, load_scenario, scenarios_dir
+from qp_servo.scenario import (
+    MAX_DURATION_S,
+    RATE_RANGE_HZ,
+    Scenario,
+    available_scenarios,
+    load_scenario,
+    scenarios_dir,
+)
 from qp_servo.trajectories import Circle, parse_trajectory
 
 #: 0.8 m along the eye camera's optical axis at qn on the Puma.
@@ -125,6 +132,10 @@ BAD_TOML = [
     ("duration_s = nan\n", "duration_s must be a finite number"),
     ("duration_s = true\n", "duration_s must be a finite number"),
     ("rate_hz = 0\n", "rate_hz must be > 0"),
+    ("duration_s = 1e308\n", r"duration_s must be at most 3600 s \(got 1e\+308\)"),
+    ("duration_s = 1e12\n", "duration_s must be at most 3600 s"),
+    ("rate_hz = 1e308\n", r"rate_hz must be in \[1, 1000\] Hz \(got 1e\+308\)"),
+    ("rate_hz = 1e-300\n", r"rate_hz must be in \[1, 1000\] Hz"),
     ("pixel_noise_px = -0.5\n", "pixel_noise_px must be >= 0"),
     ("latency_steps = -1\n", "latency_steps must be >= 0"),
     ("latency_steps = 1.5\n", "latency_steps must be an integer"),
@@ -222,3 +233,9 @@ def test_from_dict_needs_a_name() -> None:
     with pytest.raises(InvalidScenario, match="no name"):
         Scenario.from_dict({"duration_s": 3.0})
     assert Scenario.from_dict({}, default_name="anon").name == "anon"
+
+
+def test_the_duration_and_rate_bounds_admit_their_edges() -> None:
+    s = Scenario(name="edges", duration_s=MAX_DURATION_S, rate_hz=RATE_RANGE_HZ[1])
+    assert s.n_steps == round(MAX_DURATION_S * RATE_RANGE_HZ[1])
+    assert Scenario(name="slow", rate_hz=RATE_RANGE_HZ[0]).dt == 1.0 / RATE_RANGE_HZ[0]

@@ -24,7 +24,7 @@ from ..loop.simulated_loop import SimulatedLoop
 from ..outputs.table import FORMATS
 from ..recording import open_stream
 from ..runs.episode import ControllerSpec, SceneSpec
-from ..scenario import VISIONS, Scenario, load_scenario
+from ..scenario import MAX_DURATION_S, RATE_RANGE_HZ, VISIONS, Scenario, load_scenario
 from ..scene.contract import ROBOT_KINDS
 from ..targets.registry import all_descriptor_names, check_descriptor_name
 
@@ -219,8 +219,16 @@ def add_scenario_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("scenario (flags override the scenario file's fields)")
     g.add_argument("--scenario", default="circle", help="scenario name or TOML path")
     g.add_argument("--trajectory", help="target trajectory NAME[:key=value,...]")
-    g.add_argument("--duration", type=number("--duration", 0.0), help="simulated seconds")
-    g.add_argument("--rate", type=number("--rate", 0.0), help="camera/control rate in Hz")
+    g.add_argument(
+        "--duration",
+        type=number("--duration", 0.0),
+        help=f"simulated seconds (at most {MAX_DURATION_S:g})",
+    )
+    g.add_argument(
+        "--rate",
+        type=number("--rate", 0.0),
+        help=f"camera/control rate in Hz ({RATE_RANGE_HZ[0]:g} to {RATE_RANGE_HZ[1]:g})",
+    )
     g.add_argument("--seed", type=integer("--seed"), help="random seed (noise, drops)")
     g.add_argument(
         "--q0", type=joint_values, help="start joint positions a,b,c,... (default: keyframe home)"

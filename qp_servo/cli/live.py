@@ -33,7 +33,12 @@ from ..live.opencv_camera import OpenCVCamera, parse_source
 from ..live.period_metrics import LIVE_METRIC_KEYS
 from ..live.rendered_eye import RenderedEye
 from ..live.result import LiveResult
-from ..live.settings import LiveSettings
+from ..live.settings import (
+    MAX_HOLD_PERIODS,
+    MAX_LOST_TIMEOUT_S,
+    MAX_STALE_PERIODS,
+    LiveSettings,
+)
 from ..live.simulated_driver import SimulatedDriver
 from ..live.start_configuration import (
     START_TOLERANCE_RAD,
@@ -49,7 +54,7 @@ from ..outputs.progress import Progress
 from ..outputs.table import print_table
 from ..recording import Recorder, close_stream
 from ..runs.episode import ControllerSpec
-from ..scenario import Scenario, load_scenario
+from ..scenario import MAX_DURATION_S, RATE_RANGE_HZ, Scenario, load_scenario
 from ..scene.contract import Scene, load_scene
 from ..targets.base import DESIRED_DEPTH_M
 from .args import (
@@ -187,9 +192,15 @@ def _add_run_flags(g) -> None:
     )
     g.add_argument("--trajectory", help="the rendered target's trajectory NAME[:key=value,...]")
     g.add_argument(
-        "--duration", type=duration, help="wall-clock seconds, or forever (default: scenario's)"
+        "--duration",
+        type=duration,
+        help=f"wall-clock seconds (at most {MAX_DURATION_S:g}), or forever (default: scenario's)",
     )
-    g.add_argument("--rate", type=number("--rate", 0.0), help="control rate, Hz")
+    g.add_argument(
+        "--rate",
+        type=number("--rate", 0.0),
+        help=f"control rate, Hz ({RATE_RANGE_HZ[0]:g} to {RATE_RANGE_HZ[1]:g})",
+    )
     g.add_argument(
         "--q0", type=joint_values, help="the start configuration (default: the scene's home)"
     )
@@ -208,11 +219,12 @@ def _add_run_flags(g) -> None:
     )
     for flag, kind, key, text in (
         ("--hold-periods", number("--hold-periods", 0.0), "hold_periods",
-         "each command's dead-man hold, in periods"),
+         f"each command's dead-man hold, in periods (at most {MAX_HOLD_PERIODS:g})"),
         ("--stale-periods", integer("--stale-periods", 1), "stale_periods",
-         "rest the arm after N periods without a new frame"),
+         f"rest the arm after N periods without a new frame (at most {MAX_STALE_PERIODS})"),
         ("--lost-timeout", number("--lost-timeout", 0.0), "lost_timeout_s",
-         "rest the arm when the target has been lost this long"),
+         "rest the arm when the target has been lost this long "
+         f"(at most {MAX_LOST_TIMEOUT_S:g} s)"),
     ):  # fmt: skip
         metavar = "S" if key == "lost_timeout_s" else "N"
         g.add_argument(

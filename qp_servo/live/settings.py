@@ -7,6 +7,14 @@ import math
 from dataclasses import dataclass
 
 from ..exceptions import LiveError
+from ..scenario import check_duration_rate
+
+#: Longest dead-man hold, in periods (1 s at 50 Hz): a stalled loop must stop the arm.
+MAX_HOLD_PERIODS = 50.0
+#: Most periods without a new frame before the arm rests.
+MAX_STALE_PERIODS = 50
+#: Longest time without a usable target before the arm rests, s.
+MAX_LOST_TIMEOUT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -14,11 +22,15 @@ class LiveSettings:
     """How the wall-clock loop runs.
 
     Attributes:
-        rate_hz: Control rate, Hz.
-        duration_s: Length of the run, s (wall clock), or None: until stopped.
-        hold_periods: The dead-man hold of each command, in periods.
-        stale_periods: Periods without a new frame after which the arm rests.
-        lost_timeout_s: Seconds without a usable target after which the arm rests.
+        rate_hz: Control rate, Hz, in :data:`~qp_servo.scenario.RATE_RANGE_HZ`.
+        duration_s: Length of the run, s (wall clock), at most
+            :data:`~qp_servo.scenario.MAX_DURATION_S`, or None: until stopped.
+        hold_periods: The dead-man hold of each command, in periods, in
+            (0, :data:`MAX_HOLD_PERIODS`].
+        stale_periods: Periods without a new frame after which the arm rests, in
+            [1, :data:`MAX_STALE_PERIODS`].
+        lost_timeout_s: Seconds without a usable target after which the arm rests, in
+            (0, :data:`MAX_LOST_TIMEOUT_S`].
         dry_run: Run everything but send zero.
         first_frame_timeout_s: Seconds to wait for the camera's first frame.
         rest_deceleration: The rest ramp's deceleration, rad/s^2 (one value or one per
@@ -46,6 +58,14 @@ class LiveSettings:
             raise LiveError(f"duration_s must be positive or None, got {self.duration_s!r}")
         if int(self.stale_periods) != self.stale_periods or self.stale_periods < 1:
             raise LiveError(f"stale_periods must be a whole number >= 1, got {self.stale_periods}")
+        for key, most, unit in (
+            ("hold_periods", MAX_HOLD_PERIODS, " periods"),
+            ("stale_periods", MAX_STALE_PERIODS, " periods"),
+            ("lost_timeout_s", MAX_LOST_TIMEOUT_S, " s"),
+        ):
+            if getattr(self, key) > most:
+                raise LiveError(f"{key} must be at most {most:g}{unit}, got {getattr(self, key):g}")
+        check_duration_rate(self.duration_s, self.rate_hz, LiveError)
 
     @property
     def period(self) -> float:
