@@ -4,7 +4,8 @@ import json
 
 import pytest
 
-from qp_servo.cli.main import main
+from qp_servo.cli.args import UsageError
+from qp_servo.cli.main import build_parser, main
 from qp_servo.laws.qp.settings import QPSettings
 from qp_servo.metrics import METRIC_KEYS
 
@@ -232,3 +233,25 @@ def test_a_refused_compare_leaves_no_out_folder(tmp_path, capsys):
     assert main(["compare", "--out", str(out), "--duration", "1e308"]) == 2
     assert capsys.readouterr().err.count("\n") == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "calibrate"])
+def test_a_negative_leading_list_is_a_value_after_a_space(command):
+    """``--distortion -0.18,0.05,0,0`` (barrel distortion, k1 < 0) and ``--q0 -0.5,...``
+    take the list as the option's value, as the ``=`` form does; an unknown option is
+    still refused."""
+    head = {"run": ["run", "--controller", "qp"], "compare": ["compare", "--out", "x"]}
+    head["calibrate"] = ["calibrate", "collect", "--views", "3", "--out", "x"]
+    args = build_parser().parse_args([*head[command], "--distortion", "-0.18,0.05,0,0"])
+    assert args.distortion == (-0.18, 0.05, 0.0, 0.0)
+    if command != "calibrate":
+        args = build_parser().parse_args([*head[command], "--q0", "-0.5,1e-3,-2,0,0,0"])
+        assert args.q0 == (-0.5, 1e-3, -2.0, 0.0, 0.0, 0.0)
+    with pytest.raises(UsageError, match="unrecognized arguments: -x"):
+        build_parser().parse_args([*head[command], "-x"])
+
+
+def test_the_distortion_help_gives_no_equals_form_advice(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "= form" not in capsys.readouterr().out

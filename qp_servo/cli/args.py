@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -52,13 +53,23 @@ class HelpFormatter(argparse.HelpFormatter):
         return text
 
 
+#: A value, not an option, though it starts with ``-``: a number or a comma-separated
+#: list of numbers (``--distortion -0.18,0.05,0,0``, ``--q0 -0.5,1,0``).
+NEGATIVE_VALUE = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?(,[^,]*)*$")
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with one-line errors (:class:`UsageError`, exit 2) instead of usage +
-    error, and help that shows defaults."""
+    error, help that shows defaults, and values that start with a minus sign after a
+    space (:data:`NEGATIVE_VALUE`)."""
 
     def __init__(self, *args, **kwargs) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        # argparse takes "-0.18,0.05" for an option (its negative-number pattern has no
+        # lists) and asks for the "=" form; no option of ours looks like a number, so a
+        # word that does is the value of the option before it.
+        self._negative_number_matcher = NEGATIVE_VALUE
 
     def error(self, message: str):  # type: ignore[override]
         raise UsageError(message)
@@ -270,8 +281,8 @@ def add_scenario_flags(p: argparse.ArgumentParser) -> None:
         "--distortion",
         type=distortion_values,
         metavar="K1,K2,P1,P2[,K3]",
-        help="render the eye through this lens (OpenCV's coefficients; a negative k1 needs "
-        "the = form: --distortion=-0.25,0.08,0,0); the law sees it only through --intrinsics",
+        help="render the eye through this lens (OpenCV's coefficients, e.g. barrel "
+        "distortion -0.25,0.08,0,0); the law sees it only through --intrinsics",
     )
 
 
