@@ -72,8 +72,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "--distortion",
         type=distortion_values,
         metavar="K1,K2,P1,P2[,K3]",
-        help="the lens the images are seen through (OpenCV's coefficients, default none; a "
-        "negative k1 needs the = form: --distortion=-0.25,0.08,0.001,-0.0005)",
+        help="the lens the images are seen through (OpenCV's coefficients, default none; "
+        "e.g. barrel distortion -0.25,0.08,0.001,-0.0005)",
     )
     collect.add_argument("--seed", type=integer("--seed"), default=0, help="seeds the poses")
     collect.add_argument(
