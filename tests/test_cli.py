@@ -1,5 +1,7 @@
 """The command line: help on every command, and one-line errors (exit 2) for bad input."""
 
+import csv
+import io
 import json
 
 import pytest
@@ -255,3 +257,39 @@ def test_the_distortion_help_gives_no_equals_form_advice(capsys):
     with pytest.raises(SystemExit):
         main(["run", "--help"])
     assert "= form" not in capsys.readouterr().out
+
+
+def _parsed(fmt: str, out: str):
+    """stdout of ``--format json|csv`` parsed whole: a JSON document, or CSV rows all as
+    wide as the header."""
+    if fmt == "json":
+        return json.loads(out)
+    rows = list(csv.reader(io.StringIO(out)))
+    assert rows and all(len(row) == len(rows[0]) for row in rows), out
+    return [dict(zip(rows[0], row, strict=True)) for row in rows[1:]]
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_run_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """With a recording and a metrics file, their "written to" lines go to stderr."""
+    argv = ["run", "--controller", "paper-a", "--scenario", "static", "--duration", "0.2"]
+    argv += ["--kinematic", "--vision", "exact", "--quiet", "--format", fmt]
+    argv += ["--rrd", str(tmp_path / "r.rrd"), "--metrics-json", str(tmp_path / "m.json")]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    rows = _parsed(fmt, captured.out)
+    assert [r["controller"] for r in rows] == ["paper-a"]
+    assert "recording written to" in captured.err and "metrics written to" in captured.err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_compare_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """The "wrote ..." line goes to stderr."""
+    argv = ["compare", "--out", str(tmp_path), "--controllers", "paper-a,paper-b", "--quiet"]
+    argv += ["--scenario", "static", "--duration", "0.2", "--kinematic", "--vision", "exact"]
+    assert main([*argv, "--jobs", "1", "--format", fmt]) == 0
+    captured = capsys.readouterr()
+    rows = _parsed(fmt, captured.out)
+    assert [r["controller"] for r in rows] == ["paper-a", "paper-b"]
+    assert f"wrote {tmp_path / 'metrics.json'}" in captured.err

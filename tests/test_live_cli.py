@@ -5,6 +5,8 @@ install, and SIGTERM stops the run with 143."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import signal
@@ -73,7 +75,7 @@ def test_a_run_writes_the_metrics_and_a_recording_that_opens(tmp_path, capsys):
     code, out, err = run_cli(argv, capsys)
     assert code == 0, err
     assert "live: servoing at 30 Hz on sim" in err
-    assert "live: " in out and "late; latency p50" in out
+    assert "live: " in err and "late; latency p50" in err
     metrics = json.loads(metrics_path.read_text())
     assert list(metrics)[: len(METRIC_KEYS)] == list(METRIC_KEYS)
     assert set(LIVE_METRIC_KEYS) <= set(metrics)
@@ -191,3 +193,21 @@ def test_live_has_help(capsys):
     assert info.value.code == 0
     out = capsys.readouterr().out
     assert "usage: qp-servo live" in out and "docs/real-robot.md" in out
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """The summary line, the events and the "written to" lines go to stderr."""
+    argv = [*SIM, "--scenario", "static", "--duration", "0.2", "--format", fmt]
+    argv += ["--rrd", str(tmp_path / "live.rrd"), "--metrics-json", str(tmp_path / "m.json")]
+    code, out, err = run_cli(argv, capsys)
+    assert code == 0, err
+    if fmt == "json":
+        rows = json.loads(out)
+    else:
+        table = list(csv.reader(io.StringIO(out)))
+        assert all(len(row) == len(table[0]) for row in table), out
+        rows = [dict(zip(table[0], row, strict=True)) for row in table[1:]]
+    assert [r["controller"] for r in rows] == ["qp"]
+    assert "live: " in err and "late; latency p50" in err
+    assert "recording written to" in err and "metrics written to" in err

@@ -79,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
     except Terminated:
         print("qp-servo: terminated", file=sys.stderr)
         return EXIT_TERMINATED
-    print_table([r.metrics for r in runs], args.format)
+    print_table([r.metrics for r in runs], args.format)  # stdout holds the table alone.
     written = [n for n in OUTPUTS if not (args.no_rrd and n.endswith(".rrd"))]
-    print("wrote " + ", ".join(str(out / w) for w in written))
+    print("wrote " + ", ".join(str(out / w) for w in written), file=sys.stderr)
     return 0

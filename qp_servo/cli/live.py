@@ -420,19 +420,20 @@ def _summary_line(metrics: dict) -> str:
 
 
 def _report(result: LiveResult, loop: LiveLoop, run: _Run, args, fault: str | None) -> None:
-    """Print the metrics, the summary line and the events; write the metrics file."""
+    """Print the metrics table (stdout, alone: it parses), the summary line and the
+    events (stderr); write the metrics file."""
     metrics = _metrics(result, loop, run.controller, args, run.scenario)
     if fault is not None:
         metrics["fault"] = fault
     print_table([metrics], args.format)
-    print(_summary_line(metrics))
+    print(_summary_line(metrics), file=sys.stderr)
     for line in result.events:
-        print(f"  {line}")
+        print(f"  {line}", file=sys.stderr)
     if args.rrd:
-        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
+        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})", file=sys.stderr)
     if run.metrics_path is not None:
         write_json(run.metrics_path, metrics)
-        print(f"metrics written to {run.metrics_path}")
+        print(f"metrics written to {run.metrics_path}", file=sys.stderr)
 
 
 # ---------------------------------------------------------------------- main

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..json_files import write_json
 from ..outputs.progress import Progress
@@ -62,10 +63,10 @@ def main(args: argparse.Namespace) -> int:
         finally:
             close_stream(stream)
     bar.close()
-    print_table([result.metrics], args.format)
+    print_table([result.metrics], args.format)  # stdout holds the table alone: it parses.
     if args.rrd:
-        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})")
+        print(f"recording written to {args.rrd} (open it with: rerun {args.rrd})", file=sys.stderr)
     if metrics_path is not None:
         write_json(metrics_path, result.metrics)
-        print(f"metrics written to {metrics_path}")
+        print(f"metrics written to {metrics_path}", file=sys.stderr)
     return 0
