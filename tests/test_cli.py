@@ -1,15 +1,19 @@
 """The command line: help on every command, and one-line errors (exit 2) for bad input."""
 
+import contextlib
 import csv
 import io
 import json
+import warnings
 
 import pytest
 
 from qp_servo.cli.args import UsageError
-from qp_servo.cli.main import build_parser, main
+from qp_servo.cli.main import build_parser, held_warnings, main
+from qp_servo.exceptions import SceneError
 from qp_servo.laws.qp.settings import QPSettings
 from qp_servo.metrics import METRIC_KEYS
+from qp_servo.scene import load_scene, scenes_dir
 
 COMMANDS = ["list", "demo", "run", "compare"]
 
@@ -293,3 +297,56 @@ def test_compare_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys
     rows = _parsed(fmt, captured.out)
     assert [r["controller"] for r in rows] == ["paper-a", "paper-b"]
     assert f"wrote {tmp_path / 'metrics.json'}" in captured.err
+
+
+def _latin1_scene(folder):
+    """sphere_tracking with its first link's body named in Latin-1 (b'li\\xe9n1')."""
+    for name in ("sphere_tracking.xml", "sphere_world.xml"):
+        (folder / name).write_bytes((scenes_dir() / name).read_bytes())
+    arm = (scenes_dir() / "puma560.xml").read_bytes()
+    assert b'body name="link1"' in arm
+    (folder / "puma560.xml").write_bytes(arm.replace(b'body name="link1"', b'body name="li\xe9n1"'))
+    return folder / "sphere_tracking.xml"
+
+
+def test_a_scene_with_a_non_utf8_name_is_refused_with_one_line(tmp_path, capsys):
+    """A Latin-1 body name: refused when the scene is read (naming the name and the file),
+    before a recording is opened: no traceback, no .rrd left behind."""
+    scene, rrd = _latin1_scene(tmp_path), tmp_path / "run.rrd"
+    with pytest.raises(SceneError, match=r"name 'li\\xe9n1' is not UTF-8"):
+        load_scene(scene)
+    argv = ["run", "--controller", "qp", "--scene", str(scene), "--duration", "0.1", "--quiet"]
+    assert main([*argv, "--rrd", str(rrd)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert "is not UTF-8" in err and "sphere_tracking.xml" in err
+    assert not rrd.exists()
+
+
+def test_a_refused_command_prints_no_warning_before_its_error_line(capsys):
+    """A radius of 1e308 overflows in the in-view check (numpy's RuntimeWarnings), which
+    then refuses the run: the error line alone reaches the user."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = main(["run", "--controller", "qp", "--trajectory", "circle:radius=1e308"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize(
+    ("raised", "shown"), [(None, True), (SceneError("refused"), False), (ValueError("bug"), True)]
+)
+def test_held_warnings_show_after_the_block_unless_it_is_refused(raised, shown):
+    """Held, then shown once the block ends (a bug's exception too); dropped when it
+    ends on a named error (its one line says it all)."""
+    with warnings.catch_warnings(record=True) as outer:
+        warnings.simplefilter("always")
+        with contextlib.suppress(Exception), held_warnings():
+            warnings.warn("overflow", RuntimeWarning, stacklevel=1)
+            during = list(outer)
+            if raised is not None:
+                raise raised
+    assert during == []  # Held while the block runs.
+    assert [str(w.message) for w in outer] == (["overflow"] if shown else [])

@@ -57,9 +57,9 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         name: A shipped scene name or a path to an MJCF file.
 
     Raises:
-        SceneError: If the file is missing or MuJoCo cannot parse it. (The scene
-            contract, a camera, a target and joints, is checked by
-            :func:`qp_servo.scene.load_scene`.)
+        SceneError: If the file is missing, MuJoCo cannot parse it, or a name in it
+            (or in a file it includes) is not UTF-8 text. (The scene contract, a
+            camera, a target and joints, is checked by :func:`qp_servo.scene.load_scene`.)
     """
     path = scene_path(name)
     if not path.is_file():
@@ -71,4 +71,26 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         # it, on one line.
         message = " ".join(str(exc).split()) or "parse error"
         raise SceneError(f"cannot load scene {path}: {message}") from None
+    check_names(model, path)
     return model
+
+
+def check_names(model: mujoco.MjModel, path: Path) -> None:
+    """Refuse a model with a name that is not UTF-8 text.
+
+    MuJoCo keeps a name's bytes as they are in the file (a Latin-1 ``é``, say), and its
+    Python bindings cannot decode them: the first ``model.body(i).name`` (a recording,
+    a joint lookup) would fail deep in a run.
+
+    Raises:
+        SceneError: Naming the first such name (its bytes escaped) and the file.
+    """
+    for name in bytes(model.names).split(b"\0"):
+        try:
+            name.decode("utf-8")
+        except UnicodeDecodeError:
+            shown = name.decode("utf-8", "backslashreplace")
+            raise SceneError(
+                f"scene {path}: the name '{shown}' is not UTF-8 text (MuJoCo's names must "
+                "be): save the file, and the files it includes, as UTF-8"
+            ) from None
