@@ -4,6 +4,7 @@ import contextlib
 import csv
 import io
 import json
+import os
 import warnings
 
 import pytest
@@ -350,3 +351,13 @@ def test_held_warnings_show_after_the_block_unless_it_is_refused(raised, shown):
                 raise raised
     assert during == []  # Held while the block runs.
     assert [str(w.message) for w in outer] == (["overflow"] if shown else [])
+
+
+def test_a_scene_path_that_is_not_utf8_is_refused_with_one_line(tmp_path, capsys):
+    """A file name with a Latin-1 byte (b'caf\\xe9.xml'): MuJoCo takes UTF-8 paths only."""
+    scene = tmp_path / os.fsdecode(b"caf\xe9.xml")
+    scene.write_bytes((scenes_dir() / "sphere_tracking.xml").read_bytes())
+    assert main(["run", "--controller", "qp", "--scene", str(scene), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert "caf\\xe9.xml" in err and "not UTF-8" in err

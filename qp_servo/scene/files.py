@@ -7,6 +7,7 @@ searched, so regular and editable installs find them.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import mujoco
@@ -57,13 +58,20 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         name: A shipped scene name or a path to an MJCF file.
 
     Raises:
-        SceneError: If the file is missing, MuJoCo cannot parse it, or a name in it
-            (or in a file it includes) is not UTF-8 text. (The scene contract, a
+        SceneError: If the file is missing, MuJoCo cannot parse it, or its path or a
+            name in it (or in a file it includes) is not UTF-8 text. (The scene contract, a
             camera, a target and joints, is checked by :func:`qp_servo.scene.load_scene`.)
     """
     path = scene_path(name)
     if not path.is_file():
         raise SceneError(f"scene file not found: {path}")
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:  # A name's bytes undecodable here: MuJoCo takes UTF-8.
+        shown = os.fsencode(path).decode("utf-8", "backslashreplace")
+        raise SceneError(
+            f"scene path {shown} is not UTF-8 text (MuJoCo opens UTF-8 paths only): rename the file"
+        ) from None
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:  # MuJoCo reports parse errors as ValueError.
