@@ -54,7 +54,6 @@ def run_cli(argv, capsys):
         (["--duration", "1e12"], "duration_s must be at most 3600 s"),
         (["--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
         (["--hold-periods", "1e308"], "hold_periods must be at most 50 periods"),
-        (["--stale-periods", "1000000"], "stale_periods must be at most 50 periods"),
         (["--lost-timeout", "1e308"], "lost_timeout_s must be at most 10 s"),
         (["--scene", "fr3_sphere", "--scenario", "joint_limit"], "is written for scene sphere"),
     ],

@@ -33,12 +33,7 @@ from ..live.opencv_camera import OpenCVCamera, parse_source
 from ..live.period_metrics import LIVE_METRIC_KEYS
 from ..live.rendered_eye import RenderedEye
 from ..live.result import LiveResult
-from ..live.settings import (
-    MAX_HOLD_PERIODS,
-    MAX_LOST_TIMEOUT_S,
-    MAX_STALE_PERIODS,
-    LiveSettings,
-)
+from ..live.settings import MAX_HOLD_PERIODS, MAX_LOST_TIMEOUT_S, LiveSettings
 from ..live.simulated_driver import SimulatedDriver
 from ..live.start_configuration import (
     START_TOLERANCE_RAD,
@@ -221,7 +216,7 @@ def _add_run_flags(g) -> None:
         ("--hold-periods", number("--hold-periods", 0.0), "hold_periods",
          f"each command's dead-man hold, in periods (at most {MAX_HOLD_PERIODS:g})"),
         ("--stale-periods", integer("--stale-periods", 1), "stale_periods",
-         f"rest the arm after N periods without a new frame (at most {MAX_STALE_PERIODS})"),
+         "rest the arm after N periods without a new frame"),
         ("--lost-timeout", number("--lost-timeout", 0.0), "lost_timeout_s",
          "rest the arm when the target has been lost this long "
          f"(at most {MAX_LOST_TIMEOUT_S:g} s)"),

@@ -11,8 +11,6 @@ from ..scenario import check_duration_rate
 
 #: Longest dead-man hold, in periods (1 s at 50 Hz): a stalled loop must stop the arm.
 MAX_HOLD_PERIODS = 50.0
-#: Most periods without a new frame before the arm rests.
-MAX_STALE_PERIODS = 50
 #: Longest time without a usable target before the arm rests, s.
 MAX_LOST_TIMEOUT_S = 10.0
 
@@ -27,8 +25,7 @@ class LiveSettings:
             :data:`~qp_servo.scenario.MAX_DURATION_S`, or None: until stopped.
         hold_periods: The dead-man hold of each command, in periods, in
             (0, :data:`MAX_HOLD_PERIODS`].
-        stale_periods: Periods without a new frame after which the arm rests, in
-            [1, :data:`MAX_STALE_PERIODS`].
+        stale_periods: Periods without a new frame after which the arm rests.
         lost_timeout_s: Seconds without a usable target after which the arm rests, in
             (0, :data:`MAX_LOST_TIMEOUT_S`].
         dry_run: Run everything but send zero.
@@ -60,7 +57,6 @@ class LiveSettings:
             raise LiveError(f"stale_periods must be a whole number >= 1, got {self.stale_periods}")
         for key, most, unit in (
             ("hold_periods", MAX_HOLD_PERIODS, " periods"),
-            ("stale_periods", MAX_STALE_PERIODS, " periods"),
             ("lost_timeout_s", MAX_LOST_TIMEOUT_S, " s"),
         ):
             if getattr(self, key) > most:
