@@ -1,12 +1,20 @@
 """The command line: help on every command, and one-line errors (exit 2) for bad input."""
 
+import contextlib
+import csv
+import io
 import json
+import os
+import warnings
 
 import pytest
 
-from qp_servo.cli.main import main
+from qp_servo.cli.args import UsageError
+from qp_servo.cli.main import build_parser, held_warnings, main
+from qp_servo.exceptions import SceneError
 from qp_servo.laws.qp.settings import QPSettings
 from qp_servo.metrics import METRIC_KEYS
+from qp_servo.scene import load_scene, scenes_dir
 
 COMMANDS = ["list", "demo", "run", "compare"]
 
@@ -93,6 +101,11 @@ BAD = [
     (["run", "--controller", "qp", "--law-option", "visibility_margin_px=-10"], ">= 0"),
     (["run", "--controller", "qp", "--metrics-json", "/sys/m.json"], "cannot write"),
     (["run"], "--controller"),
+    (["run", "--controller", "qp", "--duration", "1e308"], "duration_s must be at most 3600 s"),
+    (["run", "--controller", "qp", "--duration", "1e12"], "duration_s must be at most 3600 s"),
+    (["run", "--controller", "qp", "--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
+    (["compare", "--out", "x", "--duration", "1e308"], "duration_s must be at most 3600 s"),
+    (["compare", "--out", "x", "--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
     (["frobnicate"], "invalid choice"),
 ]
 
@@ -275,3 +288,131 @@ def test_list_fits_the_text_width_and_keeps_every_word(capsys):
     for cls in LAWS.values():
         for spec in cls.SETTINGS.specs():
             assert " ".join(spec.describe().split()) in flat, spec.name
+
+
+def test_a_refused_compare_leaves_no_out_folder(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    assert main(["compare", "--out", str(out), "--duration", "1e308"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "calibrate"])
+def test_a_negative_leading_list_is_a_value_after_a_space(command):
+    """``--distortion -0.18,0.05,0,0`` (barrel distortion, k1 < 0) and ``--q0 -0.5,...``
+    take the list as the option's value, as the ``=`` form does; an unknown option is
+    still refused."""
+    head = {"run": ["run", "--controller", "qp"], "compare": ["compare", "--out", "x"]}
+    head["calibrate"] = ["calibrate", "collect", "--views", "3", "--out", "x"]
+    args = build_parser().parse_args([*head[command], "--distortion", "-0.18,0.05,0,0"])
+    assert args.distortion == (-0.18, 0.05, 0.0, 0.0)
+    if command != "calibrate":
+        args = build_parser().parse_args([*head[command], "--q0", "-0.5,1e-3,-2,0,0,0"])
+        assert args.q0 == (-0.5, 1e-3, -2.0, 0.0, 0.0, 0.0)
+    with pytest.raises(UsageError, match="unrecognized arguments: -x"):
+        build_parser().parse_args([*head[command], "-x"])
+
+
+def test_the_distortion_help_gives_no_equals_form_advice(capsys):
+    with pytest.raises(SystemExit):
+        main(["run", "--help"])
+    assert "= form" not in capsys.readouterr().out
+
+
+def _parsed(fmt: str, out: str):
+    """stdout of ``--format json|csv`` parsed whole: a JSON document, or CSV rows all as
+    wide as the header."""
+    if fmt == "json":
+        return json.loads(out)
+    rows = list(csv.reader(io.StringIO(out)))
+    assert rows and all(len(row) == len(rows[0]) for row in rows), out
+    return [dict(zip(rows[0], row, strict=True)) for row in rows[1:]]
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_run_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """With a recording and a metrics file, their "written to" lines go to stderr."""
+    argv = ["run", "--controller", "paper-a", "--scenario", "static", "--duration", "0.2"]
+    argv += ["--kinematic", "--vision", "exact", "--quiet", "--format", fmt]
+    argv += ["--rrd", str(tmp_path / "r.rrd"), "--metrics-json", str(tmp_path / "m.json")]
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    rows = _parsed(fmt, captured.out)
+    assert [r["controller"] for r in rows] == ["paper-a"]
+    assert "recording written to" in captured.err and "metrics written to" in captured.err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_compare_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """The "wrote ..." line goes to stderr."""
+    argv = ["compare", "--out", str(tmp_path), "--controllers", "paper-a,paper-b", "--quiet"]
+    argv += ["--scenario", "static", "--duration", "0.2", "--kinematic", "--vision", "exact"]
+    assert main([*argv, "--jobs", "1", "--format", fmt]) == 0
+    captured = capsys.readouterr()
+    rows = _parsed(fmt, captured.out)
+    assert [r["controller"] for r in rows] == ["paper-a", "paper-b"]
+    assert f"wrote {tmp_path / 'metrics.json'}" in captured.err
+
+
+def _latin1_scene(folder):
+    """sphere_tracking with its first link's body named in Latin-1 (b'li\\xe9n1')."""
+    for name in ("sphere_tracking.xml", "sphere_world.xml"):
+        (folder / name).write_bytes((scenes_dir() / name).read_bytes())
+    arm = (scenes_dir() / "puma560.xml").read_bytes()
+    assert b'body name="link1"' in arm
+    (folder / "puma560.xml").write_bytes(arm.replace(b'body name="link1"', b'body name="li\xe9n1"'))
+    return folder / "sphere_tracking.xml"
+
+
+def test_a_scene_with_a_non_utf8_name_is_refused_with_one_line(tmp_path, capsys):
+    """A Latin-1 body name: refused when the scene is read (naming the name and the file),
+    before a recording is opened: no traceback, no .rrd left behind."""
+    scene, rrd = _latin1_scene(tmp_path), tmp_path / "run.rrd"
+    with pytest.raises(SceneError, match=r"name 'li\\xe9n1' is not UTF-8"):
+        load_scene(scene)
+    argv = ["run", "--controller", "qp", "--scene", str(scene), "--duration", "0.1", "--quiet"]
+    assert main([*argv, "--rrd", str(rrd)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert "is not UTF-8" in err and "sphere_tracking.xml" in err
+    assert not rrd.exists()
+
+
+def test_a_refused_command_prints_no_warning_before_its_error_line(capsys):
+    """A radius of 1e308 overflows in the in-view check (numpy's RuntimeWarnings), which
+    then refuses the run: the error line alone reaches the user."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        code = main(["run", "--controller", "qp", "--trajectory", "circle:radius=1e308"])
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize(
+    ("raised", "shown"), [(None, True), (SceneError("refused"), False), (ValueError("bug"), True)]
+)
+def test_held_warnings_show_after_the_block_unless_it_is_refused(raised, shown):
+    """Held, then shown once the block ends (a bug's exception too); dropped when it
+    ends on a named error (its one line says it all)."""
+    with warnings.catch_warnings(record=True) as outer:
+        warnings.simplefilter("always")
+        with contextlib.suppress(Exception), held_warnings():
+            warnings.warn("overflow", RuntimeWarning, stacklevel=1)
+            during = list(outer)
+            if raised is not None:
+                raise raised
+    assert during == []  # Held while the block runs.
+    assert [str(w.message) for w in outer] == (["overflow"] if shown else [])
+
+
+def test_a_scene_path_that_is_not_utf8_is_refused_with_one_line(tmp_path, capsys):
+    """A file name with a Latin-1 byte (b'caf\\xe9.xml'): MuJoCo takes UTF-8 paths only."""
+    scene = tmp_path / os.fsdecode(b"caf\xe9.xml")
+    scene.write_bytes((scenes_dir() / "sphere_tracking.xml").read_bytes())
+    assert main(["run", "--controller", "qp", "--scene", str(scene), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("qp-servo: error: ") and err.count("\n") == 1, err
+    assert "caf\\xe9.xml" in err and "not UTF-8" in err

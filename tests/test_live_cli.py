@@ -5,6 +5,8 @@ install, and SIGTERM stops the run with 143."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import os
 import signal
@@ -48,6 +50,11 @@ def run_cli(argv, capsys):
         (["--q0", "0,0,0"], "q0 has 3 values but scene sphere_tracking controls 6 joints"),
         (["--q0", "5,0.785,-3.14,0,0.785,0"], "q0 of joint j1 is 5, outside its range"),
         (["--duration", "-1"], "--duration must be > 0"),
+        (["--duration", "1e308"], "duration_s must be at most 3600 s"),
+        (["--duration", "1e12"], "duration_s must be at most 3600 s"),
+        (["--rate", "1e308"], "rate_hz must be in [1, 1000] Hz"),
+        (["--hold-periods", "1e308"], "hold_periods must be at most 50 periods"),
+        (["--lost-timeout", "1e308"], "lost_timeout_s must be at most 10 s"),
         (["--scene", "fr3_sphere", "--scenario", "joint_limit"], "is written for scene sphere"),
     ],
 )
@@ -67,7 +74,7 @@ def test_a_run_writes_the_metrics_and_a_recording_that_opens(tmp_path, capsys):
     code, out, err = run_cli(argv, capsys)
     assert code == 0, err
     assert "live: servoing at 30 Hz on sim" in err
-    assert "live: " in out and "late; latency p50" in out
+    assert "live: " in err and "late; latency p50" in err
     metrics = json.loads(metrics_path.read_text())
     assert list(metrics)[: len(METRIC_KEYS)] == list(METRIC_KEYS)
     assert set(LIVE_METRIC_KEYS) <= set(metrics)
@@ -200,3 +207,21 @@ def test_a_marker_runs_table_names_its_error_as_run_does(tmp_path, capsys):
     title = target_kind("marker").image_error_name.split()[0]
     assert out.splitlines()[0].split()[:3] == ["controller", "MAE", title]
     assert json.loads(metrics_path.read_text())["target"] == "marker"
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+def test_stdout_is_the_table_alone_in_json_and_csv(fmt, tmp_path, capsys):
+    """The summary line, the events and the "written to" lines go to stderr."""
+    argv = [*SIM, "--scenario", "static", "--duration", "0.2", "--format", fmt]
+    argv += ["--rrd", str(tmp_path / "live.rrd"), "--metrics-json", str(tmp_path / "m.json")]
+    code, out, err = run_cli(argv, capsys)
+    assert code == 0, err
+    if fmt == "json":
+        rows = json.loads(out)
+    else:
+        table = list(csv.reader(io.StringIO(out)))
+        assert all(len(row) == len(table[0]) for row in table), out
+        rows = [dict(zip(table[0], row, strict=True)) for row in table[1:]]
+    assert [r["controller"] for r in rows] == ["qp"]
+    assert "live: " in err and "late; latency p50" in err
+    assert "recording written to" in err and "metrics written to" in err

@@ -7,6 +7,7 @@ searched, so regular and editable installs find them.
 
 from __future__ import annotations
 
+import os
 import re
 from pathlib import Path
 
@@ -58,13 +59,20 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         name: A shipped scene name or a path to an MJCF file.
 
     Raises:
-        SceneError: If the file is missing or MuJoCo cannot parse it. (The scene
-            contract, a camera, a target and joints, is checked by
-            :func:`qp_servo.scene.load_scene`.)
+        SceneError: If the file is missing, MuJoCo cannot parse it, or its path or a
+            name in it (or in a file it includes) is not UTF-8 text. (The scene contract, a
+            camera, a target and joints, is checked by :func:`qp_servo.scene.load_scene`.)
     """
     path = scene_path(name)
     if not path.is_file():
         raise SceneError(f"scene file not found: {path}")
+    try:
+        str(path).encode("utf-8")
+    except UnicodeEncodeError:  # A name's bytes undecodable here: MuJoCo takes UTF-8.
+        shown = os.fsencode(path).decode("utf-8", "backslashreplace")
+        raise SceneError(
+            f"scene path {shown} is not UTF-8 text (MuJoCo opens UTF-8 paths only): rename the file"
+        ) from None
     try:
         model = mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:  # MuJoCo reports parse errors as ValueError.
@@ -72,7 +80,29 @@ def load_model(name: str = "sphere_tracking") -> mujoco.MjModel:
         # it, on one line.
         message = " ".join(str(exc).split()) or "parse error"
         raise SceneError(f"cannot load scene {path}: {_unopened_file(message, path)}") from None
+    check_names(model, path)
     return model
+
+
+def check_names(model: mujoco.MjModel, path: Path) -> None:
+    """Refuse a model with a name that is not UTF-8 text.
+
+    MuJoCo keeps a name's bytes as they are in the file (a Latin-1 ``é``, say), and its
+    Python bindings cannot decode them: the first ``model.body(i).name`` (a recording,
+    a joint lookup) would fail deep in a run.
+
+    Raises:
+        SceneError: Naming the first such name (its bytes escaped) and the file.
+    """
+    for name in bytes(model.names).split(b"\0"):
+        try:
+            name.decode("utf-8")
+        except UnicodeDecodeError:
+            shown = name.decode("utf-8", "backslashreplace")
+            raise SceneError(
+                f"scene {path}: the name '{shown}' is not UTF-8 text (MuJoCo's names must "
+                "be): save the file, and the files it includes, as UTF-8"
+            ) from None
 
 
 def _unopened_file(message: str, path: Path) -> str:
