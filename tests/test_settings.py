@@ -27,7 +27,7 @@ def test_declarations_give_types_defaults_and_ranges() -> None:
     )
     assert qp["feedforward"].kind == "bool" and qp["feedforward"].default is True
     assert qp["acceleration_limit"].optional and qp["acceleration_limit"].open_minimum
-    assert qp["interaction"].choices == ("current", "desired")
+    assert qp["interaction"].choices == ("current", "desired", "mean")
     assert qp["target_model"].choices == (1, 2)
     assert _specs(ResolvedRatesSettings)["reading"].choices == ("design", "literal")
     for law in LAWS.values():  # Every law has the gain and the interaction choice.
@@ -109,9 +109,8 @@ def test_unknown_key_suggests_the_nearest() -> None:
     assert "qp has no such option; did you mean 'smoothness'?" in message
     with pytest.raises(InvalidLawOption) as info:
         PinvSettings().replace("paper-a", zzz=1)
-    assert "did you mean" not in str(info.value) and "(options: gain, interaction)" in str(
-        info.value
-    )
+    options = "(options: gain, interaction, adaptive_gain, sequencing_mu)"
+    assert "did you mean" not in str(info.value) and options in str(info.value)
 
 
 def test_presets_hold_only_their_changes_and_validate() -> None:

@@ -27,6 +27,7 @@ from ..camera import CameraIntrinsics
 from ..exceptions import GeometryError, InvalidController
 from ..robots import Kinematics
 from ..targets.base import Detection, FeatureDescriptor
+from .gains import Sequencing, chosen_interaction
 from .settings import LawSettings, settings_of
 from .status import LawStatus
 
@@ -148,7 +149,9 @@ class Law(abc.ABC):
         self.descriptor = descriptor
         self.intrinsics = intrinsics
         self.gain = float(settings.gain)
+        self.adaptive_gain = settings.adaptive()
         self.interaction = settings.interaction
+        self.sequencing = Sequencing(settings.sequencing_mu) if settings.sequencing_mu else None
         self.s_star = descriptor.desired(intrinsics)
         self._l_star = descriptor.interaction_matrix(
             self.s_star, descriptor.desired_depth, intrinsics
@@ -168,6 +171,8 @@ class Law(abc.ABC):
                 smoothness and acceleration limit start from it.
         """
         n = self.kinematics.size
+        if self.sequencing is not None:
+            self.sequencing.reset()
         self.previous = np.zeros(n) if previous is None else np.array(previous, dtype=float)
         if self.previous.shape != (n,):
             raise InvalidController(f"previous command must have {n} values")
@@ -191,15 +196,24 @@ class Law(abc.ABC):
         s, depth = measured
         if not interaction:
             lmat = np.empty((0, 6))
-        elif self.interaction == "desired":
-            lmat = self._l_star
         else:
-            lmat = self.descriptor.interaction_matrix(s, depth, self.intrinsics)
+            lmat = chosen_interaction(
+                self.interaction,
+                self._l_star,
+                lambda: self.descriptor.interaction_matrix(s, depth, self.intrinsics),
+            )
         return FeatureState(s, self.s_star, s - self.s_star, lmat, depth)
 
     def camera_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Camera-twist Jacobian (6 x n, optical frame) at joint positions q."""
         return self.kinematics.camera_jacobian(q)
+
+    def gain_of(self, state: FeatureState) -> float:
+        r"""This step's gain: the constant ``gain``, or the adaptive gain at
+        :math:`x = \|L^+ e\|_\infty` (:mod:`~qp_servo.laws.gains`)."""
+        if self.adaptive_gain is None:
+            return self.gain
+        return self.adaptive_gain.of_error(state.error, state.interaction)
 
     @abc.abstractmethod
     def compute(self, observation: Observation) -> Command:
@@ -213,8 +227,11 @@ class TwistLaw(Law):
     frame it holds its last command."""
 
     @abc.abstractmethod
-    def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
-        """The camera twist (v, w) in the optical frame, m/s and rad/s."""
+    def camera_twist(
+        self, error: np.ndarray, interaction: np.ndarray, gain: float | None = None
+    ) -> np.ndarray:
+        """The camera twist (v, w) in the optical frame, m/s and rad/s, at ``gain``
+        (None: the law's constant gain)."""
 
     def compute(self, observation: Observation) -> Command:
         if not observation.new_frame:
@@ -223,6 +240,16 @@ class TwistLaw(Law):
         if state is None:
             self.previous = np.zeros(self.kinematics.size)
             return Command(self.previous.copy(), LawStatus.LOST)
-        twist = self.camera_twist(state.error, state.interaction)
-        self.previous = np.linalg.pinv(self.camera_jacobian(observation.q)) @ twist
+        gain = self.gain_of(state)
+        twist = self.camera_twist(state.error, state.interaction, gain)
+        jacobian_pinv = np.linalg.pinv(self.camera_jacobian(observation.q))
+        self.previous = jacobian_pinv @ twist
+        if self.sequencing is not None:  # Continuous sequencing: start from zero.
+            self.previous = self.previous - self.sequencing.term(
+                observation.time_s,
+                state.error,
+                state.interaction,
+                jacobian_pinv,
+                lambda e, lmat: self.camera_twist(e, lmat, gain),
+            )
         return Command(self.previous.copy(), LawStatus.OK, state)

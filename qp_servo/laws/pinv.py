@@ -26,6 +26,9 @@ class PseudoInverseLaw(TwistLaw):
     name = "pinv"
     SETTINGS = PinvSettings  # Its default gain, lambda = 2 /s: how it was chosen, presets.py.
 
-    def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
+    def camera_twist(
+        self, error: np.ndarray, interaction: np.ndarray, gain: float | None = None
+    ) -> np.ndarray:
         r"""The camera twist :math:`\xi = L^+ (-\lambda e)` in the optical frame."""
-        return np.linalg.pinv(interaction) @ (-self.gain * error)
+        gain = self.gain if gain is None else gain
+        return np.linalg.pinv(interaction) @ (-gain * error)

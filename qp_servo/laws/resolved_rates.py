@@ -45,13 +45,16 @@ class ResolvedRatesLaw(TwistLaw):
         self.reading = self.settings.reading
         self.pixel_scale = self.descriptor.pixel_scale(self.intrinsics)
 
-    def camera_twist(self, error: np.ndarray, interaction: np.ndarray) -> np.ndarray:
+    def camera_twist(
+        self, error: np.ndarray, interaction: np.ndarray, gain: float | None = None
+    ) -> np.ndarray:
+        gain = self.gain if gain is None else gain
         direction = np.linalg.pinv(interaction) @ (-error)
         if self.reading == "literal":
-            return self.gain * direction
+            return gain * direction
         norm = float(np.linalg.norm(direction))
         if norm == 0.0:
             return np.zeros(6)
         mae_px = float(np.mean(np.abs(self.pixel_scale * error)))
-        magnitude = min(self.gain * mae_px, self.max_twist)
+        magnitude = min(gain * mae_px, self.max_twist)
         return direction * (magnitude / norm)

@@ -3,11 +3,11 @@
 A law's settings are a frozen dataclass (:class:`LawSettings` and its subclasses
 :class:`PinvSettings`, :class:`ResolvedRatesSettings`,
 :class:`~qp_servo.laws.qp.settings.QPSettings`). Each field is declared with
-:func:`setting`: its type (``float``, ``int``, ``bool``, a ``Literal`` of choices, any
-of them ``| None``), its default, its valid range and a line of help. The one check,
-:func:`validate`, runs in ``__post_init__``, so a settings object that exists is
-valid, whether it was built in Python, by a preset, from ``--law-option KEY=VALUE``
-(:func:`parse_text`) or from a sweep spec (:func:`coerce`).
+:func:`setting`: its type (``float``, ``int``, ``bool``, a ``Literal`` of choices, a
+``tuple`` of floats, any of them ``| None``), its default, its valid range and a line
+of help. The one check, :func:`validate`, runs in ``__post_init__``, so a settings
+object that exists is valid, whether it was built in Python, by a preset, from
+``--law-option KEY=VALUE`` (:func:`parse_text`) or from a sweep spec (:func:`coerce`).
 
 Checks that need the robot or the camera (a joint-limit margin against the joints'
 ranges, the gain against the control period) are the law's, when it is built.
@@ -28,6 +28,7 @@ from typing import Any, ClassVar, Literal, Self
 import numpy as np
 
 from ..exceptions import InvalidController, hint
+from .gains import AdaptiveGain
 
 #: Words a boolean setting accepts on the command line, and their value.
 BOOL_WORDS = {
@@ -78,7 +79,8 @@ class SettingSpec:
 
     Attributes:
         name: The field's name (the ``--law-option`` key).
-        kind: ``float``, ``int``, ``bool``, ``str`` or ``choice``.
+        kind: ``float``, ``int``, ``bool``, ``str``, ``choice`` or ``floats`` (a tuple
+            of ``count`` floats, each in the range; written ``a,b,c``).
         default: Its default value.
         optional: Whether None (``none``) is accepted.
         choices: The accepted values of a ``choice``.
@@ -96,6 +98,7 @@ class SettingSpec:
     open_minimum: bool
     open_maximum: bool
     help: str
+    count: int = 0
 
     @property
     def expected(self) -> str:
@@ -106,6 +109,8 @@ class SettingSpec:
             text = "a boolean (true/false, yes/no, on/off, 1/0)"
         elif self.kind == "str":
             text = "a word"
+        elif self.kind == "floats":
+            text = f"{self.count} finite numbers, comma-separated, each{self.range_text()}"
         else:
             text = "an integer" if self.kind == "int" else "a finite number"
             text += self.range_text()
@@ -126,6 +131,8 @@ class SettingSpec:
     def describe(self) -> str:
         """``name: type = default`` and the range (as ``qp-servo list`` shows it)."""
         kind = "|".join(str(c) for c in self.choices) if self.kind == "choice" else self.kind
+        if self.kind == "floats":
+            kind = ",".join(["float"] * self.count)
         if self.optional:
             kind += " | none"
         return f"{self.name}: {kind} = {show(self.default)}{self.range_text()}  ({self.help})"
@@ -154,6 +161,17 @@ class SettingSpec:
             if isinstance(value, str) and value.strip():
                 return value.strip()
             raise self.bad(value)
+        if self.kind == "floats":
+            if not isinstance(value, list | tuple) or len(value) != self.count:
+                raise self.bad(value)
+            try:
+                return tuple(self._number(v) for v in value)
+            except InvalidLawOption:
+                raise self.bad(value) from None
+        return self._number(value)
+
+    def _number(self, value: Any) -> float | int:
+        """A number of this setting's kind, within its range."""
         if not isinstance(value, numbers.Real) or isinstance(value, bool | np.bool_):
             raise self.bad(value)
         number = float(value)
@@ -191,6 +209,11 @@ class SettingSpec:
             raise self.bad(raw)
         if self.kind == "str":
             return self.check(text)
+        if self.kind == "floats":
+            try:
+                return self.check([float(part) for part in text.split(",")])
+            except (ValueError, InvalidLawOption):
+                raise self.bad(raw) from None
         try:
             number = float(text)
         except ValueError:
@@ -211,6 +234,8 @@ def show(value: Any) -> str:
         return NONE_WORD
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, tuple):
+        return ",".join(show(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -225,8 +250,11 @@ def _spec(field: dataclasses.Field) -> SettingSpec:
             raise TypeError(f"setting {field.name}: one type (or None) only, got {annotation}")
         annotation = args[0]
     choices: tuple[Any, ...] = ()
+    count = 0
     if typing.get_origin(annotation) is Literal:
         kind, choices = "choice", typing.get_args(annotation)
+    elif typing.get_origin(annotation) is tuple and set(typing.get_args(annotation)) == {float}:
+        kind, count = "floats", len(typing.get_args(annotation))
     elif annotation in (bool, int, float, str):
         kind = annotation.__name__
     else:
@@ -243,6 +271,7 @@ def _spec(field: dataclasses.Field) -> SettingSpec:
         open_minimum=bool(meta.get("open_minimum")),
         open_maximum=bool(meta.get("open_maximum")),
         help=meta.get("help", ""),
+        count=count,
     )
 
 
@@ -253,8 +282,14 @@ class LawSettings:
     Attributes:
         gain: The law's gain (for most laws lambda in 1/s: the ideal closed loop is
             de/dt = -lambda e).
-        interaction: The interaction matrix at the ``current`` features and depth, or
-            at the ``desired`` ones (ViSP's choice of the same name).
+        interaction: The interaction matrix at the ``current`` features and depth, at
+            the ``desired`` ones, or their ``mean`` (ViSP's choices of the same names;
+            :mod:`~qp_servo.laws.gains`).
+        adaptive_gain: ViSP's adaptive gain ``(lambda_0, lambda_inf, slope)``, in the
+            gain's units, with ``lambda_0 > lambda_inf``: when set it replaces ``gain``
+            (:class:`~qp_servo.laws.gains.AdaptiveGain`); None: the constant ``gain``.
+        sequencing_mu: Continuous sequencing's rate mu, 1/s: the command starts from
+            zero (:class:`~qp_servo.laws.gains.Sequencing`); 0: off.
     """
 
     #: Whether ``gain`` is the rate lambda of de/dt = -lambda e (1/s): then the law
@@ -263,14 +298,38 @@ class LawSettings:
     gain_is_rate: ClassVar[bool] = True
 
     gain: float = setting(1.0, "lambda, 1/s", minimum=0.0, open_minimum=True)
-    interaction: Literal["current", "desired"] = setting(
-        "current", "interaction matrix at the current or the desired features"
+    interaction: Literal["current", "desired", "mean"] = setting(
+        "current", "interaction matrix at the current or desired features, or their mean"
     )
+    adaptive_gain: tuple[float, float, float] | None = setting(
+        None,
+        "ViSP's adaptive gain l0,linf,slope; replaces gain",
+        minimum=0.0,
+        open_minimum=True,
+    )
+    sequencing_mu: float = setting(0.0, "continuous sequencing rate mu, 1/s; 0: off", minimum=0.0)
 
     def __post_init__(self) -> None:
         for field in dataclasses.fields(self):
             spec = _spec(field)
             object.__setattr__(self, field.name, spec.check(getattr(self, field.name)))
+        if self.adaptive_gain is not None:
+            zero, infinity, _ = self.adaptive_gain
+            if not zero > infinity:
+                raise InvalidLawOption(
+                    f"--law-option adaptive_gain: lambda_0 ({zero:g}) must exceed "
+                    f"lambda_inf ({infinity:g}): the gain falls from lambda_0 at the goal to "
+                    "lambda_inf far from it (for a constant gain set gain instead)"
+                )
+
+    def adaptive(self) -> AdaptiveGain | None:
+        """The adaptive gain of :attr:`adaptive_gain` (None: the constant gain)."""
+        return None if self.adaptive_gain is None else AdaptiveGain(*self.adaptive_gain)
+
+    @property
+    def peak_gain(self) -> float:
+        """The largest gain the law uses: ``gain``, or the adaptive gain's lambda_0."""
+        return self.gain if self.adaptive_gain is None else self.adaptive_gain[0]
 
     @classmethod
     def specs(cls) -> list[SettingSpec]:
@@ -333,10 +392,11 @@ class LawSettings:
         """
         if not self.gain_is_rate:
             return
-        product = self.gain * period
+        product = self.peak_gain * period
         if product >= 2.0:
+            what = "gain" if self.adaptive_gain is None else "adaptive_gain lambda_0"
             raise InvalidController(
-                f"gain {self.gain:g} /s at a period of {period:g} s gives lambda T = "
+                f"{what} {self.peak_gain:g} /s at a period of {period:g} s gives lambda T = "
                 f"{product:g} >= 2: the sampled loop e(k+1) = (1 - lambda T) e(k) diverges; "
                 f"use a gain below {2.0 / period:g} /s (below {1.0 / period:g} it does not "
                 "overshoot)"

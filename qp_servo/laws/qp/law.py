@@ -147,16 +147,20 @@ class QPLaw(Law):
         the image filter, or the world filter of the point or pose the features give."""
         s: QPSettings = self.settings
         d, k = self.descriptor, self.intrinsics
-        desired = self._l_star if self.interaction == "desired" else None
+        desired = None if self.interaction == "current" else self._l_star
         if self.estimator == "world":
             position = WorldTargetFilter(
                 s.target_noise_psd, s.target_model, jump_gate=s.target_jump_gate
             )
             noise = s.assumed_pixel_noise_px
             if d.recovers_point:
-                return PointEstimator(self.kinematics, d, k, position, noise, desired)
+                return PointEstimator(
+                    self.kinematics, d, k, position, noise, desired, self.interaction
+                )
             rotation = WorldRotationFilter(s.target_rotation_psd, jump_gate=s.target_jump_gate)
-            return PoseEstimator(self.kinematics, d, k, position, rotation, noise, desired)
+            return PoseEstimator(
+                self.kinematics, d, k, position, rotation, noise, desired, self.interaction
+            )
         image_filter = TargetMotionFilter(
             d.size,
             self.period,
@@ -240,6 +244,13 @@ class QPLaw(Law):
         if parts.visibility_limit is not None:
             visibility = self.descriptor.visibility_points(observation.detection, state.depth)
         feedforward = estimate.feedforward if self.settings.feedforward else None
+        # ViSP's options on the feedback (laws/gains.py): the gain of this step, and
+        # continuous sequencing's e(0) exp(-mu t) taken off the error it acts on.
+        parts.feature_task.gain_per_s = self.gain_of(state)
+        if self.sequencing is not None:
+            parts.feature_task.error_offset = self.sequencing.error_offset(
+                observation.time_s, state.error
+            )
         parts.set_step(
             state,
             feedforward,

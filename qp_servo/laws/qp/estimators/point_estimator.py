@@ -19,6 +19,7 @@ from ....camera import CameraIntrinsics
 from ....robots import Kinematics
 from ....targets.base import FeatureDescriptor
 from ...base import FeatureState, Observation
+from ...gains import chosen_interaction
 from .base import Estimate, FeatureEstimator
 from .world_filter import WorldTargetFilter
 
@@ -32,8 +33,10 @@ class PointEstimator(FeatureEstimator):
         intrinsics: The law's camera.
         point_filter: The world-frame filter of the point.
         pixel_noise_px: The detections' assumed noise (the measurement covariance).
-        desired_interaction: L at the goal, used instead of L(s) when not None (the
-            law's ``interaction = desired``).
+        desired_interaction: L at the goal (None: L(s) alone, the law's
+            ``interaction = current``).
+        interaction: With ``desired_interaction``: ``desired`` (L*) or ``mean``
+            ((L(s) + L*)/2) (:func:`~qp_servo.laws.gains.chosen_interaction`).
     """
 
     measured_interaction = False
@@ -46,6 +49,7 @@ class PointEstimator(FeatureEstimator):
         point_filter: WorldTargetFilter,
         pixel_noise_px: float,
         desired_interaction: np.ndarray | None = None,
+        interaction: str = "desired",
     ) -> None:
         self.kinematics = kinematics
         self.descriptor = descriptor
@@ -53,6 +57,7 @@ class PointEstimator(FeatureEstimator):
         self.filter = point_filter
         self.pixel_noise_px = float(pixel_noise_px)
         self.desired_interaction = desired_interaction
+        self.interaction = interaction
 
     def reset(self) -> None:
         self.filter.reset()
@@ -77,11 +82,14 @@ class PointEstimator(FeatureEstimator):
         p0 = rot_now.T.dot(point - pos_now)
         s = d.features_of_point(p0)
         depth = float(p0[2])
-        lmat = (
-            self.desired_interaction
-            if self.desired_interaction is not None
-            else d.interaction_matrix(s, depth, self.intrinsics)
-        )
+        if self.desired_interaction is None:
+            lmat = d.interaction_matrix(s, depth, self.intrinsics)
+        else:
+            lmat = chosen_interaction(
+                self.interaction,
+                self.desired_interaction,
+                lambda: d.interaction_matrix(s, depth, self.intrinsics),
+            )
         estimate = FeatureState(s, state.s_star, s - state.s_star, lmat, depth, measured=False)
         feedforward = d.features_of_point(rot_now.T.dot(velocity))
         return Estimate(estimate, feedforward, camera_jacobian, lmat.dot(camera_jacobian))

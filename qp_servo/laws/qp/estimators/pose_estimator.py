@@ -44,6 +44,7 @@ from ....camera import CameraIntrinsics
 from ....robots import Kinematics
 from ....targets.base import FeatureDescriptor
 from ...base import FeatureState, Observation
+from ...gains import chosen_interaction
 from .base import Estimate, FeatureEstimator
 from .rotation_filter import WorldRotationFilter
 from .world_filter import WorldTargetFilter
@@ -59,8 +60,10 @@ class PoseEstimator(FeatureEstimator):
         position_filter: The world-frame filter of the target's centre.
         rotation_filter: The world-frame filter of its orientation.
         pixel_noise_px: The corners' assumed noise (the measurement covariance), px.
-        desired_interaction: L at the goal, used instead of L(s) when not None (the
-            law's ``interaction = desired``).
+        desired_interaction: L at the goal (None: L(s) alone, the law's
+            ``interaction = current``).
+        interaction: With ``desired_interaction``: ``desired`` (L*) or ``mean``
+            ((L(s) + L*)/2) (:func:`~qp_servo.laws.gains.chosen_interaction`).
     """
 
     measured_interaction = False
@@ -74,6 +77,7 @@ class PoseEstimator(FeatureEstimator):
         rotation_filter: WorldRotationFilter,
         pixel_noise_px: float,
         desired_interaction: np.ndarray | None = None,
+        interaction: str = "desired",
     ) -> None:
         self.kinematics = kinematics
         self.descriptor = descriptor
@@ -82,6 +86,7 @@ class PoseEstimator(FeatureEstimator):
         self.rotation_filter = rotation_filter
         self.pixel_noise_px = float(pixel_noise_px)
         self.desired_interaction = desired_interaction
+        self.interaction = interaction
 
     def reset(self) -> None:
         self.position_filter.reset()
@@ -112,11 +117,14 @@ class PoseEstimator(FeatureEstimator):
         centre = rot_now.T.dot(centre_w - pos_now)
         s = d.features_of_pose(rotation, centre, k)
         depth = float(centre[2])
-        lmat = (
-            self.desired_interaction
-            if self.desired_interaction is not None
-            else d.interaction_matrix(s, depth, k)
-        )
+        if self.desired_interaction is None:
+            lmat = d.interaction_matrix(s, depth, k)
+        else:
+            lmat = chosen_interaction(
+                self.interaction,
+                self.desired_interaction,
+                lambda: d.interaction_matrix(s, depth, k),
+            )
         estimate = FeatureState(s, state.s_star, s - state.s_star, lmat, depth, measured=False)
         # The target's motion as a camera twist (its filtered velocity; no rotation rate).
         twist = np.concatenate([-rot_now.T.dot(velocity_w), np.zeros(3)])

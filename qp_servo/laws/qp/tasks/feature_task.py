@@ -48,6 +48,16 @@ class FeatureTask(mink.Task):
         self.state: FeatureState | None = None
         self.feedforward = np.zeros(len(self.cost))
         self.task_jacobian: np.ndarray | None = None
+        #: Subtracted from e before the gain (continuous sequencing's
+        #: :math:`e(0) e^{-\mu t}`, :mod:`~qp_servo.laws.gains`); None: nothing.
+        self.error_offset: np.ndarray | None = None
+
+    def servo_error(self) -> np.ndarray:
+        """The error the gain acts on: e, less :attr:`error_offset` if set."""
+        assert self.state is not None, "set_features() first"
+        if self.error_offset is None:
+            return self.state.error
+        return self.state.error - self.error_offset
 
     def set_features(
         self,
@@ -69,7 +79,7 @@ class FeatureTask(mink.Task):
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         r"""The per-step error :math:`T(\lambda e + \dot e_{target})` (feature units)."""
         assert self.state is not None, "set_features() first"
-        return self.period * (self.gain_per_s * self.state.error + self.feedforward)
+        return self.period * (self.gain_per_s * self.servo_error() + self.feedforward)
 
     def compute_jacobian(self, configuration: mink.Configuration) -> np.ndarray:
         r""":math:`L J_c(q)`, (k x nv)."""

@@ -86,7 +86,7 @@ class ScaledFeatureTask(FeatureTask):
     def compute_error(self, configuration: mink.Configuration) -> np.ndarray:
         assert self.state is not None, "set_features() first"
         t = self.period
-        return t * (self.scale * self.gain_per_s * self.state.error + self.feedforward)
+        return t * (self.scale * self.gain_per_s * self.servo_error() + self.feedforward)
 
     def compute_qp_residual(self, configuration: mink.Configuration):
         assert self.state is not None and self.task_jacobian is not None, "set_features() first"
@@ -100,7 +100,7 @@ class ScaledFeatureTask(FeatureTask):
             hessian.flat[:: a.shape[1] + 1] += mu
             rhs += w.T @ e
         hessian.flat[:: a.shape[1] + 1] += 1e-12  # build_ik's own damping.
-        d = -np.linalg.solve(hessian, a.T @ (self.cost * t * self.gain_per_s * self.state.error))
+        d = -np.linalg.solve(hessian, a.T @ (self.cost * t * self.gain_per_s * self.servo_error()))
         d_0 = np.linalg.solve(hessian, rhs - a.T @ (self.cost * t * self.feedforward))
         self.scale = self._largest_scale(d, d_0)
         return super().compute_qp_residual(configuration)
