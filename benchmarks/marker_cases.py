@@ -4,8 +4,9 @@ failures of IBVS and PBVS (Chaumette 1998), on the free camera and the Puma.
 Each case (``marker_textbook``, ``marker_rotation_180``, ``marker_tilt``,
 ``marker_circle``, ``marker_visibility``) runs point IBVS (``ibvs-points``), PBVS on
 the marker's position (``pbvs``) and the textbook PBVS on the camera's
-(``pbvs-camera``), 2.5-D (``2.5d``), the QP on the corners (``qp-points``) with and
-without its visibility limit, the QP for markers (``qp-marker``), the same on each
+(``pbvs-camera``), 2.5-D (``2.5d``), IBVS on the sides' lines (``ibvs-lines``), the QP
+on the corners (``qp-points``) with and without its visibility limit, the QP for
+markers (``qp-marker``) and the same on the lines (``--descriptor lines``), the same on each
 frame's pose (``--law-option estimator=image``), and ``qp-marker`` on
 the textbook PBVS features (``--descriptor pose-camera``, a 40 px margin) with and
 without its visibility limit, on ``--robot free-camera`` (scene
@@ -53,9 +54,11 @@ CONTROLLERS = (
     ("pbvs", "pbvs", None, ()),
     ("pbvs-camera", "pbvs-camera", None, ()),
     ("2.5d", "2.5d", None, ()),
+    ("ibvs-lines", "ibvs-lines", None, ()),
     ("qp-points", "qp-points", None, ()),
     ("qp-points, no visibility limit", "qp-points", None, (("visibility_margin_px", None),)),
     ("qp-marker", "qp-marker", None, ()),
+    ("qp-marker on lines", "qp-marker", "lines", ()),
     # The same law servoing on each frame's pose (its image filter): the buzz the world
     # frame's pose filter removes (docs/qp.md, stillness at the goal).
     ("qp-marker on each frame's pose", "qp-marker", None, (("estimator", "image"),)),

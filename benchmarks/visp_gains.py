@@ -22,7 +22,7 @@ corners are the projection of the square, no rendering. Its settings are ViSP's:
 ``gain=0.5``; ``adaptive_gain=4,0.4,30``; the same with ``sequencing_mu=4``. ViSP's
 published counts (tutorial-boost-vs): 191, 91 and 98 iterations.
 
-Usage::
+Usage (prints the Markdown table of docs/usage.md)::
 
     python benchmarks/visp_gains.py
     python benchmarks/visp_gains.py --json out.json    # also write the table as JSON
@@ -133,14 +133,19 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="the same run (it is quick)")
     args = parser.parse_args()
     rows = []
-    print(f"{'option':48s} {'qp_servo':>9s} {'ViSP':>5s}  saturated  final pose error")
+    print(
+        "| option (ViSP's tutorial-ibvs-4pts case, T = 0.04 s) | qp_servo iterations | "
+        "ViSP iterations | saturated steps | final pose error mm / deg |"
+    )
+    print("|---|---:|---:|---:|---:|")
     for name, (settings, visp) in CASES.items():
         result = converge(settings)
         rows.append({"option": name, "settings": settings, "visp_iterations": visp} | result)
+        iterations = "did not converge" if result["iterations"] is None else result["iterations"]
         print(
-            f"{name:48s} {result['iterations']!s:>9s} {visp:5d}  {result['saturated_steps']:9d}"
-            f"  {result['final_translation_error_mm']:.2f} mm, "
-            f"{result['final_rotation_error_deg']:.3f} deg"
+            f"| {name} | {iterations} | {visp} | {result['saturated_steps']} | "
+            f"{result['final_translation_error_mm']:.2f} / "
+            f"{result['final_rotation_error_deg']:.3f} |"
         )
     if args.json is not None:
         args.json.write_text(json.dumps({"cases": rows}, indent=2) + "\n", encoding="utf-8")

@@ -21,6 +21,7 @@ from qp_servo.targets.marker.descriptors import (
 )
 from qp_servo.targets.marker.detection import MarkerDetection
 from qp_servo.targets.marker.geometry import marker_corners
+from qp_servo.targets.marker.lines import MarkerLinesDescriptor
 from qp_servo.targets.marker.pose import (
     diagonal_intersection,
     estimate_marker_pose,
@@ -96,6 +97,7 @@ def descriptors():
         MarkerPoseDescriptor(SIZE, Z_STAR),
         MarkerCameraPoseDescriptor(SIZE, Z_STAR),
         Marker25DDescriptor(SIZE, Z_STAR),
+        MarkerLinesDescriptor(SIZE, Z_STAR),
     ]
 
 
@@ -173,9 +175,10 @@ def test_pose_estimate_keeps_the_corner_order(roll_deg):
 
 
 @pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("index", range(4), ids=["points", "pose", "pose-camera", "2.5d"])
+@pytest.mark.parametrize("index", range(5), ids=["points", "pose", "pose-camera", "2.5d", "lines"])
 def test_interaction_matrix_is_the_derivative_of_the_features(seed, index):
-    """Exact for all four (points with per-corner depths from the pose)."""
+    """Exact for all five (points with per-corner depths from the pose, lines with the
+    marker plane from it)."""
     desc = descriptors()[index]
     rotation, translation = random_pose(100 + seed)
     s, depth = desc.measure(detection(rotation, translation), K)
@@ -343,7 +346,7 @@ def test_pixel_scale_per_coordinate():
         (
             ("ponts", SIZE),
             {},
-            "choose from: points, pose, pose-camera, 2.5d); did you mean 'points'",
+            "choose from: points, pose, pose-camera, 2.5d, lines); did you mean 'points'",
         ),
         (("pose", 0.0), {}, "marker size must be positive"),
         (("pose", -0.1), {}, "marker size must be positive"),
@@ -367,6 +370,7 @@ def test_factory_builds_each_class_with_its_name():
             MarkerPoseDescriptor,
             MarkerCameraPoseDescriptor,
             Marker25DDescriptor,
+            MarkerLinesDescriptor,
         ),
         strict=True,
     ):
@@ -377,7 +381,8 @@ def test_factory_builds_each_class_with_its_name():
 
 @pytest.mark.parametrize(
     ("name", "options"),
-    [("points", {"depth_from": d}) for d in DEPTH_FROM_CHOICES] + [("pose", {}), ("2.5d", {})],
+    [("points", {"depth_from": d}) for d in DEPTH_FROM_CHOICES]
+    + [("pose", {}), ("2.5d", {}), ("lines", {})],
 )
 def test_each_descriptor_servos_a_free_camera_to_the_desired_pose(name, options):
     """The signs end to end: xi = -lambda L^+ e, integrated exactly on SE(3) from a

@@ -154,6 +154,7 @@ PRESETS: dict[str, Preset] = {
             "marker: the textbook PBVS on (c*t_c, theta u): a straight camera path",
         ),
         Preset("2.5d", "pinv", "2.5d", "marker: 2.5-D (Malis 1999): centre, log Z, theta u"),
+        Preset("ibvs-lines", "pinv", "lines", "marker: IBVS on the four sides' (rho, theta)"),
         Preset(
             "qp-points",
             "qp",

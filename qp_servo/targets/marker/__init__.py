@@ -6,7 +6,8 @@
 - :mod:`.detector`: :class:`MarkerDetector` (ArUco, then a sub-pixel edge fit);
 - :mod:`.pose`: the marker's pose from its corners (``cv2.solvePnP``) and the
   angle-axis interaction matrix;
-- :mod:`.descriptors`: ``points`` (IBVS), ``pose`` (PBVS), ``2.5d`` (Malis 1999);
+- :mod:`.descriptors`: ``points`` (IBVS), ``pose`` (PBVS), ``2.5d`` (Malis 1999),
+  ``lines`` (:mod:`.lines`: the sides as image lines), on :mod:`.base_descriptor`;
 - :mod:`.target`: :class:`MarkerTarget` (ground truth, recording shapes).
 """
 
