@@ -25,82 +25,106 @@ mujoco, unless the user has chosen a backend already (if mujoco was imported fir
 the renderer switches it: :mod:`qp_servo.rendering.renderer`).
 """
 
+import importlib
+import importlib.util
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from .calibration import CalibrationError  # noqa: E402
-from .camera import CameraIntrinsics  # noqa: E402
-from .exceptions import (  # noqa: E402
-    GeometryError,
-    InvalidController,
-    InvalidDescriptor,
-    InvalidImage,
-    InvalidScenario,
-    InvalidTrajectory,
-    QpServoError,
-    RenderingError,
-    SceneError,
-)
-from .laws import (  # noqa: E402
-    LAWS,
-    PRESETS,
-    Command,
-    FeatureState,
-    InvalidLawOption,
-    Law,
-    LawFactory,
-    LawSettings,
-    LawStatus,
-    Observation,
-    PinvSettings,
-    Preset,
-    PseudoInverseLaw,
-    QPLaw,
-    QPSettings,
-    ResolvedRatesLaw,
-    ResolvedRatesSettings,
-    SettingSpec,
-    check_preset_name,
-    make_factory,
-)
-from .laws.qp.backends import QPBackend, available_solvers  # noqa: E402
-from .lens import Lens  # noqa: E402
-from .loop.faults import CameraFaults  # noqa: E402
-from .loop.frame import Frame, FrameTruth  # noqa: E402
-from .loop.simulated_loop import RunResult, SimulatedLoop  # noqa: E402
-from .loop.step import ArmPose, ControlStep, StepRobot  # noqa: E402
-from .metrics import METRIC_KEYS, MetricsAccumulator  # noqa: E402
-from .recording import RecordingError  # noqa: E402
-from .records.step_record import RunInfo, StepRecord  # noqa: E402
-from .rendering.distorted import DistortedRenderer  # noqa: E402
-from .rendering.renderer import EyeRenderer  # noqa: E402
-from .robots import ArmKinematics, ArmLimits, FreeCameraKinematics, Kinematics  # noqa: E402
-from .robots.driver import DriverError, RobotDriver, RobotState  # noqa: E402
-from .runs.compare import compare  # noqa: E402
-from .runs.episode import ControllerSpec, SceneSpec, run_controller, run_episode  # noqa: E402
-from .scenario import Scenario, load_scenario  # noqa: E402
-from .scene import Scene, load_scene, reset_to_home  # noqa: E402
-from .targets import (  # noqa: E402
-    DESIRED_DEPTH_M,
-    Detection,
-    Detector,
-    FeatureDescriptor,
-    MarkerTarget,
-    SphereTarget,
-    Target,
-    register,
-    target_from_model,
-    target_kinds,
-    unregister,
-)
-from .targets.marker import MarkerDetection, MarkerDetector, make_marker_descriptor  # noqa: E402
-from .targets.sphere import SphereDetection, SphereDetector, detect_sphere  # noqa: E402
-from .targets.sphere import make_descriptor as make_sphere_descriptor  # noqa: E402
-from .targets.undistortion import UndistortingDetector  # noqa: E402
-from .trajectories import Trajectory, parse_trajectory  # noqa: E402
-
 __version__ = "0.3.0"
+
+#: Each public name and the module it is defined in, imported when the name is first
+#: read (PEP 562): ``import qp_servo`` itself costs nothing, and the command line can
+#: catch a Ctrl-C during the imports of mujoco, OpenCV and Rerun (:mod:`.command`).
+_EXPORTS: dict[str, tuple[str, str]] = {
+    "ArmKinematics": (".robots", "ArmKinematics"),
+    "ArmLimits": (".robots", "ArmLimits"),
+    "ArmPose": (".loop.step", "ArmPose"),
+    "available_solvers": (".laws.qp.backends", "available_solvers"),
+    "CalibrationError": (".calibration", "CalibrationError"),
+    "CameraFaults": (".loop.faults", "CameraFaults"),
+    "CameraIntrinsics": (".camera", "CameraIntrinsics"),
+    "check_preset_name": (".laws", "check_preset_name"),
+    "Command": (".laws", "Command"),
+    "compare": (".runs.compare", "compare"),
+    "ControllerSpec": (".runs.episode", "ControllerSpec"),
+    "ControlStep": (".loop.step", "ControlStep"),
+    "DESIRED_DEPTH_M": (".targets", "DESIRED_DEPTH_M"),
+    "detect_sphere": (".targets.sphere", "detect_sphere"),
+    "Detection": (".targets", "Detection"),
+    "Detector": (".targets", "Detector"),
+    "DistortedRenderer": (".rendering.distorted", "DistortedRenderer"),
+    "DriverError": (".robots.driver", "DriverError"),
+    "EyeRenderer": (".rendering.renderer", "EyeRenderer"),
+    "FeatureDescriptor": (".targets", "FeatureDescriptor"),
+    "FeatureState": (".laws", "FeatureState"),
+    "Frame": (".loop.frame", "Frame"),
+    "FrameTruth": (".loop.frame", "FrameTruth"),
+    "FreeCameraKinematics": (".robots", "FreeCameraKinematics"),
+    "GeometryError": (".exceptions", "GeometryError"),
+    "InvalidController": (".exceptions", "InvalidController"),
+    "InvalidDescriptor": (".exceptions", "InvalidDescriptor"),
+    "InvalidImage": (".exceptions", "InvalidImage"),
+    "InvalidLawOption": (".laws", "InvalidLawOption"),
+    "InvalidScenario": (".exceptions", "InvalidScenario"),
+    "InvalidTrajectory": (".exceptions", "InvalidTrajectory"),
+    "Kinematics": (".robots", "Kinematics"),
+    "Law": (".laws", "Law"),
+    "LawFactory": (".laws", "LawFactory"),
+    "LAWS": (".laws", "LAWS"),
+    "LawSettings": (".laws", "LawSettings"),
+    "LawStatus": (".laws", "LawStatus"),
+    "Lens": (".lens", "Lens"),
+    "load_scenario": (".scenario", "load_scenario"),
+    "load_scene": (".scene", "load_scene"),
+    "make_factory": (".laws", "make_factory"),
+    "make_marker_descriptor": (".targets.marker", "make_marker_descriptor"),
+    "make_sphere_descriptor": (".targets.sphere", "make_descriptor"),
+    "MarkerDetection": (".targets.marker", "MarkerDetection"),
+    "MarkerDetector": (".targets.marker", "MarkerDetector"),
+    "MarkerTarget": (".targets", "MarkerTarget"),
+    "METRIC_KEYS": (".metrics", "METRIC_KEYS"),
+    "MetricsAccumulator": (".metrics", "MetricsAccumulator"),
+    "Observation": (".laws", "Observation"),
+    "parse_trajectory": (".trajectories", "parse_trajectory"),
+    "PinvSettings": (".laws", "PinvSettings"),
+    "Preset": (".laws", "Preset"),
+    "PRESETS": (".laws", "PRESETS"),
+    "PseudoInverseLaw": (".laws", "PseudoInverseLaw"),
+    "QPBackend": (".laws.qp.backends", "QPBackend"),
+    "QPLaw": (".laws", "QPLaw"),
+    "QpServoError": (".exceptions", "QpServoError"),
+    "QPSettings": (".laws", "QPSettings"),
+    "RecordingError": (".recording", "RecordingError"),
+    "register": (".targets", "register"),
+    "RenderingError": (".exceptions", "RenderingError"),
+    "reset_to_home": (".scene", "reset_to_home"),
+    "ResolvedRatesLaw": (".laws", "ResolvedRatesLaw"),
+    "ResolvedRatesSettings": (".laws", "ResolvedRatesSettings"),
+    "RobotDriver": (".robots.driver", "RobotDriver"),
+    "RobotState": (".robots.driver", "RobotState"),
+    "run_controller": (".runs.episode", "run_controller"),
+    "run_episode": (".runs.episode", "run_episode"),
+    "RunInfo": (".records.step_record", "RunInfo"),
+    "RunResult": (".loop.simulated_loop", "RunResult"),
+    "Scenario": (".scenario", "Scenario"),
+    "Scene": (".scene", "Scene"),
+    "SceneError": (".exceptions", "SceneError"),
+    "SceneSpec": (".runs.episode", "SceneSpec"),
+    "SettingSpec": (".laws", "SettingSpec"),
+    "SimulatedLoop": (".loop.simulated_loop", "SimulatedLoop"),
+    "SphereDetection": (".targets.sphere", "SphereDetection"),
+    "SphereDetector": (".targets.sphere", "SphereDetector"),
+    "SphereTarget": (".targets", "SphereTarget"),
+    "StepRecord": (".records.step_record", "StepRecord"),
+    "StepRobot": (".loop.step", "StepRobot"),
+    "Target": (".targets", "Target"),
+    "target_from_model": (".targets", "target_from_model"),
+    "target_kinds": (".targets", "target_kinds"),
+    "Trajectory": (".trajectories", "Trajectory"),
+    "UndistortingDetector": (".targets.undistortion", "UndistortingDetector"),
+    "unregister": (".targets", "unregister"),
+}
 
 __all__ = [
     "DESIRED_DEPTH_M",
@@ -191,3 +215,20 @@ __all__ = [
     "target_kinds",
     "unregister",
 ]
+
+
+def __getattr__(name: str):
+    """A public name, imported from its module on first use (then kept here); or a
+    subpackage (``qp_servo.targets``), as an eager package would have it."""
+    if name not in _EXPORTS:
+        if importlib.util.find_spec(f"{__name__}.{name}") is not None:  # A subpackage.
+            return importlib.import_module(f".{name}", __name__)
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module, attribute = _EXPORTS[name]
+    value = getattr(importlib.import_module(module, __name__), attribute)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -127,3 +127,74 @@ def test_a_sigterm_ends_the_sweep_and_keeps_its_finished_rows(tmp_path):
     assert "--resume" in err.strip().splitlines()[-1]
     assert 2 <= len(rows) < 12
     assert len(pq.read_table(out / "runs.parquet")) == len(rows)
+
+
+def _script(tmp_path: Path, source: str) -> subprocess.Popen:
+    """``python -c source`` in its own session, stdout a pipe, stderr a file."""
+    env = dict(os.environ, MUJOCO_GL="egl")
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(source)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=(tmp_path / "stderr").open("w"),
+        text=True,
+        start_new_session=True,
+        preexec_fn=default_ctrl_c,
+    )
+
+
+def test_ctrl_c_while_the_command_line_starts_is_one_line(tmp_path):
+    """The console script's entry imports nothing heavy (the package is lazy) and
+    imports the commands inside its Ctrl-C handling: an interrupt while they import
+    (held there by a finder that sleeps, for the test) ends with the one line and 130."""
+    proc = _script(
+        tmp_path,
+        """
+        import sys, time
+        from qp_servo.cli import entry
+        assert "qp_servo.cli.main" not in sys.modules and "mujoco" not in sys.modules
+
+        class Slow:  # Holds the import of the commands until the signal comes.
+            def find_spec(self, name, path=None, target=None):
+                if name == "qp_servo.cli.main":
+                    print("importing", flush=True)
+                    time.sleep(60)
+
+        sys.meta_path.insert(0, Slow())
+        sys.exit(entry.main(["list"]))
+        """,
+    )
+    assert proc.stdout.readline() == "importing\n"
+    code, _, _ = _signal(proc, signal.SIGINT, group=True)
+    assert code == 130
+    assert (tmp_path / "stderr").read_text() == "qp-servo: interrupted\n"
+
+
+#: Seconds after a worker is spawned at which it is importing (its interpreter's start
+#: takes tens of ms, the imports before its initializer a few tenths of a second).
+WORKER_STARTING_S = 0.15
+
+
+def test_ctrl_c_while_a_worker_starts_does_not_end_it(tmp_path):
+    """A Ctrl-C reaches a worker while it imports, before its initializer has set
+    SIGINT aside: it is started with SIGINT blocked, so it is not ended (with a
+    KeyboardInterrupt traceback of its own) and runs its task."""
+    proc = _script(
+        tmp_path,
+        f"""
+        import multiprocessing, os, signal, time
+        from qp_servo.runs.pool import EpisodePool
+
+        with EpisodePool(1) as pool:
+            future = pool.submit(os.getpid)
+            (worker,) = multiprocessing.active_children()
+            time.sleep({WORKER_STARTING_S})
+            os.kill(worker.pid, signal.SIGINT)
+            print("ran in the worker:", future.result() == worker.pid, flush=True)
+        """,
+    )
+    out, _ = proc.communicate(timeout=120)
+    assert out == "ran in the worker: True\n", (tmp_path / "stderr").read_text()
+    assert proc.returncode == 0
+    assert "Traceback" not in (tmp_path / "stderr").read_text()

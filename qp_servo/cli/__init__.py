@@ -1,5 +1,2 @@
-"""The ``qp-servo`` command line: one module per command, over the public API."""
-
-from .main import build_parser, main
-
-__all__ = ["build_parser", "main"]
+"""The ``qp-servo`` command line: one module per command, over the public API
+(:mod:`.main` parses and dispatches; :mod:`.entry` is the console script's entry)."""

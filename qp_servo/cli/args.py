@@ -29,9 +29,8 @@ from ..scenario import MAX_DURATION_S, RATE_RANGE_HZ, VISIONS, Scenario, load_sc
 from ..scene.contract import ROBOT_KINDS
 from ..targets.registry import all_descriptor_names, check_descriptor_name
 
-#: Exit codes: a usage error (bad input), an interruption by SIGINT (128 + 2).
+#: The exit code of a usage error (bad input); an interruption's: :mod:`.entry`.
 EXIT_USAGE = 2
-EXIT_INTERRUPTED = 130
 
 
 class UsageError(QpServoError):

@@ -20,7 +20,8 @@ from importlib.metadata import PackageNotFoundError, version
 
 from ..exceptions import QpServoError
 from . import calibrate, compare, demo, listing, live, run, sweep
-from .args import EXIT_INTERRUPTED, EXIT_USAGE, Parser, UsageError
+from .args import EXIT_USAGE, Parser, UsageError
+from .entry import EXIT_INTERRUPTED, INTERRUPTED_LINE
 
 #: The commands, in the order ``--help`` lists them.
 COMMANDS = {
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"qp-servo: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("qp-servo: interrupted", file=sys.stderr)
+        print(INTERRUPTED_LINE, file=sys.stderr)
         return EXIT_INTERRUPTED
 
 

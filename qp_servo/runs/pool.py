@@ -128,6 +128,21 @@ def _end_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
+def _submitted(executor: ProcessPoolExecutor, fn: Callable, /, *args, **kwargs) -> Future:
+    """``executor.submit(fn, ...)`` with SIGINT blocked in this thread meanwhile: a worker
+    the submit starts inherits the blocked signal, so a Ctrl-C while it imports (seconds)
+    is not a KeyboardInterrupt traceback of its own; :func:`_start_worker` then ignores
+    SIGINT and unblocks it. Here a Ctrl-C that came meanwhile arrives when the submit
+    returns (blocked, not lost)."""
+    if not hasattr(signal, "pthread_sigmask"):  # Not POSIX: no masks to inherit.
+        return executor.submit(fn, *args, **kwargs)
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        return executor.submit(fn, *args, **kwargs)
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
+
+
 #: In a worker process: the counters its pool shares with the parent (set once, by
 #: :func:`_start_worker`), or None.
 _worker_counts: Any = None
@@ -135,12 +150,15 @@ _worker_counts: Any = None
 
 def _start_worker(parent_pid: int, counts: Any = None) -> None:
     """Each worker's initializer: it ends with its parent (pid ``parent_pid``), SIGTERM
-    ends it, SIGINT is the parent's business, its BLAS runs on one thread (module doc),
+    ends it, SIGINT is the parent's business (blocked from the worker's start, ignored
+    from here), its BLAS runs on one thread (module doc),
     and it keeps its pool's counters."""
     global _worker_counts
     _end_with_parent(parent_pid)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):  # Blocked since its start (_submitted).
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     threadpool_limits(limits=1, user_api="blas")
     _worker_counts = counts
 
@@ -194,7 +212,7 @@ class EpisodePool:
 
     def submit(self, fn: Callable, /, *args, **kwargs) -> Future:
         """Run ``fn(*args, **kwargs)`` in a worker; its future (no retry)."""
-        return self._pool().submit(fn, *args, **kwargs)
+        return _submitted(self._pool(), fn, *args, **kwargs)
 
     def imap_unordered(
         self,
@@ -235,7 +253,7 @@ class EpisodePool:
                 broken = False
                 while pending and len(futures) < self.window:
                     try:
-                        future = pool.submit(fn, *tasks[pending[-1]])
+                        future = _submitted(pool, fn, *tasks[pending[-1]])
                     except BrokenProcessPool:  # Broke since the last wait: its futures say so.
                         broken = True
                         break
