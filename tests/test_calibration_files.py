@@ -13,6 +13,7 @@ from qp_servo.calibration import (
     load_intrinsics,
     load_mount,
     load_opencv_yaml,
+    load_poses,
     save_intrinsics,
     save_mount,
     save_opencv_yaml,
@@ -211,3 +212,73 @@ def test_mount_accepts_a_quaternion_rounded_to_four_decimals(tmp_path):
         )
     )
     assert angle < 0.02
+
+
+def _intrinsics_file(path, **change):
+    fields = {"pixel_origin": "corner", "width": 640, "height": 480, "fx": 415.7, "fy": 415.7}
+    fields |= {"cx": 320.0, "cy": 240.0, "distortion": [-0.25, 0.08, 0.001, -0.0005, 0.0]}
+    path.write_text(json.dumps(fields | change))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"cx": 900.0}, r"principal point \(900, 240\) px is outside the 640x480 image"),
+        ({"cy": -3.0}, r"principal point \(320, -3\) px is outside"),
+        ({"fy": 41.57}, r"fy/fx = 0.1 "),
+        ({"fx": 1e300, "fy": 1e300}, "fx 1e\\+300 px is not a focal length for 640x480"),
+        ({"fx": 1e-300, "fy": 1e-300}, "fx 1e-300 px is not a focal length"),
+        ({"distortion": [-3.0, 0, 0, 0, 0]}, r"distortion \[-3, 0, 0, 0, 0\] folds the image"),
+        ({"distortion": [1e6, 0, 0, 0, 0]}, r"pushes the image corner out by a factor"),
+        ({"distortion": [-0.4, 0, 0, 0, 0]}, "folds the image: its radial mapping turns back"),
+    ],
+)
+def test_intrinsics_no_camera_has_are_refused_naming_the_value(tmp_path, change, message):
+    path = _intrinsics_file(tmp_path / "eye.json", **change)
+    with pytest.raises(CalibrationError, match=message) as refusal:
+        load_intrinsics(path)
+    assert str(refusal.value).startswith(f"intrinsics file {path}: ")
+    assert "\n" not in str(refusal.value)
+
+
+def test_plausible_intrinsics_pass_and_yaml_is_checked_too(tmp_path):
+    # A strong barrel lens that stays monotonic, and slightly non-square pixels.
+    load_intrinsics(_intrinsics_file(tmp_path / "ok.json", fy=420.0))
+    path = tmp_path / "eye.yaml"
+    save_opencv_yaml(path, K, np.array([-3.0, 0, 0, 0, 0]), (640, 480))
+    with pytest.raises(CalibrationError, match=r"OpenCV YAML file .*eye\.yaml: distortion"):
+        load_opencv_yaml(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"parent": "target"}, "parent 'target': the target is what the camera looks at"),
+        ({"parent": "world"}, "parent 'world': a camera fixed in the world"),
+        ({"translation_m": [100.0, 0.0, 0.0]}, "the camera is 100 m from its parent 'flange'"),
+        ({"translation_m": [1e299, 0.0, 0.0]}, "the camera is 1e\\+299 m from its parent"),
+    ],
+)
+def test_mounts_no_eye_in_hand_camera_has_are_refused(tmp_path, change, message):
+    path = tmp_path / "mount.json"
+    data = {"parent": "flange", "translation_m": [0.03, -0.05, 0.08]}
+    data |= {"quaternion_wxyz": [1.0, 0.0, 0.0, 0.0]} | change
+    path.write_text(json.dumps(data))
+    with pytest.raises(CalibrationError, match=message) as refusal:
+        load_mount(path)
+    assert str(refusal.value).startswith(f"mount file {path}: ")
+    with pytest.raises(CalibrationError, match=message):
+        save_mount(tmp_path / "out.json", data["parent"], pose(np.zeros(3), data["translation_m"]))
+    assert not (tmp_path / "out.json").exists()
+
+
+def test_files_that_are_not_utf8_are_refused_in_one_line(tmp_path):
+    latin = '{"parent": "fl\xe9nge", "translation_m": [0, 0, 0]}'.encode("latin-1")
+    for load, kind in ((load_intrinsics, "intrinsics"), (load_mount, "mount"), (load_poses, "poses")):
+        path = tmp_path / f"{kind}.json"
+        path.write_bytes(latin)
+        with pytest.raises(CalibrationError, match=r"not UTF-8 text \(byte 14\)") as refusal:
+            load(path)
+        assert str(refusal.value).startswith(f"{kind} file {path}: ")
+        assert "\n" not in str(refusal.value)

@@ -189,6 +189,10 @@ def load_poses(path: str | Path) -> Poses:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as error:
         raise CalibrationError(f"poses file {path}: cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError as error:
+        raise CalibrationError(
+            f"poses file {path}: not UTF-8 text (byte {error.start}); save it as UTF-8"
+        ) from None
     except json.JSONDecodeError as error:
         raise CalibrationError(
             f"poses file {path}: not valid JSON (line {error.lineno}: {error.msg})"

@@ -45,7 +45,11 @@ scalar-first (MuJoCo's order) and normalised on reading; a norm off 1 by more th
 both ways).
 
 Every malformed file raises :class:`~qp_servo.calibration.errors.CalibrationError` with
-one line naming the file and the field.
+one line naming the file and the field; so does a file that is not UTF-8, and one that
+is well formed but describes no real camera or mount (:mod:`.plausible`: a principal
+point outside the image, an absurd focal length or aspect, a distortion that folds the
+image; a mount in ``world`` or ``target``, or more than 2 m from its parent). Every
+command that reads these files reads them here, so each gets the same refusals.
 """
 
 from __future__ import annotations
@@ -69,6 +73,7 @@ from .camera_matrix import (
     to_qp_servo_camera_matrix,
 )
 from .errors import CalibrationError
+from .plausible import check_intrinsics, check_mount
 from .transforms import check_pose, pose
 
 #: The values of ``"pixel_origin"`` and the offset from OpenCV's convention they mean.
@@ -118,6 +123,10 @@ def _read_json(path: Path, what: str) -> dict:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise CalibrationError(f"{what} file {path}: cannot be read ({error.strerror})") from None
+    except UnicodeDecodeError as error:
+        raise CalibrationError(
+            f"{what} file {path}: not UTF-8 text (byte {error.start}); save it as UTF-8"
+        ) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as error:
@@ -244,12 +253,13 @@ def load_intrinsics(path: str | Path) -> IntrinsicsRecord:
     rms = data.get("rms_px")
     rms_px = None if rms is None else _number(rms, "rms_px", path, what)
     offset = PIXEL_ORIGINS[origin]
-    return IntrinsicsRecord(
-        K=camera_matrix(fx, fy, cx - offset, cy - offset),
-        distortion=check_distortion(distortion),
-        image_size=(width, height),
-        rms_px=rms_px,
-    )
+    K = camera_matrix(fx, fy, cx - offset, cy - offset)
+    distortion = check_distortion(distortion)
+    try:
+        check_intrinsics(K, distortion, (width, height), offset)
+    except CalibrationError as error:
+        raise CalibrationError(f"{what} file {path}: {error}") from None
+    return IntrinsicsRecord(K=K, distortion=distortion, image_size=(width, height), rms_px=rms_px)
 
 
 def save_opencv_yaml(
@@ -335,6 +345,7 @@ def load_opencv_yaml(path: str | Path) -> IntrinsicsRecord:
     try:
         K = check_camera_matrix(K, "camera_matrix")
         dist = check_distortion(dist, "distortion_coefficients")
+        check_intrinsics(K, dist, (width, height))
     except CalibrationError as error:
         raise CalibrationError(f"OpenCV YAML file {path}: {error}") from None
     return IntrinsicsRecord(K=K, distortion=dist, image_size=(width, height), rms_px=rms_px)
@@ -354,6 +365,10 @@ def save_mount(path: str | Path, parent: str, parent_T_camera: np.ndarray) -> No
     if not isinstance(parent, str) or not parent:
         raise CalibrationError(f"mount file {path}: the parent frame needs a name")
     matrix = check_pose(parent_T_camera, "parent_T_camera")
+    try:
+        check_mount(parent, matrix)
+    except CalibrationError as error:
+        raise CalibrationError(f"mount file {path}: {error}") from None
     quaternion = Rotation.from_matrix(matrix[:3, :3]).as_quat(scalar_first=True)
     if quaternion[0] < 0:
         quaternion = -quaternion  # The same rotation; w >= 0 reads better.
@@ -402,4 +417,9 @@ def load_mount(path: str | Path) -> MountRecord:
             f"got norm {norm:.6g}"
         )
     rotation = Rotation.from_quat(quaternion / norm, scalar_first=True).as_matrix()
-    return MountRecord(parent=parent, parent_T_camera=pose(rotation, translation))
+    parent_T_camera = pose(rotation, translation)
+    try:
+        check_mount(parent, parent_T_camera)
+    except CalibrationError as error:
+        raise CalibrationError(f"{what} file {path}: {error}") from None
+    return MountRecord(parent=parent, parent_T_camera=parent_T_camera)
