@@ -275,7 +275,8 @@ def test_mounts_no_eye_in_hand_camera_has_are_refused(tmp_path, change, message)
 
 def test_files_that_are_not_utf8_are_refused_in_one_line(tmp_path):
     latin = '{"parent": "fl\xe9nge", "translation_m": [0, 0, 0]}'.encode("latin-1")
-    for load, kind in ((load_intrinsics, "intrinsics"), (load_mount, "mount"), (load_poses, "poses")):
+    readers = ((load_intrinsics, "intrinsics"), (load_mount, "mount"), (load_poses, "poses"))
+    for load, kind in readers:
         path = tmp_path / f"{kind}.json"
         path.write_bytes(latin)
         with pytest.raises(CalibrationError, match=r"not UTF-8 text \(byte 14\)") as refusal:
