@@ -273,6 +273,29 @@ def test_hand_eye_refuses_unsynchronised_poses(hand_eye_folder, tmp_path, true_i
     _refused(_hand_eye_argv(shifted, true_intrinsics, tmp_path), "paired wrongly", capsys)
 
 
+def test_hand_eye_drops_a_corrupted_view_and_refuses_an_absurd_one(
+    hand_eye_folder, tmp_path, true_intrinsics, capsys
+):
+    """One view's flange pose 1 m off: the mount is still right and the view named on
+    stderr; 1e300 m: one line naming the view, no mount written."""
+    corrupted = tmp_path / "corrupted"
+    shutil.copytree(hand_eye_folder, corrupted)
+    data = json.loads((corrupted / POSES_FILE).read_text())
+    data["views"][5]["base_T_parent"][0][3] += 1.0
+    (corrupted / POSES_FILE).write_text(json.dumps(data))
+    argv = _hand_eye_argv(corrupted, true_intrinsics, tmp_path)
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "qp-servo: warning: dropped view_005.png" in err and "Traceback" not in err
+    mount = load_mount(tmp_path / "m.json").parent_T_camera
+    assert difference(FLANGE_T_CAMERA, mount)[0] < 1.0
+    (tmp_path / "m.json").unlink()
+    data["views"][5]["base_T_parent"][0][3] = 1e300
+    (corrupted / POSES_FILE).write_text(json.dumps(data))
+    _refused(argv, "view_005.png: base_T_flange is 1e+300 m from", capsys)
+    assert not (tmp_path / "m.json").exists()
+
+
 @pytest.mark.parametrize("step", [[], ["collect"], ["intrinsics"], ["hand-eye"]])
 def test_help_on_every_step(step, capsys):
     with pytest.raises(SystemExit) as exit_info:

@@ -128,3 +128,56 @@ def test_axis_spread_is_sin_half_angle_for_two_axes():
     assert axis_spread([Rotation.from_rotvec([0, 0, 0.5]).as_matrix()] * 3)[0] == pytest.approx(
         0.0, abs=1e-9
     )
+
+
+def test_a_view_with_a_corrupted_pose_is_named_and_dropped(poses):
+    """One flange pose 1 m off along x (a typo, a stale reading): without it the
+    mount is the clean set's; the view is named, not silently averaged in."""
+    flanges, boards = poses
+    corrupted = [f.copy() for f in flanges]
+    corrupted[4][0, 3] += 1.0
+    names = [f"view_{i:03d}.png" for i in range(12)]
+    result = calibrate_hand_eye(corrupted, boards, names=names)
+    assert list(result.dropped) == ["view_004.png"]
+    assert "inconsistent" in result.dropped["view_004.png"]
+    assert result.view_names == tuple(n for n in names if n != "view_004.png")
+    assert result.pose_translation_mm.shape == (11,)
+    translation_mm, rotation_deg = difference(FLANGE_T_CAMERA, result.flange_T_camera)
+    assert translation_mm < 1.0 and rotation_deg < 0.1
+    assert "dropped view_004.png" in result.summary()
+    # The clean set drops nothing.
+    assert calibrate_hand_eye(flanges, boards).dropped == {}
+
+
+def test_an_absurd_pose_is_refused_naming_the_view(poses):
+    flanges, boards = poses
+    corrupted = [f.copy() for f in flanges]
+    corrupted[7][1, 3] = 1e300
+    with pytest.raises(CalibrationError, match=r"^pose 7: base_T_flange is 1e\+300 m from"):
+        calibrate_hand_eye(corrupted, boards)
+
+
+def test_residuals_beyond_the_bound_are_refused(poses):
+    """Every flange pose 20 mm off at random: no single view stands out, and the
+    residuals say the data cannot give a mount to trust."""
+    flanges, boards = poses
+    rng = np.random.default_rng(3)
+    noisy = [pose(f[:3, :3], f[:3, 3] + rng.normal(0.0, 0.02, 3)) for f in flanges]
+    with pytest.raises(CalibrationError, match=r"AX = XB residuals of .* RMS [0-9.]+ mm"):
+        calibrate_hand_eye(noisy, boards)
+    with pytest.raises(CalibrationError, match=r"more than 0\.01 mm"):
+        calibrate_hand_eye(flanges, boards, max_residual_mm=0.01)
+
+
+def test_a_method_opencv_cannot_run_is_dropped_and_named():
+    """A flange that turns about its own origin (no translation): Andreff's linear
+    system leaves its rotation null and OpenCV raises; the other methods solve it."""
+    rng = np.random.default_rng(0)
+    flanges = [pose(rng.normal(0.0, 0.3, 3), [0.5, 0.1, 0.5]) for _ in range(8)]
+    boards = [invert(f @ FLANGE_T_CAMERA) @ BASE_T_BOARD for f in flanges]
+    result = calibrate_hand_eye(flanges, boards)
+    assert set(result.failed_methods) == {"andreff"}
+    assert "determinant(R) is null" in result.failed_methods["andreff"]
+    assert set(result.estimates) == set(METHODS) - {"andreff"}
+    assert difference(FLANGE_T_CAMERA, result.flange_T_camera)[0] < 1e-6
+    assert "andreff failed" in result.summary()

@@ -10,8 +10,9 @@ in any image, mixed image sizes, too few usable views or corners).
 estimates its pose through the given intrinsics (:func:`~.board_pose.
 estimate_board_pose`), and runs :func:`~.hand_eye.calibrate_hand_eye` on the views
 with a pose (refusals: images of another size than the intrinsics', too few usable
-views, degenerate motions, inconsistent pairs). A view without enough corners is
-skipped and named.
+views, degenerate motions, inconsistent pairs, residuals beyond the bound). A view
+without enough corners is skipped and named; a view whose robot pose is inconsistent
+with the others is dropped and named (``result.dropped``).
 
 Pixels in OpenCV's convention (``K`` as :func:`~.intrinsics.calibrate_intrinsics`
 returns it), as the whole package.
@@ -53,7 +54,8 @@ class FolderHandEye:
     Attributes:
         result: The calibration.
         poses: The folder's ``poses.json``.
-        used: The names of the views used, in order.
+        used: The names of the views used, in order (without the views the
+            calibration dropped as outliers: ``result.dropped``).
         board_poses: Their board poses through the intrinsics, same order.
         skipped: ``{image name: reason}`` of the views left out.
     """
@@ -143,7 +145,7 @@ def folder_hand_eye(
         used.append(view.image)
         board_poses.append(board_pose)
     try:
-        result = calibrate_hand_eye(flanges, boards, **options)  # type: ignore[arg-type]
+        result = calibrate_hand_eye(flanges, boards, names=used, **options)  # type: ignore[arg-type]
     except CalibrationError as error:
         if not skipped:
             raise
@@ -151,4 +153,11 @@ def folder_hand_eye(
             f"{error} ({len(skipped)} of {len(poses.views)} views skipped: "
             f"{', '.join(list(skipped)[:3])}{'...' if len(skipped) > 3 else ''})"
         ) from None
-    return FolderHandEye(result, poses, tuple(used), tuple(board_poses), skipped)
+    kept = [i for i, name in enumerate(used) if name in set(result.view_names)]
+    return FolderHandEye(
+        result,
+        poses,
+        tuple(used[i] for i in kept),
+        tuple(board_poses[i] for i in kept),
+        skipped,
+    )

@@ -44,12 +44,32 @@ Poses are also refused when a pair's rotation angles disagree
 or the board moved. (An inverted list, ``flange_T_base`` or ``board_T_camera``, keeps
 every angle and passes this check; it shows as large residuals and a wide spread of
 the methods.)
+
+**Outlier views.** Before solving, each view gets a consistency score that needs no
+mount: a motion's translation along its own screw axis is the same seen from the
+flange and from the camera (:math:`A = X B X^{-1}` keeps the axis' pitch), so for
+every pair rotating by at least :data:`MIN_PAIR_ROTATION_DEG`,
+:math:`\big||t_A \cdot \omega_A| - |t_B \cdot \omega_B|\big|` (mm, :math:`\omega`
+the unit axis) is noise only. A view's score is the median over its pairs, so one bad
+view raises its own score and only one pair of each other view's. A view is dropped
+(named in :attr:`HandEyeResult.dropped`) when its score exceeds the views' median by
+more than :data:`OUTLIER_MADS` robust standard deviations (1.4826 MAD) and by more
+than :data:`OUTLIER_FLOOR_MM`; if fewer than ``min_poses`` views remain, the set is
+refused. A pose farther than :data:`MAX_POSE_TRANSLATION_M` from its frame's origin is
+refused before anything else, naming the view.
+
+**Residual bound.** A mount whose RMS translation or rotation residual exceeds
+``max_residual_mm`` / ``max_residual_deg`` (:data:`MAX_RESIDUAL_RMS_MM`,
+:data:`MAX_RESIDUAL_RMS_DEG`) is refused, naming the view whose board pose in the base
+deviates most. A method OpenCV cannot run on the set (``cv2.error``, e.g. Andreff's
+on a flange that turns about its own origin) is left out and named in
+:attr:`HandEyeResult.failed_methods`; the others still give the mount.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -85,6 +105,28 @@ MIN_PAIR_ROTATION_DEG = 2.0
 MIN_AXIS_SPREAD = 0.1
 #: Largest accepted difference between the rotation angles of a pair's A and B, deg.
 MAX_ANGLE_MISMATCH_DEG = 2.0
+#: A view is an outlier when its consistency score (module docstring) exceeds the
+#: median by this many robust standard deviations (1.4826 MAD): 5 leaves a Gaussian
+#: score a chance under 1e-6 of being dropped.
+OUTLIER_MADS = 5.0
+#: ... and by at least this much, mm: on the synthetic bench (12 rendered views, 0.8 px
+#: blur) the scores are under 0.02 mm, so a clean set whose MAD is tiny drops nothing
+#: for a sub-millimetre spread.
+OUTLIER_FLOOR_MM = 2.0
+#: Largest accepted RMS of the chosen mount's AX = XB translation residuals, mm. The
+#: synthetic bench leaves 0.08 mm; a real arm adds its kinematic error and the board
+#: poses' (a few tenths of a mm at half a metre), far below 5 mm. Above it the poses
+#: and the images do not describe one rigid mount (wrong units, a moving board, a
+#: frame mix-up), and no mount from them can be trusted.
+MAX_RESIDUAL_RMS_MM = 5.0
+#: Largest accepted RMS of its rotation residuals, deg (the bench: 0.016 deg).
+MAX_RESIDUAL_RMS_DEG = 0.5
+#: Largest accepted distance of a flange from the base, or of a board from the
+#: camera, m: the largest arms reach about 4 m; a larger value is a unit error (mm
+#: for m) or a corrupted reading.
+MAX_POSE_TRANSLATION_M = 10.0
+#: Robust standard deviation over MAD for Gaussian data.
+MAD_TO_SIGMA = 1.4826
 
 
 @dataclass(frozen=True)
@@ -124,6 +166,13 @@ class HandEyeResult:
         pose_rotation_deg: (N,) each pose's board rotation's angle to that mean.
         axis_spread: :math:`\\sigma_2/\\sqrt n` of the flange's relative rotation axes.
         max_angle_mismatch_deg: Largest :math:`|\\angle A_{ij} - \\angle B_{ij}|`.
+        view_names: The names of the views used (the poses' order, dropped ones
+            left out); ``pairs`` and ``pose_*`` index this list.
+        dropped: ``{view name: reason}`` of the views left out as outliers.
+        consistency_mm: ``{view name: score}``, mm, of every view given (module
+            docstring).
+        failed_methods: ``{method: OpenCV's message}`` of the methods that could not
+            run on the set (left out of ``estimates``).
     """
 
     flange_T_camera: np.ndarray
@@ -137,6 +186,10 @@ class HandEyeResult:
     pose_rotation_deg: np.ndarray
     axis_spread: float
     max_angle_mismatch_deg: float
+    view_names: tuple[str, ...] = ()
+    dropped: dict[str, str] = field(default_factory=dict)
+    consistency_mm: dict[str, float] = field(default_factory=dict)
+    failed_methods: dict[str, str] = field(default_factory=dict)
 
     @property
     def spread_mm(self) -> float:
@@ -170,6 +223,10 @@ class HandEyeResult:
                 f"{e.residual_translation_rms_mm:.3f} mm "
                 f"{e.residual_rotation_rms_deg:.4f} deg"
             )
+        for name, message in self.failed_methods.items():
+            lines.append(f"  {name} failed (left out): {message}")
+        for name, reason in self.dropped.items():
+            lines.append(f"dropped {name}: {reason}")
         return "\n".join(lines)
 
 
@@ -221,6 +278,9 @@ def calibrate_hand_eye(
     min_poses: int = MIN_POSES,
     min_axis_spread: float = MIN_AXIS_SPREAD,
     max_angle_mismatch_deg: float = MAX_ANGLE_MISMATCH_DEG,
+    names: Sequence[str] | None = None,
+    max_residual_mm: float = MAX_RESIDUAL_RMS_MM,
+    max_residual_deg: float = MAX_RESIDUAL_RMS_DEG,
 ) -> HandEyeResult:
     """The camera's mount ``flange_T_camera`` from paired flange and board poses.
 
@@ -228,17 +288,26 @@ def calibrate_hand_eye(
         base_T_flange: N flange poses, 4x4, flange frame to base frame, m.
         camera_T_board: The N board poses seen at the same instants, 4x4, board frame
             to the camera's optical frame, m.
-        min_poses: Fewest poses (default :data:`MIN_POSES`, at least 3).
+        min_poses: Fewest poses (default :data:`MIN_POSES`, at least 3), also after
+            dropping outliers.
         min_axis_spread: Smallest accepted axis spread (default :data:`MIN_AXIS_SPREAD`).
         max_angle_mismatch_deg: Largest accepted ``|angle(A_ij) - angle(B_ij)|``, deg.
+        names: One name per pose (image names), for the messages; default
+            ``"pose 0"``, ``"pose 1"``...
+        max_residual_mm: Largest accepted RMS translation residual of the chosen
+            mount, mm (default :data:`MAX_RESIDUAL_RMS_MM`).
+        max_residual_deg: Largest accepted RMS rotation residual, deg (default
+            :data:`MAX_RESIDUAL_RMS_DEG`).
 
     Returns:
-        The chosen mount, every method's, their spread and residuals.
+        The chosen mount, every method's, their spread and residuals, the views
+        dropped as outliers and the methods that could not run.
 
     Raises:
         CalibrationError: Lists of different lengths, a pose that is not a rigid
-            transform, too few poses, too little rotation, nearly parallel axes, or
-            inconsistent pairs.
+            transform or is absurdly far, too few poses (before or after dropping
+            outliers), too little rotation, nearly parallel axes, inconsistent pairs,
+            or residuals beyond the bound.
     """
     if len(base_T_flange) != len(camera_T_board):
         raise CalibrationError(
@@ -251,12 +320,30 @@ def calibrate_hand_eye(
             f"{len(base_T_flange)} poses, at least {min_poses} needed for a hand-eye "
             f"calibration (aim for 10-20, rotated about varied axes)"
         )
+    names = _names(len(base_T_flange), names)
     flanges = check_poses(base_T_flange, "base_T_flange")
     boards = check_poses(camera_T_board, "camera_T_board")
+    _check_distances(flanges, boards, names)
     pairs, a, b = _pair_motions(flanges, boards)
+    scores = consistency_scores(pairs, a, b, len(flanges))
+    dropped = _outliers(scores, names)
+    if dropped:
+        keep = [i for i, n in enumerate(names) if n not in dropped]
+        if len(keep) < min_poses:
+            raise CalibrationError(
+                f"{len(dropped)} of {len(names)} views are inconsistent with the others "
+                f"({', '.join(list(dropped)[:3])}), {len(keep)} left, at least {min_poses} "
+                "needed: check those views' robot poses"
+            )
+        flanges = [flanges[i] for i in keep]
+        boards = [boards[i] for i in keep]
+        kept_names = [names[i] for i in keep]
+        pairs, a, b = _pair_motions(flanges, boards)
+    else:
+        kept_names = list(names)
 
     spread, mismatch = _check_motions(pairs, a, b, min_axis_spread, max_angle_mismatch_deg)
-    mounts = _solve(flanges, boards)
+    mounts, failed = _solve(flanges, boards)
     median_t = np.median([m[:3, 3] for m in mounts.values()], axis=0)
     medoid = _medoid_rotation([m[:3, :3] for m in mounts.values()])
     estimates, residuals = {}, {}
@@ -275,6 +362,9 @@ def calibrate_hand_eye(
     in_base = [f @ X @ c for f, c in zip(flanges, boards, strict=True)]
     base_T_board = mean_pose(in_base)
     deviations = differences(np.broadcast_to(base_T_board, (len(in_base), 4, 4)), np.stack(in_base))
+    _check_residuals(
+        estimates[chosen], chosen, deviations, kept_names, max_residual_mm, max_residual_deg
+    )
     return HandEyeResult(
         flange_T_camera=X,
         method=chosen,
@@ -287,6 +377,96 @@ def calibrate_hand_eye(
         pose_rotation_deg=deviations[:, 1],
         axis_spread=spread,
         max_angle_mismatch_deg=float(mismatch.max()),
+        view_names=tuple(kept_names),
+        dropped=dropped,
+        consistency_mm={n: float(v) for n, v in zip(names, scores, strict=True)},
+        failed_methods=failed,
+    )
+
+
+def _names(count: int, names: Sequence[str] | None) -> list[str]:
+    if names is None:
+        return [f"pose {i}" for i in range(count)]
+    names = [str(n) for n in names]
+    if len(names) != count or len(set(names)) != count:
+        raise CalibrationError(f"{len(names)} names for {count} poses: one unique name each")
+    return names
+
+
+def _check_distances(
+    flanges: Sequence[np.ndarray], boards: Sequence[np.ndarray], names: Sequence[str]
+) -> None:
+    """Refuse a pose farther than :data:`MAX_POSE_TRANSLATION_M`, naming its view."""
+    for what, poses in (("base_T_flange", flanges), ("camera_T_board", boards)):
+        for name, p in zip(names, poses, strict=True):
+            largest = float(np.max(np.abs(p[:3, 3])))
+            if largest > MAX_POSE_TRANSLATION_M:
+                raise CalibrationError(
+                    f"{name}: {what} is {largest:.4g} m from its frame's origin (more than "
+                    f"{MAX_POSE_TRANSLATION_M:g} m): a unit error or a corrupted pose"
+                )
+
+
+def consistency_scores(
+    pairs: np.ndarray, a: Sequence[np.ndarray], b: Sequence[np.ndarray], count: int
+) -> np.ndarray:
+    r"""Each of ``count`` views' consistency score, mm: the median over its pairs
+    rotating by at least :data:`MIN_PAIR_ROTATION_DEG` of
+    :math:`\big||t_A \cdot \omega_A| - |t_B \cdot \omega_B|\big|` (module docstring);
+    0 for a view in no such pair."""
+    rot_a = Rotation.from_matrix(np.stack(a)[:, :3, :3]).as_rotvec()
+    rot_b = Rotation.from_matrix(np.stack(b)[:, :3, :3]).as_rotvec()
+    angle_a = np.linalg.norm(rot_a, axis=1)
+    angle_b = np.linalg.norm(rot_b, axis=1)
+    rotating = np.minimum(angle_a, angle_b) >= np.deg2rad(MIN_PAIR_ROTATION_DEG)
+    safe_a = np.where(rotating, angle_a, 1.0)[:, None]
+    safe_b = np.where(rotating, angle_b, 1.0)[:, None]
+    pitch_a = np.abs(np.sum(np.stack(a)[:, :3, 3] * rot_a / safe_a, axis=1))
+    pitch_b = np.abs(np.sum(np.stack(b)[:, :3, 3] * rot_b / safe_b, axis=1))
+    mismatch = 1000.0 * np.abs(pitch_a - pitch_b)
+    scores = np.zeros(count)
+    for view in range(count):
+        mine = rotating & ((pairs[:, 0] == view) | (pairs[:, 1] == view))
+        if mine.any():
+            scores[view] = float(np.median(mismatch[mine]))
+    return scores
+
+
+def _outliers(scores: np.ndarray, names: Sequence[str]) -> dict[str, str]:
+    """``{name: reason}`` of the views whose score breaks the module docstring's rule."""
+    median = float(np.median(scores))
+    sigma = MAD_TO_SIGMA * float(np.median(np.abs(scores - median)))
+    bound = median + max(OUTLIER_MADS * sigma, OUTLIER_FLOOR_MM)
+    return {
+        name: (
+            f"inconsistent with the other views (screw-pitch mismatch {score:.3g} mm, "
+            f"median {median:.3g} mm, bound {bound:.3g} mm): check its robot pose"
+        )
+        for name, score in zip(names, scores, strict=True)
+        if score > bound
+    }
+
+
+def _check_residuals(
+    estimate: MethodEstimate,
+    method: str,
+    deviations: np.ndarray,
+    names: Sequence[str],
+    max_residual_mm: float,
+    max_residual_deg: float,
+) -> None:
+    """Refuse a chosen mount whose RMS residuals exceed the bounds, naming the view
+    whose board pose in the base deviates most."""
+    rms_mm, rms_deg = estimate.residual_translation_rms_mm, estimate.residual_rotation_rms_deg
+    if rms_mm <= max_residual_mm and rms_deg <= max_residual_deg:
+        return
+    worst = int(np.argmax(deviations[:, 0]))
+    raise CalibrationError(
+        f"AX = XB residuals of the best mount ({method}): RMS {rms_mm:.3g} mm, "
+        f"{rms_deg:.3g} deg, more than {max_residual_mm:g} mm or {max_residual_deg:g} deg: "
+        f"the poses and images do not describe one rigid mount (worst view {names[worst]}, "
+        f"its board {deviations[worst, 0]:.3g} mm from the mean); check the poses' units "
+        "and frames and that the board stayed put"
     )
 
 
@@ -325,22 +505,40 @@ def _check_motions(
     return spread, mismatch
 
 
-def _solve(flanges: list[np.ndarray], boards: list[np.ndarray]) -> dict[str, np.ndarray]:
-    """Every OpenCV method's mount (:data:`METHODS`) that gives a finite one."""
+def _solve(
+    flanges: list[np.ndarray], boards: list[np.ndarray]
+) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """Every OpenCV method's mount (:data:`METHODS`) that gives a finite one, and
+    ``{method: why}`` of the others (OpenCV raised, or returned NaN)."""
     arguments = (
         [f[:3, :3] for f in flanges],
         [f[:3, 3] for f in flanges],
         [c[:3, :3] for c in boards],
         [c[:3, 3] for c in boards],
     )
-    mounts = {}
+    mounts, failed = {}, {}
     for name, method in METHODS.items():
-        rotation, translation = cv2.calibrateHandEye(*arguments, method=method)
+        try:
+            rotation, translation = cv2.calibrateHandEye(*arguments, method=method)
+        except cv2.error as error:
+            failed[name] = _opencv_message(error)
+            continue
         if np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation)):
             mounts[name] = pose(rotation, translation)  # A method may fail on a set: NaN.
+        else:
+            failed[name] = "no finite result"
     if not mounts:
         raise CalibrationError(
             f"hand-eye: every method failed on these {len(flanges)} poses (no finite "
             "result): check that the flange and board poses belong together"
         )
-    return mounts
+    return mounts, failed
+
+
+def _opencv_message(error: cv2.error) -> str:
+    """The last line of an OpenCV error without its source location: ``"Rotation
+    normalization issue: determinant(R) is null in function 'normalizeRotation'"``."""
+    text = str(error).strip().splitlines()[-1] if str(error).strip() else "cv2.error"
+    if "error: (" in text:
+        text = text.split("error: (", 1)[1].split(") ", 1)[-1]
+    return text

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +33,10 @@ from ..calibration.board import (
     CalibrationBoard,
 )
 from ..calibration.dataset import POSES_FILE, load_poses
+from ..calibration.errors import CalibrationError
 from ..calibration.files import save_mount
 from ..calibration.folder import FolderHandEye, FolderIntrinsics, folder_hand_eye, folder_intrinsics
-from ..calibration.hand_eye import METHODS
+from ..calibration.hand_eye import MAX_RESIDUAL_RMS_DEG, MAX_RESIDUAL_RMS_MM, METHODS
 from ..calibration.intrinsics import MIN_VIEWS
 from ..lens import Lens
 from ..outputs.progress import Progress
@@ -133,6 +135,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         choices=["auto", *METHODS],
         default="auto",
         help="the method whose mount is written (auto: the smallest residual)",
+    )
+    hand_eye.add_argument(
+        "--max-residual-mm",
+        type=number("--max-residual-mm", 0.0),
+        default=MAX_RESIDUAL_RMS_MM,
+        metavar="MM",
+        help="refuse a mount whose RMS AX = XB translation residual is larger "
+        "(default %(default)g mm)",
+    )
+    hand_eye.add_argument(
+        "--max-residual-deg",
+        type=number("--max-residual-deg", 0.0),
+        default=MAX_RESIDUAL_RMS_DEG,
+        metavar="DEG",
+        help="refuse a mount whose RMS rotation residual is larger (default %(default)g deg)",
     )
     add_board_flags(hand_eye)
     return p
@@ -295,20 +312,43 @@ def _hand_eye(args: argparse.Namespace) -> int:
     out = writable_file(args.out, "--out")
     lens = Lens.load(args.intrinsics)
     board = board_from_args(args, folder)
-    found = folder_hand_eye(folder, lens.K_opencv, np.array(lens.distortion), lens.size, board)
-    print(hand_eye_report(found))
+    found = folder_hand_eye(
+        folder,
+        lens.K_opencv,
+        np.array(lens.distortion),
+        lens.size,
+        board,
+        max_residual_mm=args.max_residual_mm,
+        max_residual_deg=args.max_residual_deg,
+    )
     result = found.result
     method = result.method if args.method == "auto" else args.method
+    if method in result.failed_methods:
+        raise CalibrationError(
+            f"method {method} failed on these poses ({result.failed_methods[method]}); "
+            f"use --method auto or one of {', '.join(result.estimates)}"
+        )
+    print(hand_eye_report(found))
+    for name, message in result.failed_methods.items():
+        warn(f"hand-eye method {name} left out: {message}")
+    for name, reason in result.dropped.items():
+        warn(f"dropped {name}: {reason}")
     save_mount(out, found.poses.parent, result.estimates[method].flange_T_camera)
     print(f"mount ({method}) of the camera in {found.poses.parent} written to {out}")
     return 0
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr."""
+    print(f"qp-servo: warning: {message}", file=sys.stderr)
 
 
 def hand_eye_report(found: FolderHandEye) -> str:
     """The hand-eye command's report: the summary, then one line per view."""
     result = found.result
     lines = [
-        f"{len(found.used)} views with a board pose, {len(found.skipped)} skipped; "
+        f"{len(found.used)} views with a board pose, {len(found.skipped)} skipped, "
+        f"{len(found.result.dropped)} dropped as outliers; "
         f"parent frame {found.poses.parent} in {found.poses.base}",
         result.summary(),
         "per view (board pose RMS reprojection error; the board's pose in the base "
