@@ -207,6 +207,18 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, tmp_path, capsys):
     _refused([a.replace("{tmp}", str(tmp_path)) for a in argv], fragment, capsys)
 
 
+def test_intrinsics_refuses_copies_of_one_image(calibration_folder, tmp_path, capsys):
+    for i in range(12):
+        shutil.copy(calibration_folder / "intrinsic_00.png", tmp_path / f"copy_{i:02d}.png")
+    out = tmp_path / "k.json"
+    _refused(
+        ["calibrate", "intrinsics", str(tmp_path), "--out", str(out)],
+        "copy_01.png: the same board pose as copy_00.png",
+        capsys,
+    )
+    assert not out.exists()
+
+
 def test_intrinsics_refuses_an_empty_folder(tmp_path, capsys):
     _refused(
         ["calibrate", "intrinsics", str(tmp_path), "--out", str(tmp_path / "k.json")],

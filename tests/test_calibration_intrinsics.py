@@ -165,3 +165,30 @@ def test_views_without_a_board_are_skipped_by_name(views):
     assert result.skipped == {"img0": "no board found"}
     with pytest.raises(CalibrationError, match="3 names for 20 detections"):
         calibrate_intrinsics(detections, names=["a", "b", "c"])
+
+
+def test_refuses_copies_of_one_view_naming_them(views):
+    """Twelve copies of one image (a camera that never moved): one board pose, whose
+    calibration would trade the focal length against the distortion freely."""
+    _, detections = views
+    with pytest.raises(CalibrationError) as refusal:
+        calibrate_intrinsics([detections[0]] * 12)
+    message = str(refusal.value)
+    assert "\n" not in message
+    assert message.startswith("1 usable views, at least 8 needed (11 skipped: view 1: ")
+    assert "the same board pose as view 0" in message
+
+
+def test_near_copies_are_skipped_by_name_and_the_rest_calibrates(views):
+    """A copy whose corners moved by 0.3 px (sensor noise on a still camera) is the
+    same pose; distinct views are kept."""
+    _, detections = views
+    rng = np.random.default_rng(5)
+    jittered = dataclasses.replace(
+        detections[2], image_points=detections[2].image_points + rng.normal(0, 0.3, (1, 2))
+    )
+    result = calibrate_intrinsics([*detections[:10], jittered, detections[4]])
+    assert set(result.skipped) == {"view 10", "view 11"}
+    assert result.skipped["view 10"].startswith("the same board pose as view 2")
+    assert result.skipped["view 11"].startswith("the same board pose as view 4")
+    assert len(result.view_names) == 10

@@ -29,7 +29,9 @@ standard deviations OpenCV estimates for each intrinsic, and each view's
 Refusals (:class:`~qp_servo.calibration.errors.CalibrationError`, one line each):
 no board in any image; images of different sizes; fewer than ``min_views`` usable
 views, a view being usable when it has at least ``min_corners`` corners, not all on
-one line (views below that are skipped and named in the result).
+one line, and showing a board pose no earlier view shows (copies of one image, or
+frames of a still camera, are one pose: :data:`DUPLICATE_PX`); views below that are
+skipped and named in the result.
 
 Every pixel quantity is in **OpenCV's convention** (pixel centres at integers):
 ``cx_qp = cx + 0.5`` (:mod:`qp_servo.calibration.camera_matrix`).
@@ -56,6 +58,14 @@ from .transforms import pose
 MIN_VIEWS = 8
 #: Fewest corners in a usable view: 4 fix a homography; 6 leave it overdetermined.
 MIN_CORNERS = 6
+#: Two views show the same board pose when they share at least this fraction of the
+#: smaller one's corners and those corners lie within :data:`DUPLICATE_PX` of each
+#: other (median): copies of one image, or frames of a camera that did not move.
+DUPLICATE_SHARED_FRACTION = 0.5
+#: Median distance (px) of the shared corners below which two views are one pose:
+#: sensor noise moves a still board's corners by a few tenths of a pixel; a distinct
+#: pose moves them by tens of pixels.
+DUPLICATE_PX = 2.0
 #: A view is an outlier when its RMS error exceeds this times the median view's.
 OUTLIER_FACTOR = 3.0
 #: A corner is rejected when its error exceeds this times the robust RMS error.
@@ -86,7 +96,7 @@ class IntrinsicsResult:
             the median (kept in the solution: look at them, remove them and calibrate
             again).
         skipped: ``{name: reason}`` of the views left out (no board, too few or
-            collinear corners).
+            collinear corners, the same board pose as an earlier view).
         rejected_corners: ``{name: corner ids}`` of the corners rejected as gross
             errors, for the views that had any.
         std_devs: ``{name: standard deviation}`` of fx, fy, cx, cy (px) and k1..k3,
@@ -178,9 +188,32 @@ def _usable(
             skipped[name] = f"{len(detection)} corners, fewer than {min_corners}"
         elif corners_collinear(detection.object_points):
             skipped[name] = "corners on one line"
+        elif (same := _same_pose(detection, used)) is not None:
+            skipped[name] = (
+                f"the same board pose as {same[0]} (its corners within {same[1]:.2g} px)"
+            )
         else:
             used.append((name, detection))
     return used, skipped
+
+
+def _same_pose(
+    detection: BoardDetection, used: Sequence[tuple[str, BoardDetection]]
+) -> tuple[str, float] | None:
+    """The first used view showing the same board pose as ``detection``
+    (:data:`DUPLICATE_SHARED_FRACTION`, :data:`DUPLICATE_PX`) and the median distance
+    of their shared corners, px; None if none."""
+    for name, other in used:
+        shared, mine, theirs = np.intersect1d(
+            detection.ids, other.ids, assume_unique=True, return_indices=True
+        )
+        if len(shared) < DUPLICATE_SHARED_FRACTION * min(len(detection), len(other)):
+            continue
+        gap = np.linalg.norm(detection.image_points[mine] - other.image_points[theirs], axis=1)
+        median = float(np.median(gap))
+        if median < DUPLICATE_PX:
+            return name, median
+    return None
 
 
 def _solve(
