@@ -314,3 +314,14 @@ def test_help_on_every_step(step, capsys):
         main(["calibrate", *step, "--help"])
     assert exit_info.value.code == 0
     assert "usage: qp-servo calibrate" in capsys.readouterr().out
+
+
+def test_collect_help_names_only_what_collect_takes_and_the_frames_it_writes(capsys):
+    """collect reads no scenario and moves no law; its poses are in the frame the
+    arm's first joint hangs from (world for the built-in arms and a free camera)."""
+    with pytest.raises(SystemExit):
+        main(["calibrate", "collect", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "scenario" not in text and "--velocity-limit" not in text
+    assert "default sphere_tracking, or free_camera_sphere with --robot free-camera" in text
+    assert "the fixed frame the arm's first joint hangs from" in text

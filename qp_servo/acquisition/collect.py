@@ -16,8 +16,11 @@ a calibration (a real acquisition has none).
 
 Frames: the **parent** is the arm's ``flange`` site when the scene has one, else the
 camera's body (for a free camera, its mocap body); the **base** is the body the first
-controlled joint's body hangs from (the robot's fixed base link; ``world`` for a free
-camera). The true mount is the camera's optical frame in the parent frame.
+controlled joint's body hangs from: the arm's fixed base body when the MJCF has one
+(the FR3 scenes' ``base``), else ``world`` (an arm whose first link hangs from the world
+body, as in ``sphere_tracking``, and a free camera). Either is fixed, which is all a
+hand-eye calibration needs. The true mount is the camera's optical frame in the parent
+frame.
 
 Deterministic for a seed: the poses come from one seeded generator, the inverse
 kinematics starts every view from the start pose.

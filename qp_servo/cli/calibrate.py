@@ -40,10 +40,10 @@ from ..calibration.hand_eye import MAX_RESIDUAL_RMS_DEG, MAX_RESIDUAL_RMS_MM, ME
 from ..calibration.intrinsics import MIN_VIEWS
 from ..lens import Lens
 from ..outputs.progress import Progress
-from ..scene.contract import load_scene, scene_name
+from ..scene.contract import ROBOT_KINDS, load_scene, scene_name
+from ..targets import target_kind
 from .args import (
     UsageError,
-    add_scene_flags,
     distortion_values,
     integer,
     names,
@@ -67,7 +67,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="simulated acquisition: the board in a scene, images and poses.json",
         description="Add a ChArUco board to a scene, move the arm (or free camera) through "
         "varied views that keep the board in view, and write the images, poses.json and "
-        "the simulation's truth (truth_intrinsics.json, truth_mount.json) to DIR.",
+        "the simulation's truth (truth_intrinsics.json, truth_mount.json) to DIR. "
+        "poses.json holds the flange site's pose (else the camera body's) in the fixed "
+        "frame the arm's first joint hangs from: the arm's base body when the MJCF has "
+        "one (the FR3 scenes' base), else world (sphere_tracking, the Panda and UR5e "
+        "scenes, a free camera).",
     )
     collect.add_argument("--views", type=integer("--views", 1), required=True, help="views")
     collect.add_argument(
@@ -96,7 +100,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     collect.add_argument("--height", type=integer("--height", 16), help="image height px")
     collect.add_argument("--out", required=True, metavar="DIR", help="the folder to write")
     collect.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_scene_flags(collect)
+    add_collect_scene_flags(collect)
     add_board_flags(collect)
 
     intrinsics = sub.add_parser(
@@ -153,6 +157,32 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     )
     add_board_flags(hand_eye)
     return p
+
+
+def add_collect_scene_flags(p: argparse.ArgumentParser) -> None:
+    """The scene flags ``collect`` reads (no scenario, no law: no velocity limit)."""
+    defaults = target_kind("sphere").default_scenes
+    g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
+    g.add_argument(
+        "--scene",
+        help="built-in scene name or MJCF path (default "
+        + ", or ".join(
+            name if robot == "arm" else f"{name} with --robot {robot}"
+            for robot, name in defaults.items()
+        )
+        + ")",
+    )
+    g.add_argument(
+        "--robot",
+        choices=ROBOT_KINDS,
+        default="arm",
+        help="what carries the camera: the scene's arm, or a free-flying camera",
+    )
+    g.add_argument("--joints", help="the arm's joints a,b,c (default: every hinge/slide)")
+    g.add_argument("--camera", default="eye", help="the eye camera's name")
+    g.add_argument(
+        "--target-body", default="target", help="the scene's target mocap body (its contract)"
+    )
 
 
 def add_board_flags(p: argparse.ArgumentParser) -> None:
@@ -263,7 +293,10 @@ def _collect(args: argparse.Namespace) -> int:
         f"camera {lens.width}x{lens.height}, f {lens.fx:.3f} px, principal point "
         f"({lens.cx:g}, {lens.cy:g}) px, distortion {list(lens.distortion)}"
     )
-    print(f"poses of {acquisition.parent} in {acquisition.base}: {out / POSES_FILE}")
+    print(
+        f"poses of {acquisition.parent} in {acquisition.base} (the fixed frame the arm's "
+        f"first joint hangs from): {out / POSES_FILE}"
+    )
     print(f"the simulation's truth: {out / TRUTH_INTRINSICS}, {out / TRUTH_MOUNT}")
     print(f"next: qp-servo calibrate intrinsics {out} --out {out / 'intrinsics.json'}")
     return 0
