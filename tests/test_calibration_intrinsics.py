@@ -192,3 +192,30 @@ def test_near_copies_are_skipped_by_name_and_the_rest_calibrates(views):
     assert result.skipped["view 10"].startswith("the same board pose as view 2")
     assert result.skipped["view 11"].startswith("the same board pose as view 4")
     assert len(result.view_names) == 10
+
+
+def test_reports_the_image_coverage_and_names_the_uncovered_corners(views, result):
+    """The 20 bench views (seed 0) reach three corners of the image, not the top
+    right; the same views without their corners left of x = 100 px leave the two left
+    corners uncovered too."""
+    assert result.coverage.uncovered_corners == ("top-right",)
+    assert result.coverage.fraction > 0.9
+    assert "image corners 3 of 4 (uncovered: top-right)" in result.summary()
+    _, detections = views
+    cropped = []
+    for d in detections:
+        keep = d.image_points[:, 0] > 100.0
+        cropped.append(
+            dataclasses.replace(
+                d,
+                ids=d.ids[keep],
+                image_points=d.image_points[keep],
+                object_points=d.object_points[keep],
+            )
+        )
+    narrow = calibrate_intrinsics(cropped)
+    assert narrow.coverage.uncovered_corners == ("top-left", "top-right", "bottom-left")
+    assert "uncovered: top-left, top-right, bottom-left" in narrow.summary()
+    warning = narrow.coverage.corner_warning()
+    assert "top-left, top-right, bottom-left corners (64 x 48 px each)" in warning
+    assert narrow.coverage.fraction < result.coverage.fraction

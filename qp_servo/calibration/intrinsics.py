@@ -23,8 +23,9 @@ where OpenCV sizes the ``cv2.cornerSubPix`` window from the other marker only).
 
 It then reports the RMS error (px), each view's RMS error, the views whose error
 exceeds :data:`OUTLIER_FACTOR` times the median (a blurred frame, a moved board), the
-standard deviations OpenCV estimates for each intrinsic, and each view's
-``camera_T_board``.
+standard deviations OpenCV estimates for each intrinsic, each view's
+``camera_T_board``, and the image's coverage by the corners
+(:mod:`~qp_servo.calibration.coverage`: the image corners no view reached).
 
 Refusals (:class:`~qp_servo.calibration.errors.CalibrationError`, one line each):
 no board in any image; images of different sizes; fewer than ``min_views`` usable
@@ -47,6 +48,7 @@ import numpy as np
 
 from .board_pose import corners_collinear
 from .camera_matrix import check_image_size
+from .coverage import Coverage, image_coverage
 from .detection import BoardDetection
 from .errors import CalibrationError
 from .transforms import pose
@@ -102,6 +104,9 @@ class IntrinsicsResult:
         std_devs: ``{name: standard deviation}`` of fx, fy, cx, cy (px) and k1..k3,
             as OpenCV estimates them from the Jacobian at the optimum.
         corner_count: Corners used, over all views.
+        coverage: The image cells the used corners fall in
+            (:func:`~qp_servo.calibration.coverage.image_coverage`); its
+            ``uncovered_corners`` name the image corners no view reached.
     """
 
     K: np.ndarray
@@ -116,6 +121,7 @@ class IntrinsicsResult:
     rejected_corners: dict[str, tuple[int, ...]]
     std_devs: dict[str, float]
     corner_count: int
+    coverage: Coverage | None = None
 
     def summary(self) -> str:
         """A few lines for a report: K, distortion, errors, outliers, skipped views."""
@@ -129,6 +135,8 @@ class IntrinsicsResult:
             f"(OpenCV's pixel centres; +0.5 for qp_servo's)",
             "distortion k1 {:.5f} k2 {:.5f} p1 {:.6f} p2 {:.6f} k3 {:.5f}".format(*d),
         ]
+        if self.coverage is not None:
+            lines.append(self.coverage.summary())
         if self.outliers:
             lines.append(
                 f"outlier views (> {OUTLIER_FACTOR:g} x median): {', '.join(self.outliers)}"
@@ -343,4 +351,5 @@ def calibrate_intrinsics(
         rejected_corners=rejected,
         std_devs={n: float(s) for n, s in zip(INTRINSIC_NAMES, std, strict=True)},
         corner_count=int(sum(len(v) for v in views)),
+        coverage=image_coverage([v.image_points for v in views], size),
     )
