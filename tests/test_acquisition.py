@@ -26,6 +26,7 @@ from qp_servo.calibration import (
     estimate_board_pose,
     load_mount,
 )
+from qp_servo.calibration.coverage import image_coverage
 from qp_servo.calibration.dataset import POSES_FILE, View, load_poses, read_image, save_poses
 from qp_servo.calibration.folder import folder_hand_eye, folder_intrinsics
 from qp_servo.calibration.transforms import difference, invert, pose
@@ -120,6 +121,11 @@ def test_collect_writes_the_folder_and_the_truth(fr3, tmp_path):
     assert lens.distortion == (*distortion, 0.0) and lens.fx == pytest.approx(415.692, abs=1e-3)
     image = read_image(tmp_path / "a" / "view_000.png")
     assert image.shape == (480, 640, 3) and detect_board(image, BOARD) is not None
+    # The coverage is that of the corners detected in the written images.
+    detected = [detect_board(read_image(tmp_path / "a" / n), BOARD) for n in first.images]
+    expected = image_coverage([d.image_points for d in detected], (640, 480))
+    np.testing.assert_array_equal(first.coverage.cells, expected.cells)
+    assert 0 < first.coverage.fraction < 1
 
 
 @pytest.mark.slow

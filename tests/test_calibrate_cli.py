@@ -219,6 +219,25 @@ def test_intrinsics_refuses_copies_of_one_image(calibration_folder, tmp_path, ca
     assert not out.exists()
 
 
+def test_intrinsics_warns_when_the_image_corners_are_not_covered(
+    calibration_folder, tmp_path, capsys
+):
+    """The same views with the image's left 120 px blanked: calibrated, with the report's
+    coverage line and one warning line naming the two left corners (and the top right,
+    which these 10 views never reach)."""
+    for path in sorted(calibration_folder.glob("*.png")):
+        image = cv2.imread(str(path))
+        image[:, :120] = 255
+        cv2.imwrite(str(tmp_path / path.name), image)
+    out = tmp_path / "k.json"
+    assert main(["calibrate", "intrinsics", str(tmp_path), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "image corners 1 of 4 (uncovered: top-left, top-right, bottom-left)" in captured.out
+    warnings = [line for line in captured.err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "top-left, top-right, bottom-left corners" in warnings[0]
+    assert out.exists()
+
+
 def test_intrinsics_refuses_an_empty_folder(tmp_path, capsys):
     _refused(
         ["calibrate", "intrinsics", str(tmp_path), "--out", str(tmp_path / "k.json")],

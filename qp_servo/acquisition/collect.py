@@ -8,7 +8,8 @@ limits, from the start pose; a free camera is placed directly), keeps the poses 
 are reachable within the joint limits and show at least the distribution's
 ``min_visible`` share of the board through the lens,
 renders them (through the distortion, :class:`~qp_servo.rendering.distorted.
-DistortedRenderer`, when one is given) and writes the calibration folder
+DistortedRenderer`, when one is given), detects the board in each image for the
+coverage report (:mod:`qp_servo.calibration.coverage`) and writes the calibration folder
 (:mod:`qp_servo.calibration.dataset`): ``view_000.png``..., ``poses.json`` with the
 pose of the mount's parent frame in the robot's base frame at each view, and the
 simulation's truth, ``truth_intrinsics.json`` and ``truth_mount.json``, for checking
@@ -38,7 +39,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..calibration.board import CalibrationBoard
+from ..calibration.coverage import Coverage, image_coverage
 from ..calibration.dataset import POSES_FILE, View, save_poses, write_image
+from ..calibration.detection import detect_board
 from ..calibration.errors import CalibrationError
 from ..calibration.files import save_mount
 from ..calibration.transforms import invert
@@ -98,6 +101,9 @@ class Acquisition:
         world_T_board: The board's pose, 4x4, m.
         attempts: Poses drawn to find the views.
         visible: (N,) the share of the board's corners in each view.
+        coverage: The image cells the corners detected in the written images fall in
+            (:func:`~qp_servo.calibration.coverage.image_coverage`:
+            ``coverage.uncovered_corners`` names the image corners no view reached).
     """
 
     folder: Path
@@ -109,6 +115,7 @@ class Acquisition:
     world_T_board: np.ndarray
     attempts: int
     visible: np.ndarray = field(repr=False)
+    coverage: Coverage | None = field(default=None, repr=False)
 
 
 def mount_frames(scene: Scene, model: mujoco.MjModel) -> tuple[Frame, Frame]:
@@ -190,6 +197,7 @@ def collect_views(
         raise CalibrationError(f"supersample must be >= 1, got {supersample}")
     fine = (supersample * intrinsics.width, supersample * intrinsics.height)
     records, images, visible, attempts = [], [], [], 0
+    detected: list[np.ndarray] = []
     with _renderer(model, lens, fine, scene.camera) as renderer:
         while len(records) < views:
             if attempts >= ATTEMPTS_PER_VIEW * views:
@@ -204,7 +212,11 @@ def collect_views(
             if seen < distribution.min_visible:
                 continue
             name = f"view_{len(records):03d}.png"
-            write_image(folder / name, _image(renderer, data, lens, supersample, blur_px))
+            image = _image(renderer, data, lens, supersample, blur_px)
+            write_image(folder / name, image)
+            detection = detect_board(image, board)
+            if detection is not None:
+                detected.append(detection.image_points)
             world_T_parent = parent.pose(data)
             records.append(View(name, invert(base.pose(data)) @ world_T_parent))
             images.append(name)
@@ -225,6 +237,7 @@ def collect_views(
         world_T_board=world_T_board,
         attempts=attempts,
         visible=np.array(visible),
+        coverage=image_coverage(detected, lens.size),
     )
 
 

@@ -74,7 +74,8 @@ class Coverage:
         return (
             f"no board corner in the image's {', '.join(names)} corner"
             f"{'s' if len(names) > 1 else ''} ({width / columns:.0f} x "
-            f"{height / rows:.0f} px each): the distortion there is extrapolated; add "
+            f"{height / rows:.0f} px{' each' if len(names) > 1 else ''}): the distortion "
+            "there is extrapolated; add "
             "views with the board reaching "
             f"{'those corners' if len(names) > 1 else 'that corner'}"
         )

@@ -297,6 +297,10 @@ def _collect(args: argparse.Namespace) -> int:
         f"poses of {acquisition.parent} in {acquisition.base} (the fixed frame the arm's "
         f"first joint hangs from): {out / POSES_FILE}"
     )
+    if acquisition.coverage is not None:
+        print(f"{acquisition.coverage.summary()} (corners detected in the images)")
+        if warning := acquisition.coverage.corner_warning():
+            warn(warning)
     print(f"the simulation's truth: {out / TRUTH_INTRINSICS}, {out / TRUTH_MOUNT}")
     print(f"next: qp-servo calibrate intrinsics {out} --out {out / 'intrinsics.json'}")
     return 0
@@ -309,6 +313,8 @@ def _intrinsics(args: argparse.Namespace) -> int:
     found = folder_intrinsics(folder, board, min_views=args.min_views, fix_k3=args.fix_k3)
     print(intrinsics_report(found))
     result = found.result
+    if result.coverage is not None and (warning := result.coverage.corner_warning()):
+        warn(warning)
     lens = Lens(
         result.image_size[0],
         result.image_size[1],
