@@ -181,3 +181,20 @@ def test_a_method_opencv_cannot_run_is_dropped_and_named():
     assert set(result.estimates) == set(METHODS) - {"andreff"}
     assert difference(FLANGE_T_CAMERA, result.flange_T_camera)[0] < 1e-6
     assert "andreff failed" in result.summary()
+
+
+def test_a_method_that_fails_without_raising_is_named_and_opencv_prints_nothing(capfd):
+    """Small rotations (~5 deg): Tsai-Lenz logs 'not enough informative motions' on
+    stderr and returns the identity; it is left out and named, and stderr stays clean
+    (the command's one error line is the only one)."""
+    rng = np.random.default_rng(0)
+    boards = [
+        pose(rng.normal(0.0, 0.05, 3), [0.0, 0.0, 0.5] + rng.normal(0.0, 0.05, 3)) for _ in range(8)
+    ]
+    flanges = [BASE_T_BOARD @ invert(c) @ invert(FLANGE_T_CAMERA) for c in boards]
+    result = calibrate_hand_eye(flanges, boards)
+    assert "tsai" in result.failed_methods and "tsai" not in result.estimates
+    assert "identity" in result.failed_methods["tsai"]
+    assert result.spread_mm < 1e-3
+    assert difference(FLANGE_T_CAMERA, result.flange_T_camera)[0] < 1e-6
+    assert capfd.readouterr().err == ""

@@ -62,14 +62,18 @@ refused before anything else, naming the view.
 ``max_residual_mm`` / ``max_residual_deg`` (:data:`MAX_RESIDUAL_RMS_MM`,
 :data:`MAX_RESIDUAL_RMS_DEG`) is refused, naming the view whose board pose in the base
 deviates most. A method OpenCV cannot run on the set (``cv2.error``, e.g. Andreff's
-on a flange that turns about its own origin) is left out and named in
-:attr:`HandEyeResult.failed_methods`; the others still give the mount.
+on a flange that turns about its own origin; a NaN; or Tsai-Lenz's identity with "not
+enough informative motions" on small rotations, which OpenCV only logs) is left out
+and named in :attr:`HandEyeResult.failed_methods`; the others still give the mount.
+OpenCV's own log is silenced during the solve, so stderr carries only the caller's
+lines.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -519,20 +523,35 @@ def _solve(
     mounts, failed = {}, {}
     for name, method in METHODS.items():
         try:
-            rotation, translation = cv2.calibrateHandEye(*arguments, method=method)
+            rotation, translation = _quietly(cv2.calibrateHandEye, *arguments, method=method)
         except cv2.error as error:
             failed[name] = _opencv_message(error)
             continue
-        if np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation)):
-            mounts[name] = pose(rotation, translation)  # A method may fail on a set: NaN.
+        if not (np.all(np.isfinite(rotation)) and np.all(np.isfinite(translation))):
+            failed[name] = "no finite result"  # A method may fail on a set: NaN.
+        elif np.array_equal(rotation, np.eye(3)) and not np.any(translation):
+            # Tsai-Lenz's failure ("not enough informative motions", logged by OpenCV).
+            failed[name] = "returned the identity: not enough informative motions"
         else:
-            failed[name] = "no finite result"
+            mounts[name] = pose(rotation, translation)
     if not mounts:
         raise CalibrationError(
             f"hand-eye: every method failed on these {len(flanges)} poses (no finite "
             "result): check that the flange and board poses belong together"
         )
     return mounts, failed
+
+
+def _quietly(function: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``function(*args, **kwargs)`` with OpenCV's log silenced (its methods log their
+    failures on stderr; here they are named in the result instead), the log level
+    restored after."""
+    level = cv2.utils.logging.getLogLevel()
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)
+    try:
+        return function(*args, **kwargs)
+    finally:
+        cv2.utils.logging.setLogLevel(level)
 
 
 def _opencv_message(error: cv2.error) -> str:
