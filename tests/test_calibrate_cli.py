@@ -207,6 +207,37 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, tmp_path, capsys):
     _refused([a.replace("{tmp}", str(tmp_path)) for a in argv], fragment, capsys)
 
 
+def test_intrinsics_refuses_copies_of_one_image(calibration_folder, tmp_path, capsys):
+    for i in range(12):
+        shutil.copy(calibration_folder / "intrinsic_00.png", tmp_path / f"copy_{i:02d}.png")
+    out = tmp_path / "k.json"
+    _refused(
+        ["calibrate", "intrinsics", str(tmp_path), "--out", str(out)],
+        "copy_01.png: the same board pose as copy_00.png",
+        capsys,
+    )
+    assert not out.exists()
+
+
+def test_intrinsics_warns_when_the_image_corners_are_not_covered(
+    calibration_folder, tmp_path, capsys
+):
+    """The same views with the image's left 120 px blanked: calibrated, with the report's
+    coverage line and one warning line naming the two left corners (and the top right,
+    which these 10 views never reach)."""
+    for path in sorted(calibration_folder.glob("*.png")):
+        image = cv2.imread(str(path))
+        image[:, :120] = 255
+        cv2.imwrite(str(tmp_path / path.name), image)
+    out = tmp_path / "k.json"
+    assert main(["calibrate", "intrinsics", str(tmp_path), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "image corners 1 of 4 (uncovered: top-left, top-right, bottom-left)" in captured.out
+    warnings = [line for line in captured.err.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "top-left, top-right, bottom-left corners" in warnings[0]
+    assert out.exists()
+
+
 def test_intrinsics_refuses_an_empty_folder(tmp_path, capsys):
     _refused(
         ["calibrate", "intrinsics", str(tmp_path), "--out", str(tmp_path / "k.json")],
@@ -273,9 +304,43 @@ def test_hand_eye_refuses_unsynchronised_poses(hand_eye_folder, tmp_path, true_i
     _refused(_hand_eye_argv(shifted, true_intrinsics, tmp_path), "paired wrongly", capsys)
 
 
+def test_hand_eye_drops_a_corrupted_view_and_refuses_an_absurd_one(
+    hand_eye_folder, tmp_path, true_intrinsics, capsys
+):
+    """One view's flange pose 1 m off: the mount is still right and the view named on
+    stderr; 1e300 m: one line naming the view, no mount written."""
+    corrupted = tmp_path / "corrupted"
+    shutil.copytree(hand_eye_folder, corrupted)
+    data = json.loads((corrupted / POSES_FILE).read_text())
+    data["views"][5]["base_T_parent"][0][3] += 1.0
+    (corrupted / POSES_FILE).write_text(json.dumps(data))
+    argv = _hand_eye_argv(corrupted, true_intrinsics, tmp_path)
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "qp-servo: warning: dropped view_005.png" in err and "Traceback" not in err
+    mount = load_mount(tmp_path / "m.json").parent_T_camera
+    assert difference(FLANGE_T_CAMERA, mount)[0] < 1.0
+    (tmp_path / "m.json").unlink()
+    data["views"][5]["base_T_parent"][0][3] = 1e300
+    (corrupted / POSES_FILE).write_text(json.dumps(data))
+    _refused(argv, "view_005.png: base_T_flange is 1e+300 m from", capsys)
+    assert not (tmp_path / "m.json").exists()
+
+
 @pytest.mark.parametrize("step", [[], ["collect"], ["intrinsics"], ["hand-eye"]])
 def test_help_on_every_step(step, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["calibrate", *step, "--help"])
     assert exit_info.value.code == 0
     assert "usage: qp-servo calibrate" in capsys.readouterr().out
+
+
+def test_collect_help_names_only_what_collect_takes_and_the_frames_it_writes(capsys):
+    """collect reads no scenario and moves no law; its poses are in the frame the
+    arm's first joint hangs from (world for the built-in arms and a free camera)."""
+    with pytest.raises(SystemExit):
+        main(["calibrate", "collect", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "scenario" not in text and "--velocity-limit" not in text
+    assert "default sphere_tracking, or free_camera_sphere with --robot free-camera" in text
+    assert "the fixed frame the arm's first joint hangs from" in text

@@ -165,3 +165,57 @@ def test_views_without_a_board_are_skipped_by_name(views):
     assert result.skipped == {"img0": "no board found"}
     with pytest.raises(CalibrationError, match="3 names for 20 detections"):
         calibrate_intrinsics(detections, names=["a", "b", "c"])
+
+
+def test_refuses_copies_of_one_view_naming_them(views):
+    """Twelve copies of one image (a camera that never moved): one board pose, whose
+    calibration would trade the focal length against the distortion freely."""
+    _, detections = views
+    with pytest.raises(CalibrationError) as refusal:
+        calibrate_intrinsics([detections[0]] * 12)
+    message = str(refusal.value)
+    assert "\n" not in message
+    assert message.startswith("1 usable views, at least 8 needed (11 skipped: view 1: ")
+    assert "the same board pose as view 0" in message
+
+
+def test_near_copies_are_skipped_by_name_and_the_rest_calibrates(views):
+    """A copy whose corners moved by 0.3 px (sensor noise on a still camera) is the
+    same pose; distinct views are kept."""
+    _, detections = views
+    rng = np.random.default_rng(5)
+    jittered = dataclasses.replace(
+        detections[2], image_points=detections[2].image_points + rng.normal(0, 0.3, (1, 2))
+    )
+    result = calibrate_intrinsics([*detections[:10], jittered, detections[4]])
+    assert set(result.skipped) == {"view 10", "view 11"}
+    assert result.skipped["view 10"].startswith("the same board pose as view 2")
+    assert result.skipped["view 11"].startswith("the same board pose as view 4")
+    assert len(result.view_names) == 10
+
+
+def test_reports_the_image_coverage_and_names_the_uncovered_corners(views, result):
+    """The 20 bench views (seed 0) reach three corners of the image, not the top
+    right; the same views without their corners left of x = 100 px leave the two left
+    corners uncovered too."""
+    assert result.coverage.uncovered_corners == ("top-right",)
+    assert result.coverage.fraction > 0.9
+    assert "image corners 3 of 4 (uncovered: top-right)" in result.summary()
+    _, detections = views
+    cropped = []
+    for d in detections:
+        keep = d.image_points[:, 0] > 100.0
+        cropped.append(
+            dataclasses.replace(
+                d,
+                ids=d.ids[keep],
+                image_points=d.image_points[keep],
+                object_points=d.object_points[keep],
+            )
+        )
+    narrow = calibrate_intrinsics(cropped)
+    assert narrow.coverage.uncovered_corners == ("top-left", "top-right", "bottom-left")
+    assert "uncovered: top-left, top-right, bottom-left" in narrow.summary()
+    warning = narrow.coverage.corner_warning()
+    assert "top-left, top-right, bottom-left corners (64 x 48 px each)" in warning
+    assert narrow.coverage.fraction < result.coverage.fraction

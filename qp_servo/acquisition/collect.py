@@ -8,7 +8,8 @@ limits, from the start pose; a free camera is placed directly), keeps the poses 
 are reachable within the joint limits and show at least the distribution's
 ``min_visible`` share of the board through the lens,
 renders them (through the distortion, :class:`~qp_servo.rendering.distorted.
-DistortedRenderer`, when one is given) and writes the calibration folder
+DistortedRenderer`, when one is given), detects the board in each image for the
+coverage report (:mod:`qp_servo.calibration.coverage`) and writes the calibration folder
 (:mod:`qp_servo.calibration.dataset`): ``view_000.png``..., ``poses.json`` with the
 pose of the mount's parent frame in the robot's base frame at each view, and the
 simulation's truth, ``truth_intrinsics.json`` and ``truth_mount.json``, for checking
@@ -16,8 +17,11 @@ a calibration (a real acquisition has none).
 
 Frames: the **parent** is the arm's ``flange`` site when the scene has one, else the
 camera's body (for a free camera, its mocap body); the **base** is the body the first
-controlled joint's body hangs from (the robot's fixed base link; ``world`` for a free
-camera). The true mount is the camera's optical frame in the parent frame.
+controlled joint's body hangs from: the arm's fixed base body when the MJCF has one
+(the FR3 scenes' ``base``), else ``world`` (an arm whose first link hangs from the world
+body, as in ``sphere_tracking``, and a free camera). Either is fixed, which is all a
+hand-eye calibration needs. The true mount is the camera's optical frame in the parent
+frame.
 
 Deterministic for a seed: the poses come from one seeded generator, the inverse
 kinematics starts every view from the start pose.
@@ -35,7 +39,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..calibration.board import CalibrationBoard
+from ..calibration.coverage import Coverage, image_coverage
 from ..calibration.dataset import POSES_FILE, View, save_poses, write_image
+from ..calibration.detection import detect_board
 from ..calibration.errors import CalibrationError
 from ..calibration.files import save_mount
 from ..calibration.transforms import invert
@@ -95,6 +101,9 @@ class Acquisition:
         world_T_board: The board's pose, 4x4, m.
         attempts: Poses drawn to find the views.
         visible: (N,) the share of the board's corners in each view.
+        coverage: The image cells the corners detected in the written images fall in
+            (:func:`~qp_servo.calibration.coverage.image_coverage`:
+            ``coverage.uncovered_corners`` names the image corners no view reached).
     """
 
     folder: Path
@@ -106,6 +115,7 @@ class Acquisition:
     world_T_board: np.ndarray
     attempts: int
     visible: np.ndarray = field(repr=False)
+    coverage: Coverage | None = field(default=None, repr=False)
 
 
 def mount_frames(scene: Scene, model: mujoco.MjModel) -> tuple[Frame, Frame]:
@@ -187,6 +197,7 @@ def collect_views(
         raise CalibrationError(f"supersample must be >= 1, got {supersample}")
     fine = (supersample * intrinsics.width, supersample * intrinsics.height)
     records, images, visible, attempts = [], [], [], 0
+    detected: list[np.ndarray] = []
     with _renderer(model, lens, fine, scene.camera) as renderer:
         while len(records) < views:
             if attempts >= ATTEMPTS_PER_VIEW * views:
@@ -201,7 +212,11 @@ def collect_views(
             if seen < distribution.min_visible:
                 continue
             name = f"view_{len(records):03d}.png"
-            write_image(folder / name, _image(renderer, data, lens, supersample, blur_px))
+            image = _image(renderer, data, lens, supersample, blur_px)
+            write_image(folder / name, image)
+            detection = detect_board(image, board)
+            if detection is not None:
+                detected.append(detection.image_points)
             world_T_parent = parent.pose(data)
             records.append(View(name, invert(base.pose(data)) @ world_T_parent))
             images.append(name)
@@ -222,6 +237,7 @@ def collect_views(
         world_T_board=world_T_board,
         attempts=attempts,
         visible=np.array(visible),
+        coverage=image_coverage(detected, lens.size),
     )
 
 

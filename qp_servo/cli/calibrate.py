@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -32,16 +33,17 @@ from ..calibration.board import (
     CalibrationBoard,
 )
 from ..calibration.dataset import POSES_FILE, load_poses
+from ..calibration.errors import CalibrationError
 from ..calibration.files import save_mount
 from ..calibration.folder import FolderHandEye, FolderIntrinsics, folder_hand_eye, folder_intrinsics
-from ..calibration.hand_eye import METHODS
+from ..calibration.hand_eye import MAX_RESIDUAL_RMS_DEG, MAX_RESIDUAL_RMS_MM, METHODS
 from ..calibration.intrinsics import MIN_VIEWS
 from ..lens import Lens
 from ..outputs.progress import Progress
-from ..scene.contract import load_scene, scene_name
+from ..scene.contract import ROBOT_KINDS, load_scene, scene_name
+from ..targets import target_kind
 from .args import (
     UsageError,
-    add_scene_flags,
     distortion_values,
     integer,
     names,
@@ -65,7 +67,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         help="simulated acquisition: the board in a scene, images and poses.json",
         description="Add a ChArUco board to a scene, move the arm (or free camera) through "
         "varied views that keep the board in view, and write the images, poses.json and "
-        "the simulation's truth (truth_intrinsics.json, truth_mount.json) to DIR.",
+        "the simulation's truth (truth_intrinsics.json, truth_mount.json) to DIR. "
+        "poses.json holds the flange site's pose (else the camera body's) in the fixed "
+        "frame the arm's first joint hangs from: the arm's base body when the MJCF has "
+        "one (the FR3 scenes' base), else world (sphere_tracking, the Panda and UR5e "
+        "scenes, a free camera).",
     )
     collect.add_argument("--views", type=integer("--views", 1), required=True, help="views")
     collect.add_argument(
@@ -94,7 +100,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     collect.add_argument("--height", type=integer("--height", 16), help="image height px")
     collect.add_argument("--out", required=True, metavar="DIR", help="the folder to write")
     collect.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_scene_flags(collect)
+    add_collect_scene_flags(collect)
     add_board_flags(collect)
 
     intrinsics = sub.add_parser(
@@ -134,8 +140,49 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         default="auto",
         help="the method whose mount is written (auto: the smallest residual)",
     )
+    hand_eye.add_argument(
+        "--max-residual-mm",
+        type=number("--max-residual-mm", 0.0),
+        default=MAX_RESIDUAL_RMS_MM,
+        metavar="MM",
+        help="refuse a mount whose RMS AX = XB translation residual is larger "
+        "(default %(default)g mm)",
+    )
+    hand_eye.add_argument(
+        "--max-residual-deg",
+        type=number("--max-residual-deg", 0.0),
+        default=MAX_RESIDUAL_RMS_DEG,
+        metavar="DEG",
+        help="refuse a mount whose RMS rotation residual is larger (default %(default)g deg)",
+    )
     add_board_flags(hand_eye)
     return p
+
+
+def add_collect_scene_flags(p: argparse.ArgumentParser) -> None:
+    """The scene flags ``collect`` reads (no scenario, no law: no velocity limit)."""
+    defaults = target_kind("sphere").default_scenes
+    g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
+    g.add_argument(
+        "--scene",
+        help="built-in scene name or MJCF path (default "
+        + ", or ".join(
+            name if robot == "arm" else f"{name} with --robot {robot}"
+            for robot, name in defaults.items()
+        )
+        + ")",
+    )
+    g.add_argument(
+        "--robot",
+        choices=ROBOT_KINDS,
+        default="arm",
+        help="what carries the camera: the scene's arm, or a free-flying camera",
+    )
+    g.add_argument("--joints", help="the arm's joints a,b,c (default: every hinge/slide)")
+    g.add_argument("--camera", default="eye", help="the eye camera's name")
+    g.add_argument(
+        "--target-body", default="target", help="the scene's target mocap body (its contract)"
+    )
 
 
 def add_board_flags(p: argparse.ArgumentParser) -> None:
@@ -246,7 +293,14 @@ def _collect(args: argparse.Namespace) -> int:
         f"camera {lens.width}x{lens.height}, f {lens.fx:.3f} px, principal point "
         f"({lens.cx:g}, {lens.cy:g}) px, distortion {list(lens.distortion)}"
     )
-    print(f"poses of {acquisition.parent} in {acquisition.base}: {out / POSES_FILE}")
+    print(
+        f"poses of {acquisition.parent} in {acquisition.base} (the fixed frame the arm's "
+        f"first joint hangs from): {out / POSES_FILE}"
+    )
+    if acquisition.coverage is not None:
+        print(f"{acquisition.coverage.summary()} (corners detected in the images)")
+        if warning := acquisition.coverage.corner_warning():
+            warn(warning)
     print(f"the simulation's truth: {out / TRUTH_INTRINSICS}, {out / TRUTH_MOUNT}")
     print(f"next: qp-servo calibrate intrinsics {out} --out {out / 'intrinsics.json'}")
     return 0
@@ -259,6 +313,8 @@ def _intrinsics(args: argparse.Namespace) -> int:
     found = folder_intrinsics(folder, board, min_views=args.min_views, fix_k3=args.fix_k3)
     print(intrinsics_report(found))
     result = found.result
+    if result.coverage is not None and (warning := result.coverage.corner_warning()):
+        warn(warning)
     lens = Lens(
         result.image_size[0],
         result.image_size[1],
@@ -295,20 +351,43 @@ def _hand_eye(args: argparse.Namespace) -> int:
     out = writable_file(args.out, "--out")
     lens = Lens.load(args.intrinsics)
     board = board_from_args(args, folder)
-    found = folder_hand_eye(folder, lens.K_opencv, np.array(lens.distortion), lens.size, board)
-    print(hand_eye_report(found))
+    found = folder_hand_eye(
+        folder,
+        lens.K_opencv,
+        np.array(lens.distortion),
+        lens.size,
+        board,
+        max_residual_mm=args.max_residual_mm,
+        max_residual_deg=args.max_residual_deg,
+    )
     result = found.result
     method = result.method if args.method == "auto" else args.method
+    if method in result.failed_methods:
+        raise CalibrationError(
+            f"method {method} failed on these poses ({result.failed_methods[method]}); "
+            f"use --method auto or one of {', '.join(result.estimates)}"
+        )
+    print(hand_eye_report(found))
+    for name, message in result.failed_methods.items():
+        warn(f"hand-eye method {name} left out: {message}")
+    for name, reason in result.dropped.items():
+        warn(f"dropped {name}: {reason}")
     save_mount(out, found.poses.parent, result.estimates[method].flange_T_camera)
     print(f"mount ({method}) of the camera in {found.poses.parent} written to {out}")
     return 0
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr."""
+    print(f"qp-servo: warning: {message}", file=sys.stderr)
 
 
 def hand_eye_report(found: FolderHandEye) -> str:
     """The hand-eye command's report: the summary, then one line per view."""
     result = found.result
     lines = [
-        f"{len(found.used)} views with a board pose, {len(found.skipped)} skipped; "
+        f"{len(found.used)} views with a board pose, {len(found.skipped)} skipped, "
+        f"{len(found.result.dropped)} dropped as outliers; "
         f"parent frame {found.poses.parent} in {found.poses.base}",
         result.summary(),
         "per view (board pose RMS reprojection error; the board's pose in the base "
