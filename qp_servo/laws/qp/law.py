@@ -29,7 +29,10 @@ Failure handling. A backend's solution is used only if it is finite and satisfie
 every row :math:`G_i \Delta q \le h_i + \epsilon \max(1, |h_i|)` with
 :math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
 solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
-with 1e6 px of noise); anything else is a failed solve. A solution within that
+with 1e6 px of noise); anything else is a failed solve, and so is a problem that
+cannot be formed (the scaled feature task's system singular to machine precision, on
+the features of a marker a few micrometres from the camera that 1e7 px of corner noise
+gives). A solution within that
 tolerance is then clipped to the velocity bounds: its round-off (once 2.8e-5 of a bound
 over, from DAQP) is a command a robot driver refuses
 (:func:`~qp_servo.robots.driver.check_command`), and the clip moves each
@@ -57,7 +60,7 @@ from ...exceptions import InvalidController
 from ...robots import Kinematics
 from ...robots.rest_ramp import rest_step
 from ...targets.base import FeatureDescriptor
-from ..base import Command, Law, Observation
+from ..base import Command, Law, LawDiagnostics, Observation
 from ..status import LawStatus
 from .assembly import QPAssembly
 from .backends import QPBackend, make_backend
@@ -251,8 +254,8 @@ class QPLaw(Law):
         status = LawStatus.OK
         qdot = None
         for index in range(len(parts.limit_sets)):
-            step = parts.problem(index)
-            qdot = self._solve(step, index)
+            step = self._problem(index)
+            qdot = None if step is None else self._solve(step, index)
             if qdot is not None:
                 break
             status = LawStatus.RELAXED
@@ -263,8 +266,21 @@ class QPLaw(Law):
         # fallback's deceleration is within the bounds already.
         qdot = self.limits.clip_velocity(qdot)
         self.previous = qdot
+        if step is None:  # No problem to read the limits' rows off.
+            return Command(
+                qdot, status, state, LawDiagnostics(relaxed=self._diagnostics.plans[index][1])
+            )
         diagnostics = self._diagnostics(index, step, parts.full(qdot) * self.period)
         return Command(qdot, status, state, diagnostics)
+
+    def _problem(self, index: int) -> StepProblem | None:
+        """The step's QP with limit set ``index``, or None when it cannot be formed: the
+        scaled feature task's system is singular to machine precision (features of a
+        marker a few micrometres from the camera, from 1e7 px of noise)."""
+        try:
+            return self.parts.problem(index)
+        except np.linalg.LinAlgError:
+            return None
 
 
 def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics) -> bool:

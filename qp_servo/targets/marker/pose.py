@@ -153,6 +153,10 @@ def refine_marker_pose(
     carries that error); here the rotation stays a matrix and each update is small, so
     nothing is lost, and exact corners give the pose to machine precision. Stops when a
     step is below :math:`10^{-15}`.
+
+    Raises:
+        GeometryError: If the corners are not all in front of the camera (depth > 0)
+            at the start, on the way or at the fit's end.
     """
     rotation = np.asarray(rotation, dtype=float)
     translation = np.asarray(translation, dtype=float).copy()
@@ -174,6 +178,10 @@ def refine_marker_pose(
         translation += step[3:]
         if np.linalg.norm(step) < 1e-15:
             break
+    # The last step is checked too: on corners no marker in front could give (1e7 px of
+    # noise), Gauss-Newton can step the marker behind the camera.
+    if not np.all((objects @ rotation.T + translation)[:, 2] > 0.0):
+        raise GeometryError("the marker pose is not in front of the camera")
     return rotation, translation
 
 
