@@ -213,3 +213,34 @@ def test_importing_mujoco_first_still_renders_headless():
     )
     assert proc.returncode == 0 and "rendered" in proc.stdout, proc.stderr[-1500:]
     assert "Warning" not in proc.stderr, proc.stderr[-1500:]  # A supported order: silent.
+
+
+def _puma_with_j2_range(tmp_path: Path, joint: str) -> Path:
+    """sphere_tracking with the Puma's j2 declared by ``joint`` (its attributes)."""
+    arm = (scenes_dir() / "puma560.xml").read_text()
+    arm, count = re.subn(r'<joint name="j2" range="[^"]*"', f'<joint name="j2" {joint}', arm)
+    assert count == 1
+    (tmp_path / "puma560.xml").write_text(arm)
+    (tmp_path / "sphere_world.xml").write_text((scenes_dir() / "sphere_world.xml").read_text())
+    path = tmp_path / "odd_range.xml"
+    path.write_text((scenes_dir() / "sphere_tracking.xml").read_text())
+    return path
+
+
+@pytest.mark.parametrize(
+    "joint, fragment",
+    [
+        ('range="1 -1"', "inverted"),  # autolimits: MuJoCo takes it as unlimited.
+        ('range="0.5 0.5"', "zero width"),  # Likewise.
+        ('range="0.5 0.5" limited="true"', "range[0] should be smaller"),  # MuJoCo's own.
+    ],
+)
+def test_an_inverted_or_empty_joint_range_is_refused_naming_the_joint(
+    tmp_path, capsys, joint, fragment
+):
+    """A range MuJoCo ignores (lo > hi, or lo == hi but not its default 0 0) would make
+    the joint unlimited without a word: the scene is refused, in one line naming j2."""
+    path = str(_puma_with_j2_range(tmp_path, joint))
+    code = main(["run", "--controller", "qp", "--duration", "0.1", "--quiet", "--scene", path])
+    err = capsys.readouterr().err
+    assert code == 2 and fragment in err and "j2" in err and err.count("\n") == 1, err

@@ -26,6 +26,7 @@ import mujoco
 import numpy as np
 
 from ..camera import MUJOCO_TO_OPTICAL, camera_id, optical_pose
+from ..exceptions import SceneError
 from .base import Kinematics, SteppedRobot
 from .limits import ArmLimits
 
@@ -37,10 +38,25 @@ def joint_indices(model: mujoco.MjModel, joints: Sequence[str]) -> tuple[np.ndar
 
 
 def position_limits(model: mujoco.MjModel, joints: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Position limits of named joints from the model's ranges; +-inf when unlimited."""
+    """Position limits of named joints from the model's ranges; +-inf when unlimited.
+
+    Raises:
+        SceneError: A joint whose range MuJoCo ignored: inverted (lo > hi) or of zero
+            width other than MuJoCo's default ``0 0`` (no range), which MuJoCo takes as
+            unlimited under ``autolimits`` (it refuses them itself with
+            ``limited="true"``).
+    """
     ids = [model.joint(name).id for name in joints]
     limited = model.jnt_limited[ids].astype(bool)
     ranges = model.jnt_range[ids]
+    for name, bounded, (lo, hi) in zip(joints, limited, ranges.tolist(), strict=True):
+        if not bounded and (lo > hi or (lo == hi and lo != 0.0)):
+            what = "inverted" if lo > hi else "of zero width"
+            raise SceneError(
+                f'joint {name!r}: its range "{lo:g} {hi:g}" is {what}, which MuJoCo takes '
+                'as no limit: give range="lo hi" with lo < hi (or no range for an '
+                "unlimited joint)"
+            )
     lower = np.where(limited, ranges[:, 0], -np.inf)
     upper = np.where(limited, ranges[:, 1], np.inf)
     return lower, upper

@@ -41,6 +41,7 @@ from ..calibration.files import MountRecord
 from ..camera import camera_id
 from ..exceptions import SceneError, hint
 from ..robots import ArmKinematics, ArmRobot, FreeCamera, FreeCameraKinematics, Kinematics
+from ..robots.arm import position_limits
 from ..robots.base import SteppedRobot
 from ..robots.free_camera import TWIST_NAMES
 from ..targets.base import Target
@@ -208,7 +209,8 @@ def load_scene(
     Raises:
         SceneError: Missing or unparsable file, unknown robot kind, no such camera or
             target body, a target without a sphere, unknown or unsuitable ``joints``,
-            a free camera not on a mocap body; one line naming what is missing.
+            a controlled joint whose range is inverted or of zero width, a free camera
+            not on a mocap body; one line naming what is missing.
     """
     if robot not in ROBOT_KINDS:
         raise SceneError(f"unknown robot {robot!r} (choose from: {', '.join(ROBOT_KINDS)})")
@@ -247,6 +249,10 @@ def load_scene(
             np.full(6, np.nan),
         )
     names = _controlled_joints(model, joints, name)
+    try:
+        position_limits(model, names)  # A range MuJoCo ignored is refused here.
+    except SceneError as exc:
+        raise SceneError(f"scene {name}: {exc}") from None
     actuators, bounds, missing = _velocity_actuators(model, names, name)
     acceleration = _acceleration_bounds(model, len(names), name)
     data = mujoco.MjData(model)
