@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -95,6 +95,24 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
+def _connect(host: str, dynamics_factor: float, realtime: bool) -> franky.Robot:
+    """franky's robot at ``host``.
+
+    Raises:
+        DriverError: No robot there (one line).
+    """
+    try:
+        return franky.Robot(
+            host,
+            relative_dynamics_factor=dynamics_factor,
+            realtime_config=(
+                franky.RealtimeConfig.Enforce if realtime else franky.RealtimeConfig.Ignore
+            ),
+        )
+    except Exception as exc:
+        raise DriverError(f"cannot connect to the robot at {host}: {_one_line(exc)}") from None
+
+
 class FrankyDriver:
     """A Franka arm through franky, commanded in joint velocities.
 
@@ -120,6 +138,11 @@ class FrankyDriver:
         dead_link_s: Wall time the robot's clock may stand still before the link counts
             as lost, s; None: :data:`DEAD_LINK_PERIODS` periods (a real arm's clock
             never stands; franky-sim below real time stalls for tens of ms).
+        robot: A connected ``franky.Robot``, or a stand-in with its interface (tests),
+            used instead of connecting to ``host`` (``dynamics_factor`` and
+            ``realtime`` are then its own).
+        wall_clock: The wall clock the dead-link watch measures on, s
+            (``time.monotonic``; a test's manual clock).
 
     Raises:
         DriverError: Invalid arguments, no robot at ``host``, or limits franky cannot
@@ -140,6 +163,8 @@ class FrankyDriver:
         joint_names: Sequence[str] = JOINT_NAMES,
         realtime: bool = False,
         dead_link_s: float | None = None,
+        robot: franky.Robot | None = None,
+        wall_clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if limits.size != 7 or len(joint_names) != 7:
             raise DriverError(f"a Franka arm has 7 joints, got limits for {limits.size}")
@@ -163,23 +188,15 @@ class FrankyDriver:
         self._fault: str | None = None
         self._dead = False
         self._closed = False
-        try:
-            self._robot = franky.Robot(
-                host,
-                relative_dynamics_factor=dynamics_factor,
-                realtime_config=(
-                    franky.RealtimeConfig.Enforce if realtime else franky.RealtimeConfig.Ignore
-                ),
-            )
-        except Exception as exc:
-            raise DriverError(f"cannot connect to the robot at {host}: {_one_line(exc)}") from None
+        self._wall = wall_clock
+        self._robot = robot if robot is not None else _connect(host, dynamics_factor, realtime)
         try:
             self._configure(acceleration_limit, jerk_limit)
         except BaseException:
             self._robot = None
             raise
         self._last_time: float | None = None
-        self._advanced_at = time.monotonic()
+        self._advanced_at = self._wall()
         self._grace_until = 0.0
 
     def _configure(self, acceleration_limit, jerk_limit) -> None:
@@ -233,7 +250,7 @@ class FrankyDriver:
         except Exception as exc:
             raise self._fail(f"link to the robot lost: {_one_line(exc)}", dead=True) from None
         robot_time = state.time.to_sec()
-        now = time.monotonic()
+        now = self._wall()
         if robot_time != self._last_time:
             self._last_time, self._advanced_at = robot_time, now
             self._grace_until = 0.0
@@ -287,7 +304,7 @@ class FrankyDriver:
             # A new control loop: until its first packet (4-7 ms), state is the last
             # one read, however old, so the clock check waits for that packet (at most
             # START_GRACE_S).
-            self._advanced_at = time.monotonic()
+            self._advanced_at = self._wall()
             self._grace_until = self._advanced_at + START_GRACE_S
 
     def poll(self) -> None:
