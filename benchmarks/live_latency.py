@@ -117,13 +117,12 @@ def run_rate(args, scene, rate: float, host: str | None) -> dict:
     """One live run at ``rate`` Hz; its timing metrics."""
     scenario = load_scenario(args.scenario).with_overrides(rate_hz=rate)
     clock = WallClock()
-    period = 1.0 / rate
     if host is None:
         driver = SimulatedDriver(scene, clock=clock)
     else:
         from qp_servo.live.franky_driver import FrankyDriver  # The optional extra.
 
-        driver = FrankyDriver(host, scene.kinematics().limits, period_s=period)
+        driver = FrankyDriver(host, scene.kinematics().limits)
         if args.clock == "robot":
             clock = RobotClock(driver.read)
     try:

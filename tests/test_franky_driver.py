@@ -62,7 +62,7 @@ def limits() -> ArmLimits:
 def driver(franky_sim, limits):
     from qp_servo.live.franky_driver import FrankyDriver
 
-    robot = FrankyDriver(franky_sim.host, limits, period_s=PERIOD_S)
+    robot = FrankyDriver(franky_sim.host, limits)
     try:
         skip_if_slow(robot.robot)
         yield robot

@@ -88,7 +88,7 @@ def driver(franky_sim, fr3):
     # The loops below run on the robot's clock, which franky-sim stalls for tens of ms
     # at a time on a busy machine: the link counts as lost after 1 s of standing still
     # (the kill test uses the command and its default of three periods).
-    robot = FrankyDriver(franky_sim.host, fr3.kinematics().limits, period_s=T, dead_link_s=1.0)
+    robot = FrankyDriver(franky_sim.host, fr3.kinematics().limits, dead_link_s=1.0)
     try:
         skip_if_slow(robot.robot)
         yield robot

@@ -311,7 +311,6 @@ def _driver(spec: DriverSpec, scene: Scene, q_start, settings: LiveSettings, clo
     return FrankyDriver(
         spec.host,
         scene.kinematics().limits,
-        period_s=settings.period,
         max_hold_s=max(0.2, hold),
         joint_names=scene.joints,
         realtime=realtime,

@@ -25,8 +25,8 @@ in ``move()``: the motion aborts and the error surfaces at the next
 :class:`~qp_servo.exceptions.DriverError` of one line. A dead link does not raise for about a
 second (libfranka's UDP timeout) while ``state`` keeps returning the last cached
 state: the driver declares the link dead when the robot's clock (``state.time``) has
-not advanced for :data:`DEAD_LINK_PERIODS` control periods of wall time (the robot's
-clock is what stopped, so this one check uses the wall clock). With no motion
+not advanced for :data:`DEAD_LINK_S` of wall time, whatever the control rate (the
+robot's clock is what stopped, so this one check uses the wall clock). With no motion
 running, reading the state is a blocking request, and a dead link surfaces only at
 libfranka's timeout (~1 s). Any fault latches: the driver refuses further commands;
 connect a new one.
@@ -48,8 +48,9 @@ Measured on franky-sim 1.0.4 (2 shared cores, real-time factor 0.95): ``send``
 0.25 ms median (p99 0.41 ms), ``read`` 0.03 ms (p99 0.06 ms) while a motion runs and
 ~1 ms when none does; the measured velocity follows a smooth command 4-7 ms late
 with gain 0.995; a step from rest moves after ~10 ms and reaches 50 % of 0.3 rad/s at
-24 ms (franky's ramp at 10 rad/s^2); a killed simulator is detected 61 ms after the
-kill when polled every millisecond (at most 4 periods when polled every period);
+24 ms (franky's ramp at 10 rad/s^2); a killed simulator is detected once its clock
+has stood for ``dead_link_s`` (with 60 ms: 61 ms after the kill, polled every
+millisecond);
 :meth:`FrankyDriver.close` on the dead link then takes ~0.93 s (franky disconnecting).
 """
 
@@ -80,8 +81,12 @@ JOINT_NAMES = tuple(f"joint{i}" for i in range(1, 8))
 FR3_ACCELERATION_LIMIT = np.full(7, 10.0)
 #: FR3 joint jerk limit, rad/s^3 (same source).
 FR3_JERK_LIMIT = np.full(7, 5000.0)
-#: Control periods without the robot's clock advancing after which the link is dead.
-DEAD_LINK_PERIODS = 3
+#: Wall time (s) the robot's clock may stand still before the link counts as dead: a
+#: time, not a number of periods (at 1 kHz three periods were 3 ms, and franky-sim's
+#: clock stood 4 ms in the second period). A real arm's clock advances every
+#: millisecond; franky-sim below real time stands for tens of ms (65 ms measured on
+#: loaded cores); libfranka's own timeout is ~1 s.
+DEAD_LINK_S = 0.1
 #: Seconds a motion started from rest may take to deliver its first state before the
 #: link counts as dead (4-7 ms at real time; franky-sim on a loaded machine, where it
 #: runs at a fraction of real time and stalls, took over 60 ms).
@@ -121,7 +126,6 @@ class FrankyDriver:
         limits: Position limits and the law's velocity bounds of the 7 joints (e.g.
             ``load_scene("fr3_sphere").kinematics().limits``); ``qdot_max`` must not
             exceed franky's velocity limit.
-        period_s: The control period, s: the unit of the dead-link timeout.
         dynamics_factor: franky's ``relative_dynamics_factor`` in (0, 1], which scales
             its velocity, acceleration and jerk limits. Keep 1 for servoing: below 1,
             franky reaches the law's commands later than the law expects.
@@ -136,8 +140,7 @@ class FrankyDriver:
             real-time priority: a real arm, on a PREEMPT_RT kernel with the user allowed
             real-time scheduling); False: ``Ignore`` (any kernel; franky-sim).
         dead_link_s: Wall time the robot's clock may stand still before the link counts
-            as lost, s; None: :data:`DEAD_LINK_PERIODS` periods (a real arm's clock
-            never stands; franky-sim below real time stalls for tens of ms).
+            as lost, s (default :data:`DEAD_LINK_S`).
         robot: A connected ``franky.Robot``, or a stand-in with its interface (tests),
             used instead of connecting to ``host`` (``dynamics_factor`` and
             ``realtime`` are then its own).
@@ -154,7 +157,6 @@ class FrankyDriver:
         host: str,
         limits: ArmLimits,
         *,
-        period_s: float = 0.02,
         dynamics_factor: float = 1.0,
         acceleration_limit: Sequence[float] | np.ndarray | None = None,
         jerk_limit: Sequence[float] | np.ndarray | None = None,
@@ -162,14 +164,12 @@ class FrankyDriver:
         cutoff_frequency_hz: float = 100.0,
         joint_names: Sequence[str] = JOINT_NAMES,
         realtime: bool = False,
-        dead_link_s: float | None = None,
+        dead_link_s: float = DEAD_LINK_S,
         robot: franky.Robot | None = None,
         wall_clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if limits.size != 7 or len(joint_names) != 7:
             raise DriverError(f"a Franka arm has 7 joints, got limits for {limits.size}")
-        if not (math.isfinite(period_s) and period_s > 0.0):
-            raise DriverError(f"period_s must be positive, got {period_s}")
         if not 0.0 < dynamics_factor <= 1.0:
             raise DriverError(f"dynamics_factor must be in (0, 1], got {dynamics_factor}")
         if not (math.isfinite(max_hold_s) and max_hold_s >= 0.001):
@@ -177,14 +177,11 @@ class FrankyDriver:
         self.host = host
         self.limits = limits
         self.joint_names = tuple(joint_names)
-        self.period_s = float(period_s)
         self.max_hold_s = float(max_hold_s)
         self.cutoff_frequency_hz = float(cutoff_frequency_hz)
-        if dead_link_s is not None and not (math.isfinite(dead_link_s) and dead_link_s > 0):
+        if not (math.isfinite(dead_link_s) and dead_link_s > 0):
             raise DriverError(f"dead_link_s must be positive, got {dead_link_s}")
-        self.dead_link_s = (
-            DEAD_LINK_PERIODS * self.period_s if dead_link_s is None else float(dead_link_s)
-        )
+        self.dead_link_s = float(dead_link_s)
         self._fault: str | None = None
         self._dead = False
         self._closed = False
