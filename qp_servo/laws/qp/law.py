@@ -98,8 +98,9 @@ class QPLaw(Law):
 
     Raises:
         InvalidController: Settings that do not fit the robot or camera: a limit margin
-            of half the smallest joint range or more, a visibility margin of half the
-            image or more, ``estimator=world`` on a descriptor without a point or pose.
+            of half the smallest joint range or more, or below :func:`braking_margin`, a
+            visibility margin of half the image or more, ``estimator=world`` on a
+            descriptor without a point or pose.
     """
 
     name = "qp"
@@ -119,7 +120,7 @@ class QPLaw(Law):
         if backend is not None:
             make_backend(backend)  # Checks it has a solve() method.
         self.solver = s.solver if backend is None else type(backend).__name__
-        limited = _check(s, self.limits, intrinsics)
+        limited = _check(s, self.limits, intrinsics, self.period)
         world = descriptor.recovers_point or descriptor.recovers_pose
         self.estimator = s.estimator if s.estimator != "auto" else ("world" if world else "image")
         if self.estimator == "world" and not world:
@@ -283,12 +284,37 @@ class QPLaw(Law):
             return None
 
 
-def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics) -> bool:
+def braking_margin(settings: QPSettings, limits, period: float) -> float:
+    r"""The least joint-limit margin (rad or m) the law accepts: the most a limited
+    joint can move past the law's plan when its servo carries out each command up to a
+    period late, :math:`\max_i T \min(\dot q_{max,i}, a_i T)`.
+
+    The law's model is kinematic (a command moves q by :math:`T \dot q` at once); a
+    joint braking towards its margin gets a last command before rest of at most
+    :math:`\min(\dot q_{max}, aT)` (the acceleration bound :math:`a`: the smaller of
+    the ``acceleration_limit`` setting and the robot's own, none: unbounded), which a
+    period of delay carries :math:`T` times that further. With margin 0, qp and
+    qp-image crossed the Puma's joint 1 limit in dynamic runs on ``joint_limit`` by up
+    to 0.57 mrad (at 50 Hz this bound is 8 mrad; the default margin is 50 mrad)."""
+    n = limits.size
+    accel = np.full(
+        n, np.inf if settings.acceleration_limit is None else settings.acceleration_limit
+    )
+    if limits.qddot_max is not None:
+        accel = np.minimum(accel, limits.qddot_max)
+    limited = np.isfinite(limits.q_min) & np.isfinite(limits.q_max)
+    if not limited.any():
+        return 0.0
+    step = period * np.minimum(limits.qdot_max, accel * period)
+    return float(np.max(step[limited]))
+
+
+def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics, period: float) -> bool:
     """Refuse margins that leave no room; whether any joint has limits.
 
     Raises:
-        InvalidController: A limit margin of half the smallest joint range or more, a
-            visibility margin of half the image or more.
+        InvalidController: A limit margin of half the smallest joint range or more, or
+            below :func:`braking_margin`; a visibility margin of half the image or more.
     """
     s = settings
     limited = np.isfinite(limits.q_min) & np.isfinite(limits.q_max)
@@ -298,6 +324,14 @@ def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics) -> bool:
             raise InvalidController(
                 f"--law-option limit_margin: {s.limit_margin:g} leaves no room between the "
                 f"limits of the smallest joint range ({2 * half:g}): use less than {half:g}"
+            )
+        least = braking_margin(s, limits, period)
+        if s.limit_margin < least * (1.0 - 1e-9):  # Round-off of T * a * T.
+            raise InvalidController(
+                f"--law-option limit_margin: {s.limit_margin:g} rad is below {least:.3g} rad, "
+                f"what a joint braking at its bounds moves past the law's plan when its servo "
+                f"is a period late (T min(qdot_max, a T), T = {period:g} s): use at least "
+                f"{least:.3g}"
             )
     if s.visibility_margin_px is not None:
         half_image = 0.5 * min(intrinsics.width, intrinsics.height)

@@ -66,7 +66,7 @@ class QPSettings(LawSettings):
     )
     feedforward: bool = setting(True, "feed the target's estimated motion forward")
     limit_margin: float = setting(
-        0.05, "joint-limit margin, rad (less than half the smallest range)", minimum=0.0
+        0.05, "joint-limit margin, rad (>= T min(qdot_max, aT), < half least range)", minimum=0.0
     )
     assumed_pixel_noise_px: float = setting(
         0.5, "pixel noise the estimators assume, px", minimum=0.0, open_minimum=True
