@@ -29,7 +29,10 @@ Failure handling. A backend's solution is used only if it is finite and satisfie
 every row :math:`G_i \Delta q \le h_i + \epsilon \max(1, |h_i|)` with
 :math:`\epsilon` = :data:`SOLUTION_TOLERANCE` (a backend can report success with a
 solution far outside its bounds: DAQP did, at :math:`|\dot q|` = 5e6 rad/s, on an image
-with 1e6 px of noise); anything else is a failed solve. A solution within that
+with 1e6 px of noise); anything else is a failed solve, and so is a problem that
+cannot be formed (the scaled feature task's system singular to machine precision, on
+the features of a marker a few micrometres from the camera that 1e7 px of corner noise
+gives). A solution within that
 tolerance is then clipped to the velocity bounds: its round-off (once 2.8e-5 of a bound
 over, from DAQP) is a command a robot driver refuses
 (:func:`~qp_servo.robots.driver.check_command`), and the clip moves each
@@ -57,7 +60,7 @@ from ...exceptions import InvalidController
 from ...robots import Kinematics
 from ...robots.rest_ramp import rest_step
 from ...targets.base import FeatureDescriptor
-from ..base import Command, Law, Observation
+from ..base import Command, Law, LawDiagnostics, Observation
 from ..status import LawStatus
 from .assembly import QPAssembly
 from .backends import QPBackend, make_backend
@@ -95,8 +98,9 @@ class QPLaw(Law):
 
     Raises:
         InvalidController: Settings that do not fit the robot or camera: a limit margin
-            of half the smallest joint range or more, a visibility margin of half the
-            image or more, ``estimator=world`` on a descriptor without a point or pose.
+            of half the smallest joint range or more, or below :func:`braking_margin`, a
+            visibility margin of half the image or more, ``estimator=world`` on a
+            descriptor without a point or pose.
     """
 
     name = "qp"
@@ -116,7 +120,7 @@ class QPLaw(Law):
         if backend is not None:
             make_backend(backend)  # Checks it has a solve() method.
         self.solver = s.solver if backend is None else type(backend).__name__
-        limited = _check(s, self.limits, intrinsics)
+        limited = _check(s, self.limits, intrinsics, self.period)
         world = descriptor.recovers_point or descriptor.recovers_pose
         self.estimator = s.estimator if s.estimator != "auto" else ("world" if world else "image")
         if self.estimator == "world" and not world:
@@ -262,8 +266,8 @@ class QPLaw(Law):
         status = LawStatus.OK
         qdot = None
         for index in range(len(parts.limit_sets)):
-            step = parts.problem(index)
-            qdot = self._solve(step, index)
+            step = self._problem(index)
+            qdot = None if step is None else self._solve(step, index)
             if qdot is not None:
                 break
             status = LawStatus.RELAXED
@@ -274,16 +278,54 @@ class QPLaw(Law):
         # fallback's deceleration is within the bounds already.
         qdot = self.limits.clip_velocity(qdot)
         self.previous = qdot
+        if step is None:  # No problem to read the limits' rows off.
+            return Command(
+                qdot, status, state, LawDiagnostics(relaxed=self._diagnostics.plans[index][1])
+            )
         diagnostics = self._diagnostics(index, step, parts.full(qdot) * self.period)
         return Command(qdot, status, state, diagnostics)
 
+    def _problem(self, index: int) -> StepProblem | None:
+        """The step's QP with limit set ``index``, or None when it cannot be formed: the
+        scaled feature task's system is singular to machine precision (features of a
+        marker a few micrometres from the camera, from 1e7 px of noise)."""
+        try:
+            return self.parts.problem(index)
+        except np.linalg.LinAlgError:
+            return None
 
-def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics) -> bool:
+
+def braking_margin(settings: QPSettings, limits, period: float) -> float:
+    r"""The least joint-limit margin (rad or m) the law accepts: the most a limited
+    joint can move past the law's plan when its servo carries out each command up to a
+    period late, :math:`\max_i T \min(\dot q_{max,i}, a_i T)`.
+
+    The law's model is kinematic (a command moves q by :math:`T \dot q` at once); a
+    joint braking towards its margin gets a last command before rest of at most
+    :math:`\min(\dot q_{max}, aT)` (the acceleration bound :math:`a`: the smaller of
+    the ``acceleration_limit`` setting and the robot's own, none: unbounded), which a
+    period of delay carries :math:`T` times that further. With margin 0, qp and
+    qp-image crossed the Puma's joint 1 limit in dynamic runs on ``joint_limit`` by up
+    to 0.57 mrad (at 50 Hz this bound is 8 mrad; the default margin is 50 mrad)."""
+    n = limits.size
+    accel = np.full(
+        n, np.inf if settings.acceleration_limit is None else settings.acceleration_limit
+    )
+    if limits.qddot_max is not None:
+        accel = np.minimum(accel, limits.qddot_max)
+    limited = np.isfinite(limits.q_min) & np.isfinite(limits.q_max)
+    if not limited.any():
+        return 0.0
+    step = period * np.minimum(limits.qdot_max, accel * period)
+    return float(np.max(step[limited]))
+
+
+def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics, period: float) -> bool:
     """Refuse margins that leave no room; whether any joint has limits.
 
     Raises:
-        InvalidController: A limit margin of half the smallest joint range or more, a
-            visibility margin of half the image or more.
+        InvalidController: A limit margin of half the smallest joint range or more, or
+            below :func:`braking_margin`; a visibility margin of half the image or more.
     """
     s = settings
     limited = np.isfinite(limits.q_min) & np.isfinite(limits.q_max)
@@ -293,6 +335,14 @@ def _check(settings: QPSettings, limits, intrinsics: CameraIntrinsics) -> bool:
             raise InvalidController(
                 f"--law-option limit_margin: {s.limit_margin:g} leaves no room between the "
                 f"limits of the smallest joint range ({2 * half:g}): use less than {half:g}"
+            )
+        least = braking_margin(s, limits, period)
+        if s.limit_margin < least * (1.0 - 1e-9):  # Round-off of T * a * T.
+            raise InvalidController(
+                f"--law-option limit_margin: {s.limit_margin:g} rad is below {least:.3g} rad, "
+                f"what a joint braking at its bounds moves past the law's plan when its servo "
+                f"is a period late (T min(qdot_max, a T), T = {period:g} s): use at least "
+                f"{least:.3g}"
             )
     if s.visibility_margin_px is not None:
         half_image = 0.5 * min(intrinsics.width, intrinsics.height)
