@@ -29,9 +29,6 @@ from ..scenario import MAX_DURATION_S, RATE_RANGE_HZ, VISIONS, Scenario, load_sc
 from ..scene.contract import ROBOT_KINDS
 from ..targets.registry import all_descriptor_names, check_descriptor_name
 
-#: The exit code of a usage error (bad input); an interruption's: :mod:`.entry`.
-EXIT_USAGE = 2
-
 
 class UsageError(QpServoError):
     """A command-line argument is invalid."""
@@ -341,29 +338,35 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     )
 
 
-def add_scene_flags(p: argparse.ArgumentParser) -> None:
-    """``--scene`` and the scene contract's overrides."""
+def add_scene_flags(
+    p: argparse.ArgumentParser,
+    *,
+    scene_default: str = "the scenario's, else sphere_tracking, or free_camera_sphere with "
+    "--robot free-camera",
+    mover: str = "the law moves",
+    velocity_limit: bool = True,
+) -> None:
+    """``--scene`` and the scene contract's overrides: ``scene_default`` says which scene
+    the command takes without ``--scene``, ``mover`` what ``--robot`` chooses, and
+    ``velocity_limit`` whether the command takes ``--velocity-limit`` (a law's bound)."""
     g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
-    g.add_argument(
-        "--scene",
-        help="built-in scene name or MJCF path (default: the scenario's, else "
-        "sphere_tracking, or free_camera_sphere with --robot free-camera)",
-    )
+    g.add_argument("--scene", help=f"built-in scene name or MJCF path (default {scene_default})")
     g.add_argument(
         "--robot",
         choices=ROBOT_KINDS,
         default="arm",
-        help="what the law moves: the scene's arm, or a free-flying camera",
+        help=f"what {mover}: the scene's arm, or a free-flying camera",
     )
     g.add_argument("--joints", help="controlled joints a,b,c (default: every hinge/slide)")
     g.add_argument("--camera", default="eye", help="the eye camera's name")
     g.add_argument("--target-body", default="target", help="the target's mocap body")
-    g.add_argument(
-        "--velocity-limit",
-        type=number("--velocity-limit", 0.0),
-        help="kinematic mode: bound (rad/s) of joints whose actuator has no ctrlrange; "
-        "free camera: bound on each linear velocity, m/s (default 1)",
-    )
+    if velocity_limit:
+        g.add_argument(
+            "--velocity-limit",
+            type=number("--velocity-limit", 0.0),
+            help="kinematic mode: bound (rad/s) of joints whose actuator has no ctrlrange; "
+            "free camera: bound on each linear velocity, m/s (default 1)",
+        )
 
 
 def scene_spec(args: argparse.Namespace) -> SceneSpec:

@@ -40,10 +40,11 @@ from ..calibration.hand_eye import MAX_RESIDUAL_RMS_DEG, MAX_RESIDUAL_RMS_MM, ME
 from ..calibration.intrinsics import MIN_VIEWS
 from ..lens import Lens
 from ..outputs.progress import Progress
-from ..scene.contract import ROBOT_KINDS, load_scene, scene_name
+from ..scene.contract import load_scene, scene_name
 from ..targets import target_kind
 from .args import (
     UsageError,
+    add_scene_flags,
     distortion_values,
     integer,
     names,
@@ -162,26 +163,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 def add_collect_scene_flags(p: argparse.ArgumentParser) -> None:
     """The scene flags ``collect`` reads (no scenario, no law: no velocity limit)."""
     defaults = target_kind("sphere").default_scenes
-    g = p.add_argument_group("scene (any MJCF file; see the README's scene contract)")
-    g.add_argument(
-        "--scene",
-        help="built-in scene name or MJCF path (default "
-        + ", or ".join(
+    add_scene_flags(
+        p,
+        scene_default=", or ".join(
             name if robot == "arm" else f"{name} with --robot {robot}"
             for robot, name in defaults.items()
-        )
-        + ")",
-    )
-    g.add_argument(
-        "--robot",
-        choices=ROBOT_KINDS,
-        default="arm",
-        help="what carries the camera: the scene's arm, or a free-flying camera",
-    )
-    g.add_argument("--joints", help="the arm's joints a,b,c (default: every hinge/slide)")
-    g.add_argument("--camera", default="eye", help="the eye camera's name")
-    g.add_argument(
-        "--target-body", default="target", help="the scene's target mocap body (its contract)"
+        ),
+        mover="carries the camera",
+        velocity_limit=False,
     )
 
 

@@ -3,7 +3,7 @@
 The commands import mujoco, OpenCV, Rerun and SciPy: seconds of start-up. A Ctrl-C in
 those seconds would end in a KeyboardInterrupt traceback, before :func:`.main.main`
 has its own handler; :func:`main` imports the commands inside that handling, so an
-interrupt ends as it does later: one line, exit code :data:`EXIT_INTERRUPTED`. This
+interrupt ends as it does later: one line, exit code :data:`~.exit_codes.EXIT_INTERRUPTED`. This
 module imports the standard library alone (and ``qp_servo``'s package is lazy), for
 the same reason. Output into a pipe whose reader has gone ends quietly too.
 """
@@ -14,12 +14,7 @@ import importlib
 import os
 import sys
 
-#: The exit code of a command ended by Ctrl-C: 128 + SIGINT, as a shell reports it.
-EXIT_INTERRUPTED = 130
-#: The exit code when stdout's reader has gone (a pipe into ``head``), as Python's own.
-EXIT_BROKEN_PIPE = 1
-#: What an interrupted command prints (to stderr).
-INTERRUPTED_LINE = "qp-servo: interrupted"
+from .exit_codes import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, INTERRUPTED_LINE
 
 
 def main(argv: list[str] | None = None) -> int:

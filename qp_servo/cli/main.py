@@ -20,8 +20,8 @@ from importlib.metadata import PackageNotFoundError, version
 
 from ..exceptions import QpServoError
 from . import calibrate, compare, demo, listing, live, run, sweep
-from .args import EXIT_USAGE, Parser, UsageError
-from .entry import EXIT_INTERRUPTED, INTERRUPTED_LINE
+from .args import Parser, UsageError
+from .exit_codes import EXIT_INTERRUPTED, EXIT_USAGE, INTERRUPTED_LINE
 
 #: The commands, in the order ``--help`` lists them.
 COMMANDS = {

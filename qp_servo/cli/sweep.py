@@ -26,8 +26,8 @@ from ..sweep.engine import (
 from ..sweep.report import summarise
 from ..sweep.spec import MAX_CELLS, SweepSpec, load_spec
 from ..sweep.store import read_rows
-from .args import EXIT_USAGE, Parser, writable_dir
-from .entry import EXIT_INTERRUPTED
+from .args import Parser, writable_dir
+from .exit_codes import EXIT_INTERRUPTED, EXIT_USAGE
 
 EPILOG = """\
 Outputs: DIR/runs.parquet (one row per run, written as runs finish; DIR/runs/ holds

@@ -73,11 +73,6 @@ class AdaptiveGain:
         r"""The gain at :math:`x = \|L^+ e\|_\infty`."""
         return self(float(np.max(np.abs(np.linalg.pinv(interaction).dot(error)))))
 
-    @property
-    def peak(self) -> float:
-        """The largest gain it gives (:math:`\\lambda_0`)."""
-        return self.zero
-
 
 def chosen_interaction(
     choice: str, desired: np.ndarray, current: Callable[[], np.ndarray]

@@ -28,7 +28,7 @@ from typing import Any, ClassVar, Literal, Self
 import numpy as np
 
 from ..exceptions import InvalidController, hint
-from .gains import AdaptiveGain
+from .gains import INTERACTION_CHOICES, AdaptiveGain
 
 #: Words a boolean setting accepts on the command line, and their value.
 BOOL_WORDS = {
@@ -298,7 +298,7 @@ class LawSettings:
     gain_is_rate: ClassVar[bool] = True
 
     gain: float = setting(1.0, "lambda, 1/s", minimum=0.0, open_minimum=True)
-    interaction: Literal["current", "desired", "mean"] = setting(
+    interaction: Literal[INTERACTION_CHOICES] = setting(
         "current", "interaction matrix at the current or desired features, or their mean"
     )
     adaptive_gain: tuple[float, float, float] | None = setting(
